@@ -1,0 +1,34 @@
+# Set-up and the project's standing jobs. `make demo` and `make test` are the README's two
+# commands: each sets everything up first, so they work on a fresh machine.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+# Debian packages the Python stack needs at run time (none yet; open3d will add libusb-1.0-0).
+SYSTEM_PACKAGES :=
+OUT ?= out
+
+.PHONY: setup system-packages demo test bench clean
+
+setup: $(VENV)/.installed
+
+system-packages:
+	@missing=""; for p in $(SYSTEM_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; fi
+
+$(VENV)/.installed: pyproject.toml | system-packages
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[dev]'
+	touch $@
+
+demo: setup
+	$(BIN)/shelfpick demo --out $(OUT)/demo
+
+test: setup
+	$(BIN)/python -m pytest -n 2 -q
+
+bench: setup
+	$(BIN)/shelfpick bench planners --out $(OUT)/bench-planners
+
+clean:
+	rm -rf $(VENV) $(OUT) *.egg-info

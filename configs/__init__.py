@@ -1,0 +1,1 @@
+"""Project configuration files (YAML), shipped as package data so an installed copy finds them."""

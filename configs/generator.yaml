@@ -1,0 +1,27 @@
+# Random instances as in the paper (Sec. IV-A2): objects on a width x depth area of the shelf,
+# cylinders, cups and boxes, the target a box; no overlaps and a minimum gap between footprints.
+width: 0.6              # m, along x (centred on 0)
+depth: 0.4              # m, along y (from the shelf front at y = 0)
+robot_base_y: -0.3      # m, robot base at (0, robot_base_y)
+gap: 0.005              # m, smallest distance between two footprints
+placement_tries: 200    # random positions tried per object before the attempt restarts
+max_attempts: 2000      # whole-scene attempts before generation fails with an error
+require_reachable: true # re-draw a pose whose object the gripper could hold from no direction
+require_solvable: true  # keep only scenes with a valid plan (checked with the exact solver)
+shape_weights: {cylinder: 0.4, cup: 0.2, box: 0.4}
+cylinder:
+  radius: [0.02, 0.035]
+  height: [0.08, 0.20]
+cup:
+  radius: [0.03, 0.036]
+  height: [0.08, 0.11]
+  handle_length: [0.02, 0.03]
+  handle_width: [0.008, 0.012]
+box:
+  size_a: [0.04, 0.12]
+  size_b: [0.03, 0.07]
+  height: [0.06, 0.20]
+target:
+  size_a: [0.05, 0.10]
+  size_b: [0.04, 0.065]
+  height: [0.10, 0.20]

@@ -1,0 +1,5 @@
+# Robotiq 2F-85 as the planar model sees it (graspability spec, "Reachable directions").
+stroke: 0.085        # m, fully open jaw distance
+grip_margin: 0.010   # m, kept free so the pads can close around the object: W_max = stroke - grip_margin
+finger: 0.035        # m, outer thickness of an open finger, widens the approach corridor
+safety: 0.005        # m, extra clearance on each side of the corridor

@@ -1,0 +1,11 @@
+# Search budgets. A planner that reaches its budget reports "failed" with the reason; it never
+# returns a partial or unchecked plan.
+default_algo: optimal
+optimal:
+  max_nodes: 2000000
+  time_limit_s: 60.0
+global:
+  max_nodes: 200000
+  time_limit_s: 60.0
+local:
+  max_checks: 200000    # chain queries per decision before LocalSearch gives up

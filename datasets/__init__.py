@@ -1,0 +1,1 @@
+"""Data and recipes: random scene generation as in the paper (Sec. IV-A2)."""

@@ -1,0 +1,104 @@
+"""Random shelf instances as in the paper (Sec. IV-A2), deterministic per seed.
+
+Objects are dropped one by one at uniform positions on the shelf area; a position is kept
+only if its footprint stays inside and at least `gap` from every footprint placed so far.
+A finished layout is kept only if it is a real retrieval problem: the target is not
+graspable as the shelf stands, and at least one object is. By default (configs/generator.yaml)
+every object is also posed so that the gripper could hold it from some direction of its
+sector, and the scene must have a valid plan: a benchmark of planners on scenes that no
+planner can solve would measure nothing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shelfpick.config import BoxRanges, Config, GeneratorConfig
+from shelfpick.errors import GenerationError
+from shelfpick.geometry import bounds, footprint, footprint_distance
+from shelfpick.planning.algorithms.optimal import plan_optimal
+from shelfpick.planning.feasibility import ModelFeasibility
+from shelfpick.planning.model import GraspModel
+from shelfpick.planning.reachability import reachable
+from shelfpick.scene import Scene, SceneObject, Workspace
+
+TARGET_ID = "target"
+
+
+def _uniform(rng: np.random.Generator, r) -> float:
+    return float(rng.uniform(r.lo, r.hi))
+
+
+def _box(rng, oid: str, ranges: BoxRanges) -> SceneObject:
+    return SceneObject(oid, "box", 0.0, 0.0, 0.0,
+                       size=(_uniform(rng, ranges.size_a), _uniform(rng, ranges.size_b), _uniform(rng, ranges.height)))
+
+
+def _random_object(rng, oid: str, gen: GeneratorConfig) -> SceneObject:
+    shapes = sorted(gen.shape_weights)
+    weights = np.array([gen.shape_weights[s] for s in shapes], dtype=float)
+    shape = shapes[int(rng.choice(len(shapes), p=weights / weights.sum()))]
+    if shape == "box":
+        return _box(rng, oid, gen.box)
+    if shape == "cylinder":
+        return SceneObject(oid, "cylinder", 0.0, 0.0, radius=_uniform(rng, gen.cylinder.radius),
+                           height=_uniform(rng, gen.cylinder.height))
+    return SceneObject(oid, "cup", 0.0, 0.0, radius=_uniform(rng, gen.cup.radius), height=_uniform(rng, gen.cup.height),
+                       handle_length=_uniform(rng, gen.cup.handle_length),
+                       handle_width=_uniform(rng, gen.cup.handle_width))
+
+
+def _has_reachable_bin(obj: SceneObject, base: tuple[float, float], config: Config) -> bool:
+    ref = math.atan2(base[1] - obj.y, base[0] - obj.x)
+    phi = ref + np.asarray(config.model.bin_offsets_rad())
+    return bool(reachable(obj, phi, config.gripper, config.model).any())
+
+
+def _place(rng, template: SceneObject, placed: list, ws: Workspace, base, config: Config):
+    gen = config.generator
+    for _ in range(gen.placement_tries):
+        obj = template.moved(x=float(rng.uniform(*ws.x)), y=float(rng.uniform(*ws.y)),
+                             yaw=float(rng.uniform(-math.pi, math.pi)))
+        if gen.require_reachable and not _has_reachable_bin(obj, base, config):
+            continue
+        pieces = footprint(obj)
+        inside = all(ws.x[0] <= b[0] and b[1] <= ws.x[1] and ws.y[0] <= b[2] and b[3] <= ws.y[1]
+                     for b in map(bounds, pieces))
+        if inside and all(footprint_distance(pieces, other) >= gen.gap for other in placed):
+            return obj, pieces
+    return None
+
+
+def generate_scene(n: int, seed: int, config: Config, width: float | None = None,
+                   depth: float | None = None) -> Scene:
+    """A scene of n objects (the target included); the same (n, seed, config) gives the same scene."""
+    if n < 2:
+        raise GenerationError("a scene needs at least 2 objects (the target and one obstacle)")
+    gen = config.generator
+    width = gen.width if width is None else width
+    depth = gen.depth if depth is None else depth
+    ws = Workspace((-width / 2, width / 2), (0.0, depth))
+    base = (0.0, gen.robot_base_y)
+    rng = np.random.default_rng(seed)
+    for _ in range(gen.max_attempts):
+        objects, prints = [], []
+        templates = [_box(rng, TARGET_ID, gen.target)] + [_random_object(rng, f"o{i}", gen) for i in range(1, n)]
+        for template in templates:
+            placed = _place(rng, template, prints, ws, base, config)
+            if placed is None:
+                break
+            objects.append(placed[0])
+            prints.append(placed[1])
+        else:
+            scene = Scene(ws, base, TARGET_ID, tuple(objects))
+            model = GraspModel(scene, config)
+            if model.graspable(model.target, model.all) or not any(
+                    model.graspable(q, model.all) for q in range(model.n) if q != model.target):
+                continue
+            if gen.require_solvable and plan_optimal(model, ModelFeasibility(), config.planner).sequence is None:
+                continue
+            return scene
+    raise GenerationError(f"no valid {n}-object scene on a {width:g} x {depth:g} m shelf after "
+                          f"{gen.max_attempts} attempts (seed {seed}); try a wider shelf")

@@ -1,0 +1,1 @@
+"""Planning stage: the graspability model and every removal planner."""

@@ -1,0 +1,1 @@
+"""Removal planners, each judged by the one graspability model."""

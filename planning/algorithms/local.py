@@ -1,0 +1,80 @@
+"""`local` (LocalSearch, the paper's Alg. 1) and `vfh2019` (its predecessor [20]).
+
+Both are online: each decision chains from the target through the nearest object blocking
+the current query's H_G sector until a query is free within the focus radius d_max, and the
+world is re-read after every removal. LocalSearch accepts a free query only if it passes the
+feasibility hook and otherwise backtracks to the next candidate; [20] takes it untested.
+"""
+
+from __future__ import annotations
+
+import time
+
+from shelfpick.config import PlannerConfig
+from shelfpick.planning.algorithms.budget import Budget, BudgetExceeded
+from shelfpick.planning.feasibility import Feasibility
+from shelfpick.planning.model import INF, GraspModel, bits
+from shelfpick.planning.plan import SearchOutcome
+
+
+def decide(model: GraspModel, remaining: int, d_max: float, feasible: Feasibility | None,
+           budget: Budget) -> int | None:
+    """One LocalSearch decision: the object to take out next, or None when the chain finds none.
+
+    Objects already in the chain are not counted as obstacles of later queries, which keeps
+    the chain acyclic; `feasible=None` skips the check (the [20] behaviour).
+    """
+
+    def chain(q: int, in_chain: int) -> int | None:
+        budget.spend()
+        counted = remaining & ~in_chain & model.near(q, d_max)
+        hg = model.h_g(q, counted)
+        if hg == INF:
+            return None
+        if hg == 0:
+            if feasible is None or feasible(model, remaining, q) is None:
+                return q
+            return None
+        blockers = bits(model.sector_blockers(q, counted))
+        for c in sorted(blockers, key=lambda i: (model.dist[q, i], model.id_order[i])):
+            found = chain(c, in_chain | (1 << q))
+            if found is not None:
+                return found
+        return None
+
+    return chain(model.target, 0)
+
+
+def _online(model: GraspModel, feasible: Feasibility | None, planner: PlannerConfig) -> SearchOutcome:
+    target = model.target
+    remaining, sequence, times, used = model.all, [], [], 0
+    d_max = model.farthest(target)
+    while len(sequence) < model.n:
+        start = time.perf_counter()
+        budget = Budget(planner.local.max_checks)
+        try:
+            q = decide(model, remaining, d_max, feasible, budget)
+            if q is None and d_max < model.farthest(target):
+                # The focus hid what blocks the chain: look again with every object counted.
+                q = decide(model, remaining, INF, feasible, budget)
+        except BudgetExceeded as exc:
+            return SearchOutcome(None, used + budget.used, f"decision {len(sequence) + 1}: {exc}", decision_times_s=times)
+        times.append(time.perf_counter() - start)
+        used += budget.used
+        if q is None:
+            return SearchOutcome(None, used, f"decision {len(sequence) + 1}: the chain found no removable object",
+                                 decision_times_s=times)
+        sequence.append(q)
+        remaining &= ~(1 << q)
+        if q == target:
+            return SearchOutcome(sequence, used, decision_times_s=times)
+        d_max = float(model.dist[q, target])
+    return SearchOutcome(None, used, "removed every object without reaching the target", decision_times_s=times)
+
+
+def plan_local(model: GraspModel, feasible: Feasibility, planner: PlannerConfig) -> SearchOutcome:
+    return _online(model, feasible, planner)
+
+
+def plan_vfh2019(model: GraspModel, feasible: Feasibility, planner: PlannerConfig) -> SearchOutcome:
+    return _online(model, None, planner)

@@ -1,0 +1,123 @@
+"""`optimal`: the exact fewest-removals planner (this project's own; not in the paper).
+
+Graspability is monotone: taking an object out never blocks another. So a *set* S of
+obstacles can be removed in some order iff greedily removing whatever in S is graspable
+empties S, and K* is the size of the smallest such set that also frees the target. The
+search runs over these sets, best-first on a consistent lower bound:
+
+* it starts from the target's minimal blocking sets (one per free-able target direction);
+* a set whose greedy removal gets stuck on members T is repaired by branching on which
+  member t of T is taken out first and by which of t's minimal blocking sets m (m ∩ T = ∅);
+  every valid superset of S contains one such S ∪ m, so nothing optimal is lost;
+* f = |S| + the smallest repair, which never overestimates, so the first unstuck set
+  popped is optimal, and an exhausted queue proves that no plan exists.
+
+Blocking sets that contain the target (it must come out last) or an object that can never
+be removed are dropped up front.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+from shelfpick.config import PlannerConfig
+from shelfpick.planning.algorithms.budget import Budget, BudgetExceeded
+from shelfpick.planning.feasibility import Feasibility, check_sequence
+from shelfpick.planning.model import GraspModel, bits
+from shelfpick.planning.plan import SearchOutcome
+
+
+def usable_masks(model: GraspModel) -> list[list[int]]:
+    """Per object, the minimal blocking sets that a plan could actually clear."""
+    tbit = 1 << model.target
+    masks = [[m for m in model.min_masks[o] if o == model.target or not m & tbit] for o in range(model.n)]
+    removable = sum(1 << o for o in range(model.n) if masks[o])
+    while True:
+        for o in range(model.n):
+            masks[o] = [m for m in masks[o] if m & ~removable == 0]
+        now = sum(1 << o for o in range(model.n) if masks[o])
+        if now == removable:
+            return masks
+        removable = now
+
+
+def greedy_removal(masks: list[list[int]], chosen: int) -> tuple[list[int], int]:
+    """Remove members of `chosen` while any is graspable; returns (order, stuck members)."""
+    done, pending, order = 0, chosen, []
+    progress = True
+    while pending and progress:
+        progress = False
+        for o in bits(pending):
+            if any(m & ~done == 0 for m in masks[o]):
+                done |= 1 << o
+                pending &= ~(1 << o)
+                order.append(o)
+                progress = True
+    return order, pending
+
+
+def _repairs(masks: list[list[int]], chosen: int, stuck: int):
+    for t in bits(stuck):
+        for m in masks[t]:
+            if not m & stuck:
+                yield chosen | m
+
+
+def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfig) -> SearchOutcome:
+    budget = Budget(planner.optimal.max_nodes, planner.optimal.time_limit_s)
+    target = model.target
+    masks = usable_masks(model)
+    if not masks[target]:
+        why = ("the target has no graspable direction" if not model.graspable_bins[target] else
+               "every graspable direction of the target is blocked by an object that can never be removed")
+        return SearchOutcome(None, 0, why, proven_infeasible=True)
+
+    heap: list[tuple] = []
+    seen: set[int] = set()
+    counter = 0
+
+    def push(chosen: int) -> None:
+        nonlocal counter
+        if chosen in seen:
+            return
+        seen.add(chosen)
+        order, stuck = greedy_removal(masks, chosen)
+        size = chosen.bit_count()
+        if stuck:
+            extra = min(((m & ~chosen).bit_count() for t in bits(stuck) for m in masks[t] if not m & stuck),
+                        default=None)
+            if extra is None:      # no member of the stuck set can ever come out first
+                return
+            key = (size + extra, 1)
+        else:
+            key = (size, 0)
+        counter += 1
+        heapq.heappush(heap, (*key, counter, chosen, stuck, order))
+
+    hook_rejected = False
+    try:
+        for m in masks[target]:
+            push(m)
+        while heap:
+            budget.spend()
+            _, is_stuck, _, chosen, stuck, order = heapq.heappop(heap)
+            if is_stuck:
+                for child in _repairs(masks, chosen, stuck):
+                    push(child)
+                continue
+            plan = order + [target]
+            if check_sequence(model, plan, feasible) is None:
+                return SearchOutcome(plan, budget.used)
+            # The hook (a motion planner) refused a step the model allows: taking out one
+            # more object may clear the way, so widen this set by one.
+            hook_rejected = True
+            for o in bits(model.all & ~chosen & ~(1 << target)):
+                if masks[o]:
+                    push(chosen | (1 << o))
+    except BudgetExceeded as exc:
+        return SearchOutcome(None, budget.used, str(exc))
+    if hook_rejected:
+        return SearchOutcome(None, budget.used, "every model-valid plan was refused by the feasibility check")
+    return SearchOutcome(None, budget.used,
+                         f"exhaustive search over {len(seen)} removal sets: none frees the target",
+                         proven_infeasible=True)

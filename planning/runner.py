@@ -1,0 +1,74 @@
+"""Plan a scene with one algorithm and judge the answer: the one path the CLI and benchmarks take.
+
+The runner, not the algorithm, decides what is reported: it re-checks every plan against the
+full model (no planner can report an invalid plan as a success), adds the start state's
+lower bound, and compares K with K* from the exact solver when that is known.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from shelfpick.config import Config
+from shelfpick.errors import InputError
+from shelfpick.planning.algorithms.optimal import plan_optimal
+from shelfpick.planning.algorithms.registry import ALGORITHMS
+from shelfpick.planning.feasibility import Feasibility, ModelFeasibility
+from shelfpick.planning.model import GraspModel
+from shelfpick.planning.plan import PlanResult, SearchOutcome
+from shelfpick.scene import Scene
+
+
+def check_algorithm(name: str) -> str:
+    if name not in ALGORITHMS:
+        raise InputError(f"unknown algorithm {name!r} (known: {', '.join(ALGORITHMS)})")
+    return name
+
+
+def reference_optimum(model: GraspModel, config: Config) -> SearchOutcome:
+    """K* under the model alone (no hook), for judging other planners' K."""
+    return plan_optimal(model, ModelFeasibility(), config.planner)
+
+
+def plan_scene(scene: Scene, algorithm: str, config: Config, feasible: Feasibility | None = None,
+               reference: SearchOutcome | None | bool = True) -> PlanResult:
+    """Plan with `algorithm`; `reference` is a precomputed optimum, True to compute it, False to skip."""
+    check_algorithm(algorithm)
+    feasible = feasible or ModelFeasibility()
+    motion_before = feasible.motion_time_s
+    start = time.perf_counter()
+    model = GraspModel(scene, config)
+    outcome = ALGORITHMS[algorithm](model, feasible, config.planner)
+    elapsed = time.perf_counter() - start
+
+    lb = model.lower_bound()
+    result = PlanResult(algorithm=algorithm, target=scene.target, sequence=[], valid=False, status="failed",
+                        lower_bound=None if math.isinf(lb) else int(lb), planning_time_s=elapsed,
+                        nodes=outcome.nodes, decision_times_s=outcome.decision_times_s,
+                        motion_time_s=feasible.motion_time_s - motion_before)
+    if reference is True:
+        reference = outcome if algorithm == "optimal" else reference_optimum(model, config)
+    k_star = None
+    proven_infeasible = outcome.proven_infeasible
+    if isinstance(reference, SearchOutcome):
+        proven_infeasible |= reference.proven_infeasible
+        if reference.sequence is not None:
+            k_star = len(reference.sequence) - 1
+
+    if outcome.sequence is not None:
+        why = model.check_plan(outcome.sequence)
+        result.sequence = [model.ids[i] for i in outcome.sequence]
+        if why is None:
+            result.valid, result.status = True, "ok"
+            result.optimal = None if k_star is None else result.removed == k_star
+            return result
+        result.reason = f"invalid plan: {why}"
+        return result
+    if proven_infeasible:
+        result.status = "infeasible"
+        result.reason = reference.reason if isinstance(reference, SearchOutcome) and reference.proven_infeasible \
+            else outcome.reason
+    else:
+        result.reason = outcome.reason
+    return result

@@ -1,0 +1,1 @@
+"""The `shelfpick` command line."""

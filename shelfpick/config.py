@@ -1,0 +1,209 @@
+"""Validated configuration: the YAML files in configs/ plus an optional user override file.
+
+Every number the model and planners use comes from here, so that a benchmark run can be
+reproduced from its config alone. Unknown keys are rejected: a misspelt key that silently
+fell back to a default would change results without anyone noticing.
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from shelfpick.errors import ConfigError
+
+SECTIONS = ("gripper", "model", "planner", "generator", "bench")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class GripperConfig(_Strict):
+    stroke: float = Field(gt=0)
+    grip_margin: float = Field(ge=0)
+    finger: float = Field(ge=0)
+    safety: float = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _margin_below_stroke(self) -> "GripperConfig":
+        if self.grip_margin >= self.stroke:
+            raise ValueError("grip_margin must be smaller than stroke")
+        return self
+
+    @property
+    def max_width(self) -> float:
+        return self.stroke - self.grip_margin
+
+
+class ModelConfig(_Strict):
+    sector_deg: float = Field(gt=0, le=90)
+    bin_deg: float = Field(gt=0)
+    box_face_dev_deg: float = Field(ge=0, le=45)
+    cup_half_deg: float = Field(ge=0, le=180)
+    footprint: Literal["polygon", "circle"]
+    geometry_eps: float = Field(ge=0, lt=1e-3)
+
+    @model_validator(mode="after")
+    def _whole_bins(self) -> "ModelConfig":
+        bins = 2 * self.sector_deg / self.bin_deg
+        if abs(bins - round(bins)) > 1e-9:
+            raise ValueError("2*sector_deg must be a whole multiple of bin_deg")
+        return self
+
+    @property
+    def n_bins(self) -> int:
+        return int(round(2 * self.sector_deg / self.bin_deg))
+
+    def bin_offsets_rad(self) -> list[float]:
+        """Bin-centre angles θ_k relative to the robot direction."""
+        return [math.radians(-self.sector_deg + (k + 0.5) * self.bin_deg) for k in range(self.n_bins)]
+
+
+class SearchBudget(_Strict):
+    max_nodes: int = Field(gt=0)
+    time_limit_s: float = Field(gt=0)
+
+
+class LocalBudget(_Strict):
+    max_checks: int = Field(gt=0)
+
+
+class PlannerConfig(_Strict):
+    default_algo: str
+    optimal: SearchBudget
+    # `global` is a Python keyword, hence the alias.
+    global_: SearchBudget = Field(alias="global")
+    local: LocalBudget
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class Range(_Strict):
+    lo: float
+    hi: float
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_pair(cls, value: Any) -> Any:
+        if isinstance(value, (list, tuple)):
+            if len(value) != 2:
+                raise ValueError("a range is a list [lo, hi]")
+            return {"lo": value[0], "hi": value[1]}
+        return value
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Range":
+        if not (0 < self.lo <= self.hi):
+            raise ValueError("a range needs 0 < lo <= hi")
+        return self
+
+
+class CylinderRanges(_Strict):
+    radius: Range
+    height: Range
+
+
+class CupRanges(_Strict):
+    radius: Range
+    height: Range
+    handle_length: Range
+    handle_width: Range
+
+
+class BoxRanges(_Strict):
+    size_a: Range
+    size_b: Range
+    height: Range
+
+
+class GeneratorConfig(_Strict):
+    width: float = Field(gt=0)
+    depth: float = Field(gt=0)
+    robot_base_y: float
+    gap: float = Field(ge=0)
+    placement_tries: int = Field(gt=0)
+    max_attempts: int = Field(gt=0)
+    require_reachable: bool
+    require_solvable: bool
+    shape_weights: dict[Literal["cylinder", "cup", "box"], float]
+    cylinder: CylinderRanges
+    cup: CupRanges
+    box: BoxRanges
+    target: BoxRanges
+
+    @model_validator(mode="after")
+    def _weights(self) -> "GeneratorConfig":
+        if any(w < 0 for w in self.shape_weights.values()) or sum(self.shape_weights.values()) <= 0:
+            raise ValueError("shape_weights must be non-negative and not all zero")
+        return self
+
+
+class BenchConfig(_Strict):
+    n: list[int]
+    instances: int = Field(gt=0)
+    seed: int = Field(ge=0)
+    algorithms: list[str]
+    time_quantile: float = Field(gt=0, lt=1)
+
+
+class Config(_Strict):
+    gripper: GripperConfig
+    model: ModelConfig
+    planner: PlannerConfig
+    generator: GeneratorConfig
+    bench: BenchConfig
+
+
+def _default_dict() -> dict[str, Any]:
+    root = resources.files("shelfpick.configs")
+    return {name: yaml.safe_load(root.joinpath(f"{name}.yaml").read_text()) for name in SECTIONS}
+
+
+def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _describe(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith("function-"))
+        msg = e["msg"].removeprefix("Value error, ")
+        lines.append(f"{loc}: {msg}" if loc else msg)
+    return "; ".join(lines)
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """The project defaults, overridden section by section by the YAML file at `path`."""
+    data = _default_dict()
+    source = "configs/"
+    if path is not None:
+        source = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise ConfigError(f"cannot read config: {exc.strerror}", source) from None
+        try:
+            override = yaml.safe_load(text) or {}
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"not valid YAML: {exc}", source) from None
+        if not isinstance(override, dict):
+            raise ConfigError("a config file is a mapping of sections", source)
+        unknown = sorted(set(override) - set(SECTIONS))
+        if unknown:
+            raise ConfigError(f"{unknown[0]}: unknown section (known: {', '.join(SECTIONS)})", source)
+        data = _merge(data, override)
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_describe(exc), source) from None

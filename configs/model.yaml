@@ -5,3 +5,4 @@ box_face_dev_deg: 7.5   # a box is gripped within this angle of one of its face 
 cup_half_deg: 30        # a cup is gripped within this angle of the side opposite its handle
 footprint: polygon      # polygon (exact shapes) | circle (the paper's circumscribed circles)
 geometry_eps: 1.0e-9    # m; overlaps thinner than this count as touching, which never blocks
+angle_eps_deg: 1.0e-9   # angular limits (box faces, cup side) are inclusive up to this rounding

@@ -43,8 +43,9 @@ def reachable(obj: SceneObject, phi: np.ndarray, gripper: GripperConfig, model: 
     fits = grip_width(obj, phi) <= gripper.max_width + model.geometry_eps
     if obj.shape == "cylinder":
         return fits
+    slack = math.radians(model.angle_eps_deg)
     if obj.shape == "cup":
-        return fits & (angle_diff(phi, obj.yaw + math.pi) <= math.radians(model.cup_half_deg))
+        return fits & (angle_diff(phi, obj.yaw + math.pi) <= math.radians(model.cup_half_deg) + slack)
     normals = obj.yaw + np.arange(4) * (math.pi / 2)
     dev = np.min(angle_diff(phi[..., None], normals), axis=-1)
-    return fits & (dev <= math.radians(model.box_face_dev_deg))
+    return fits & (dev <= math.radians(model.box_face_dev_deg) + slack)

@@ -48,6 +48,7 @@ class ModelConfig(_Strict):
     cup_half_deg: float = Field(ge=0, le=180)
     footprint: Literal["polygon", "circle"]
     geometry_eps: float = Field(ge=0, lt=1e-3)
+    angle_eps_deg: float = Field(ge=0, lt=1e-3)
 
     @model_validator(mode="after")
     def _whole_bins(self) -> "ModelConfig":

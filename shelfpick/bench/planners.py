@@ -1,0 +1,136 @@
+"""`shelfpick bench planners`: every planner on the same generated scenes (the paper's Table 2,
+Figs. 10a and 11).
+
+Each scene's exact optimum is computed once, outside the timed runs, to mark which plans
+are optimal. Times include building the scene's graspability model, since every planner
+pays for it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from shelfpick.bench.stats import fmt, markdown_table, mean_std, quantile
+from shelfpick.config import Config
+from shelfpick.datasets.generator import generate_scene
+from shelfpick.planning.model import GraspModel
+from shelfpick.planning.runner import check_algorithm, plan_scene, reference_optimum
+
+
+def scene_seed(seed: int, n: int, instance: int) -> int:
+    """Independent, reproducible seed per (run seed, N, instance)."""
+    return int(np.random.SeedSequence([seed, n, instance]).generate_state(1)[0])
+
+
+@dataclass
+class PlannerBench:
+    rows: list[dict]
+    summary: list[dict]
+    settings: dict
+
+
+def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config: Config,
+        width: float | None = None, progress: bool = True) -> PlannerBench:
+    for a in algorithms:
+        check_algorithm(a)
+    rows = []
+    bar = tqdm(total=len(ns) * instances, desc="bench planners", unit="scene", disable=not progress)
+    for n in ns:
+        for i in range(instances):
+            s = scene_seed(seed, n, i)
+            scene = generate_scene(n, s, config, width=width)
+            ref = reference_optimum(GraspModel(scene, config), config)
+            k_star = None if ref.sequence is None else len(ref.sequence) - 1
+            for algo in algorithms:
+                r = plan_scene(scene, algo, config, reference=ref)
+                rows.append({
+                    "n": n, "instance": i, "scene_seed": s, "algorithm": algo, "status": r.status,
+                    "valid": r.valid, "removed": r.removed if r.valid else None, "k_star": k_star,
+                    "optimal": r.optimal, "lower_bound": r.lower_bound, "planning_time_s": r.planning_time_s,
+                    "nodes": r.nodes, "decisions": len(r.decision_times_s),
+                    "max_decision_time_s": max(r.decision_times_s) if r.decision_times_s else None,
+                    "mean_decision_time_s": float(np.mean(r.decision_times_s)) if r.decision_times_s else None,
+                    "reason": r.reason,
+                })
+            bar.update(1)
+    bar.close()
+    settings = {"n": ns, "instances": instances, "seed": seed, "algorithms": algorithms,
+                "width": width if width is not None else config.generator.width,
+                "depth": config.generator.depth, "config": config.model_dump(by_alias=True)}
+    return PlannerBench(rows, summarise(rows, algorithms, ns, config.bench.time_quantile), settings)
+
+
+def summarise(rows: list[dict], algorithms: list[str], ns: list[int], q: float) -> list[dict]:
+    out = []
+    for algo in algorithms:
+        for n in ns:
+            sel = [r for r in rows if r["algorithm"] == algo and r["n"] == n]
+            ok = [r for r in sel if r["valid"]]
+            times = [r["planning_time_s"] for r in sel]
+            decisions = [r["mean_decision_time_s"] for r in sel if r["mean_decision_time_s"] is not None]
+            k_mean, k_std = mean_std([r["removed"] for r in ok])
+            out.append({
+                "algorithm": algo, "n": n, "instances": len(sel),
+                "success_rate": len(ok) / len(sel) if sel else None,
+                "optimal_rate": sum(1 for r in sel if r["optimal"]) / len(sel) if sel else None,
+                "k_mean": k_mean, "k_std": k_std,
+                "time_median_s": quantile(times, 0.5), f"time_p{round(q * 100)}_s": quantile(times, q),
+                "nodes_mean": float(np.mean([r["nodes"] for r in sel])) if sel else None,
+                "decision_median_s": quantile(decisions, 0.5),
+            })
+    return out
+
+
+def table(bench: PlannerBench) -> str:
+    qkey = next(k for k in bench.summary[0] if k.startswith("time_p"))
+    header = ["algorithm", "N", "success", "K* hit", "K mean (std)", "median time", qkey[5:8] + " time",
+              "nodes", "per decision"]
+    rows = [[s["algorithm"], str(s["n"]), fmt(s["success_rate"], 0, 100, "%"), fmt(s["optimal_rate"], 0, 100, "%"),
+             f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})", fmt(s["time_median_s"], 2, 1e3, " ms"),
+             fmt(s[qkey], 2, 1e3, " ms"), fmt(s["nodes_mean"], 1), fmt(s["decision_median_s"], 3, 1e3, " ms")]
+            for s in bench.summary]
+    return markdown_table(header, rows)
+
+
+def _plot(bench: PlannerBench, key: str, ylabel: str, path: Path, scale: float = 1.0, log: bool = False) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for algo in bench.settings["algorithms"]:
+        pts = [(s["n"], s[key] * scale) for s in bench.summary if s["algorithm"] == algo and s[key] is not None]
+        if pts:
+            ax.plot(*zip(*pts), marker="o", label=algo)
+    ax.set_xlabel("number of objects N")
+    ax.set_ylabel(ylabel)
+    if log:
+        ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write(bench: PlannerBench, out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "results.json", out / "results.csv", out / "summary.md", out / "k_vs_n.png",
+             out / "time_vs_n.png", out / "success_vs_n.png"]
+    paths[0].write_text(json.dumps({"settings": bench.settings, "summary": bench.summary, "rows": bench.rows},
+                                   indent=1))
+    with paths[1].open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(bench.rows[0]))
+        w.writeheader()
+        w.writerows(bench.rows)
+    paths[2].write_text(table(bench) + "\n")
+    _plot(bench, "k_mean", "mean removals K (successful runs)", paths[3])
+    _plot(bench, "time_median_s", "median planning time [ms]", paths[4], scale=1e3, log=True)
+    _plot(bench, "success_rate", "success rate [%]", paths[5], scale=100)
+    return paths

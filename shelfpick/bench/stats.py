@@ -1,0 +1,30 @@
+"""Summary statistics shared by every benchmark table."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def quantile(values, q: float) -> float | None:
+    return float(np.quantile(values, q)) if len(values) else None
+
+
+def mean_std(values) -> tuple[float | None, float | None]:
+    if not len(values):
+        return None, None
+    arr = np.asarray(values, dtype=float)
+    return float(arr.mean()), float(arr.std(ddof=1)) if len(arr) > 1 else 0.0
+
+
+def fmt(value, digits: int = 2, scale: float = 1.0, unit: str = "") -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return f"{value * scale:.{digits}f}{unit}"
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)

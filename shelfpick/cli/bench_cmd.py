@@ -1,0 +1,37 @@
+"""`shelfpick bench planners`: the planner benchmark."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from shelfpick.bench import planners as planner_bench
+from shelfpick.cli.common import config_option, get_config, reports_errors
+from shelfpick.planning.algorithms.registry import ALGORITHMS
+
+
+@click.group("bench")
+def bench() -> None:
+    """Measured benchmarks (figures, tables, plots)."""
+
+
+@bench.command("planners")
+@click.option("--n", "ns", type=click.IntRange(min=2), multiple=True,
+              help="Scene sizes (repeat or list: --n 7 10 13 16). Default: configs/bench.yaml.")
+@click.option("--instances", type=click.IntRange(min=1), default=None)
+@click.option("--seed", type=click.IntRange(min=0), default=None)
+@click.option("--algo", "algos", type=click.Choice(list(ALGORITHMS)), multiple=True, help="Repeatable; default all.")
+@click.option("--width", type=click.FloatRange(min=0, min_open=True), default=None, help="Shelf width [m] for large N.")
+@click.option("--out", type=click.Path(file_okay=False), default="out/bench-planners", show_default=True)
+@config_option
+@reports_errors
+def planners(ns, instances, seed, algos, width, out, config_path) -> None:
+    """Success rate, K, planning time and nodes per algorithm and N."""
+    config = get_config(config_path)
+    b = config.bench
+    result = planner_bench.run(list(ns) or b.n, instances or b.instances, b.seed if seed is None else seed,
+                               list(algos) or b.algorithms, config, width=width)
+    paths = planner_bench.write(result, Path(out))
+    click.echo(planner_bench.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)

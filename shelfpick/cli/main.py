@@ -1,0 +1,25 @@
+"""Entry point of the `shelfpick` command."""
+
+from __future__ import annotations
+
+import click
+
+from shelfpick import __version__
+from shelfpick.cli.bench_cmd import bench
+from shelfpick.cli.demo_cmd import demo
+from shelfpick.cli.plan_cmd import plan
+from shelfpick.cli.scene_cmd import scene
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="shelfpick")
+def cli() -> None:
+    """Get a side-grasping robot to a target buried in a cluttered shelf."""
+
+
+for command in (plan, scene, bench, demo):
+    cli.add_command(command)
+
+
+def main() -> None:
+    cli()

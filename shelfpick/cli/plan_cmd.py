@@ -1,0 +1,55 @@
+"""`shelfpick plan SCENE...`: plan removals for one or many scene files."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+from tqdm import tqdm
+
+from shelfpick.cli.common import config_option, get_config, read_scene, reports_errors
+from shelfpick.errors import EXIT_BAD_INPUT, EXIT_NO_PLAN, EXIT_OK, InputError
+from shelfpick.planning.algorithms.registry import ALGORITHMS
+from shelfpick.planning.plan import PlanResult
+from shelfpick.planning.runner import plan_scene
+
+
+def _line(path: str, r: PlanResult) -> str:
+    head = f"{path}: {r.algorithm}"
+    if r.valid:
+        opt = {True: ", optimal", False: ", not optimal", None: ""}[r.optimal]
+        return (f"{head}: K={r.removed}{opt} (lower bound {r.lower_bound}) "
+                f"remove {' -> '.join(r.sequence)} [{r.planning_time_s * 1e3:.2f} ms]")
+    return f"{head}: {r.status}: {r.reason}"
+
+
+@click.command("plan")
+@click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--algo", type=click.Choice(list(ALGORITHMS)), default=None,
+              help="Planner (default: planner.default_algo in configs/planner.yaml).")
+@config_option
+@click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line.")
+@reports_errors
+def plan(scenes: tuple[str, ...], algo: str | None, config_path: str | None, as_json: bool) -> None:
+    """Plan which obstacles to remove, in which order, to grasp each scene's target.
+
+    Exit status: 0 all planned, 3 some scene has no plan, 2 bad input (every other scene is
+    still planned and reported).
+    """
+    config = get_config(config_path)
+    algo = algo or config.planner.default_algo
+    if algo not in ALGORITHMS:
+        raise InputError(f"planner.default_algo: unknown algorithm {algo!r}", config_path or "configs/planner.yaml")
+    bad, no_plan = False, False
+    for path in tqdm(scenes, desc="planning", unit="scene", disable=None if len(scenes) > 1 else True, file=sys.stderr):
+        try:
+            scene = read_scene(path, config)
+        except InputError as exc:
+            click.echo(f"shelfpick: error: {exc}", err=True)
+            bad = True
+            continue
+        result = plan_scene(scene, algo, config)
+        no_plan |= not result.valid
+        click.echo(json.dumps(result.to_json(path)) if as_json else _line(path, result))
+    sys.exit(EXIT_BAD_INPUT if bad else EXIT_NO_PLAN if no_plan else EXIT_OK)

@@ -1,0 +1,56 @@
+"""`shelfpick scene generate|show`: make random instances and look at them."""
+
+from __future__ import annotations
+
+import json
+
+import click
+
+from shelfpick.cli.common import config_option, get_config, read_scene, reports_errors
+from shelfpick.datasets.generator import generate_scene
+from shelfpick.planning.algorithms.registry import ALGORITHMS
+from shelfpick.planning.model import GraspModel
+from shelfpick.planning.runner import plan_scene
+from shelfpick.scene_io import save_scene, scene_to_dict
+
+
+@click.group("scene")
+def scene() -> None:
+    """Generate and draw scene files."""
+
+
+@scene.command("generate")
+@click.option("--n", "n", type=click.IntRange(min=2), required=True, help="Number of objects, the target included.")
+@click.option("--seed", type=click.IntRange(min=0), required=True)
+@click.option("--out", type=click.Path(dir_okay=False), default=None, help="Scene file to write (default: stdout).")
+@click.option("--width", type=click.FloatRange(min=0, min_open=True), default=None, help="Shelf width [m].")
+@click.option("--depth", type=click.FloatRange(min=0, min_open=True), default=None, help="Shelf depth [m].")
+@config_option
+@reports_errors
+def generate(n: int, seed: int, out: str | None, width: float | None, depth: float | None,
+             config_path: str | None) -> None:
+    """A random instance as in the paper (Sec. IV-A2); the same seed gives the same scene."""
+    config = get_config(config_path)
+    s = generate_scene(n, seed, config, width=width, depth=depth)
+    if out:
+        save_scene(s, out)
+        click.echo(f"wrote {out} ({n} objects, seed {seed})", err=True)
+    else:
+        click.echo(json.dumps(scene_to_dict(s), indent=2))
+
+
+@scene.command("show")
+@click.argument("scene_path", type=click.Path(dir_okay=False))
+@click.option("--plan", "algo", type=click.Choice(list(ALGORITHMS)), default=None, help="Also plan and number the removals.")
+@click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
+@config_option
+@reports_errors
+def show(scene_path: str, algo: str | None, out: str, config_path: str | None) -> None:
+    """Top view with the target's graspable and blocked directions, and its polar histogram."""
+    from shelfpick.viz.scene_plot import draw_scene
+
+    config = get_config(config_path)
+    s = read_scene(scene_path, config)
+    result = plan_scene(s, algo, config) if algo else None
+    draw_scene(GraspModel(s, config), out, result, title=scene_path)
+    click.echo(f"wrote {out}", err=True)

@@ -1,0 +1,1 @@
+"""Pictures people look at instead of numbers: top views, histograms, benchmark plots."""

@@ -6,6 +6,7 @@ robot_base_y: -0.3      # m, robot base at (0, robot_base_y)
 gap: 0.005              # m, smallest distance between two footprints
 placement_tries: 200    # random positions tried per object before the attempt restarts
 max_attempts: 2000      # whole-scene attempts before generation fails with an error
+max_fill: 0.5           # refuse at once when the footprints would cover more of the shelf than this
 require_reachable: true # re-draw a pose whose object the gripper could hold from no direction
 require_solvable: true  # keep only scenes with a valid plan (checked with the exact solver)
 shape_weights: {cylinder: 0.4, cup: 0.2, box: 0.4}

@@ -17,7 +17,7 @@ import numpy as np
 
 from shelfpick.config import BoxRanges, Config, GeneratorConfig
 from shelfpick.errors import GenerationError
-from shelfpick.geometry import bounds, footprint, footprint_distance
+from shelfpick.geometry import bounds, circumradius, footprint, footprint_distance
 from shelfpick.planning.algorithms.optimal import plan_optimal
 from shelfpick.planning.feasibility import ModelFeasibility
 from shelfpick.planning.model import GraspModel
@@ -66,9 +66,36 @@ def _place(rng, template: SceneObject, placed: list, ws: Workspace, base, config
         pieces = footprint(obj)
         inside = all(ws.x[0] <= b[0] and b[1] <= ws.x[1] and ws.y[0] <= b[2] and b[3] <= ws.y[1]
                      for b in map(bounds, pieces))
-        if inside and all(footprint_distance(pieces, other) >= gen.gap for other in placed):
+        if inside and all(_clear(obj, pieces, other, gen.gap) for other in placed):
             return obj, pieces
     return None
+
+
+def _clear(obj: SceneObject, pieces, other: tuple[SceneObject, list], gap: float) -> bool:
+    """At least `gap` between two footprints; circumscribed circles settle most pairs cheaply."""
+    o, o_pieces = other
+    if math.hypot(obj.x - o.x, obj.y - o.y) - circumradius(obj) - circumradius(o) >= gap:
+        return True
+    return footprint_distance(pieces, o_pieces) >= gap
+
+
+def _mid(r) -> float:
+    return (r.lo + r.hi) / 2
+
+
+def expected_fill(n: int, gen: GeneratorConfig, area: float) -> float:
+    """Share of the shelf the n footprints (grown by half the gap) would cover, at mid-range sizes."""
+    grow = gen.gap / 2
+    areas = {
+        "cylinder": math.pi * (_mid(gen.cylinder.radius) + grow) ** 2,
+        "cup": math.pi * (_mid(gen.cup.radius) + grow) ** 2
+        + (_mid(gen.cup.handle_length) + _mid(gen.cup.radius) / 2) * (_mid(gen.cup.handle_width) + gen.gap),
+        "box": (_mid(gen.box.size_a) + gen.gap) * (_mid(gen.box.size_b) + gen.gap),
+    }
+    total = sum(gen.shape_weights.values())
+    mean = sum(w * areas[s] for s, w in gen.shape_weights.items()) / total
+    target = (_mid(gen.target.size_a) + gen.gap) * (_mid(gen.target.size_b) + gen.gap)
+    return (target + (n - 1) * mean) / area
 
 
 def generate_scene(n: int, seed: int, config: Config, width: float | None = None,
@@ -80,6 +107,11 @@ def generate_scene(n: int, seed: int, config: Config, width: float | None = None
     width = gen.width if width is None else width
     depth = gen.depth if depth is None else depth
     ws = Workspace((-width / 2, width / 2), (0.0, depth))
+    fill = expected_fill(n, gen, width * depth)
+    if fill > gen.max_fill:
+        # Random sequential placement jams near this density: fail now, not after every attempt.
+        raise GenerationError(f"{n} objects would cover {fill:.0%} of a {width:g} x {depth:g} m shelf "
+                              f"(generator.max_fill is {gen.max_fill:.0%}); try a wider shelf")
     base = (0.0, gen.robot_base_y)
     rng = np.random.default_rng(seed)
     for _ in range(gen.max_attempts):
@@ -90,7 +122,7 @@ def generate_scene(n: int, seed: int, config: Config, width: float | None = None
             if placed is None:
                 break
             objects.append(placed[0])
-            prints.append(placed[1])
+            prints.append(placed)
         else:
             scene = Scene(ws, base, TARGET_ID, tuple(objects))
             model = GraspModel(scene, config)

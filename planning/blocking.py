@@ -3,7 +3,8 @@
 The corridor of query q in bin k is the half-strip {p_q + t·u + s·n : t ≥ 0, |s| ≤ w}. An
 object blocks it iff its footprint's interior meets the strip, decided exactly: discs by the
 distance to the strip, rectangles by separating axes. Overlaps thinner than `eps` count as
-touching, which never blocks.
+touching, which never blocks. Arrays are laid out (query, bin, piece) and built from x/y
+components, which is several times faster than einsum at these sizes.
 """
 
 from __future__ import annotations
@@ -13,71 +14,66 @@ import numpy as np
 from shelfpick.geometry import Disc, Piece, Rect
 
 
-def _discs_block(p, u, n, w, pieces: list[tuple[int, Disc]], eps):
-    c = np.array([[d.cx, d.cy] for _, d in pieces])          # (m, 2)
-    r = np.array([d.r for _, d in pieces])                    # (m,)
-    rel = c[None, None, :, :] - p[:, None, None, :]          # (nq, 1, m, 2)
-    t = np.einsum("qkc,qkmc->qkm", u, rel)                    # (nq, B, m)
-    s = np.einsum("qkc,qkmc->qkm", n, rel)
+def _frame(p: np.ndarray, centres: np.ndarray):
+    """Piece centres relative to each query: two (nq, 1, m) arrays."""
+    return (centres[None, None, :, 0] - p[:, None, None, 0], centres[None, None, :, 1] - p[:, None, None, 1])
+
+
+def _discs_block(p, ux, uy, w, pieces: list[Disc], eps):
+    rx, ry = _frame(p, np.array([[d.cx, d.cy] for d in pieces]))
+    r = np.array([d.r for d in pieces])
+    t = ux * rx + uy * ry                                    # along the corridor
+    s = uy * rx - ux * ry                                    # across it (n = (-uy, ux), sign irrelevant)
     dt = np.minimum(t, 0.0)
-    ds = np.maximum(np.abs(s) - w[..., None], 0.0)
+    ds = np.maximum(np.abs(s) - w, 0.0)
     reach = np.maximum(r - eps, 0.0)
     return dt * dt + ds * ds < reach * reach
 
 
-def _rects_block(p, u, n, w, pieces: list[tuple[int, Rect]], eps):
-    c = np.array([[q.cx, q.cy] for _, q in pieces])
-    hx = np.array([q.hx for _, q in pieces])
-    hy = np.array([q.hy for _, q in pieces])
-    yaw = np.array([q.yaw for _, q in pieces])
-    e1 = np.stack([np.cos(yaw), np.sin(yaw)], axis=-1)        # (m, 2)
-    e2 = np.stack([-np.sin(yaw), np.cos(yaw)], axis=-1)
-    rel = c[None, None, :, :] - p[:, None, None, :]           # (nq, 1, m, 2)
-    w = w[..., None]                                          # (nq, B, 1)
-
-    def dot(a, b):
-        return np.einsum("qkc,mc->qkm", a, b)
-
-    u1, u2, n1, n2 = dot(u, e1), dot(u, e2), dot(n, e1), dot(n, e2)   # (nq, B, m)
-    t = np.einsum("qkc,qkmc->qkm", u, rel)
-    s = np.einsum("qkc,qkmc->qkm", n, rel)
+def _rects_block(p, ux, uy, w, pieces: list[Rect], eps):
+    rx, ry = _frame(p, np.array([[q.cx, q.cy] for q in pieces]))
+    hx = np.array([q.hx for q in pieces])
+    hy = np.array([q.hy for q in pieces])
+    yaw = np.array([q.yaw for q in pieces])
+    c, s_ = np.cos(yaw), np.sin(yaw)                         # e1 = (c, s), e2 = (-s, c)
+    nx, ny = -uy, ux
+    u1, u2 = ux * c + uy * s_, -ux * s_ + uy * c              # u·e1, u·e2: (nq, B, m)
+    n1, n2 = nx * c + ny * s_, -nx * s_ + ny * c
+    t = ux * rx + uy * ry
+    s = nx * rx + ny * ry
     # corridor axes: the strip spans t in [0, inf) and s in [-w, w]
     ru = hx * np.abs(u1) + hy * np.abs(u2)
     rn = hx * np.abs(n1) + hy * np.abs(n2)
     separated = (t + ru <= eps) | (s - rn >= w - eps) | (s + rn <= -w + eps)
     # rectangle axes: the strip's projection is [-w|n·e|, w|n·e|], stretched to +inf when
     # u·e > 0 and to -inf when u·e < 0
-    flat = rel[:, 0]                                          # (nq, m, 2)
-    for e, half, ue, ne in ((e1, hx, u1, n1), (e2, hy, u2, n2)):
-        m_rel = np.einsum("qmc,mc->qm", flat, e)[:, None, :]  # (nq, 1, m)
+    for m_rel, half, ue, ne in ((rx * c + ry * s_, hx, u1, n1), (-rx * s_ + ry * c, hy, u2, n2)):
         spread = w * np.abs(ne)
-        below = (m_rel + half <= -spread + eps) & (ue >= 0)
-        above = (m_rel - half >= spread - eps) & (ue <= 0)
-        separated |= below | above
+        separated |= (m_rel + half <= -spread + eps) & (ue >= 0)
+        separated |= (m_rel - half >= spread - eps) & (ue <= 0)
     return ~separated
 
 
 def blocking_matrix(positions: np.ndarray, angles: np.ndarray, half_widths: np.ndarray,
-                    footprints: list[list[Piece]], eps: float) -> np.ndarray:
-    """B[q, k, i]: object i blocks bin k of query q (never i == q).
+                    footprints: list[list[Piece]], eps: float, owners: np.ndarray | None = None) -> np.ndarray:
+    """B[r, k, i]: object i blocks corridor k of query row r (never its own object).
 
-    positions (n, 2) of the queries, angles and half_widths (n, bins) of their corridors,
-    footprints[i] the pieces of object i.
+    positions (rows, 2) of the queries, angles and half_widths (rows, k) of their corridors,
+    footprints[i] the pieces of object i; owners[r] is the object query row r belongs to
+    (default: row r is object r).
     """
     nq, bins = angles.shape
-    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)   # (nq, B, 2)
-    nrm = np.stack([-np.sin(angles), np.cos(angles)], axis=-1)
+    ux, uy = np.cos(angles)[..., None], np.sin(angles)[..., None]   # (nq, B, 1)
+    w = half_widths[..., None]
     out = np.zeros((nq, bins, len(footprints)), dtype=bool)
-    discs = [(i, pc) for i, f in enumerate(footprints) for pc in f if isinstance(pc, Disc)]
-    rects = [(i, pc) for i, f in enumerate(footprints) for pc in f if isinstance(pc, Rect)]
-    for pieces, test in ((discs, _discs_block), (rects, _rects_block)):
-        if not pieces:
+    for kind, test in ((Disc, _discs_block), (Rect, _rects_block)):
+        owned = [(i, pc) for i, f in enumerate(footprints) for pc in f if isinstance(pc, kind)]
+        if not owned:
             continue
-        owners = np.array([i for i, _ in pieces])
-        hit = test(positions, u, nrm, half_widths, pieces, eps)    # (nq, B, m)
+        hit = test(positions, ux, uy, w, [pc for _, pc in owned], eps)    # (nq, B, m)
         # a footprint of several pieces blocks when any piece does
-        for col, owner in enumerate(owners):
+        for col, (owner, _) in enumerate(owned):
             out[:, :, owner] |= hit[:, :, col]
-    idx = np.arange(min(nq, len(footprints)))
-    out[idx, :, idx] = False
+    rows = np.arange(nq)
+    out[rows, :, rows if owners is None else owners] = False
     return out

@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import bisect
 import math
+from itertools import accumulate
+from operator import or_
 
 import numpy as np
 
 from shelfpick.config import Config
 from shelfpick.geometry import footprint
 from shelfpick.planning.blocking import blocking_matrix
-from shelfpick.planning.reachability import corridor_width, reachable
+from shelfpick.planning.reachability import corridor_widths, reachable_table
 from shelfpick.scene import Scene, natural_key
 
 INF = math.inf
@@ -28,6 +30,27 @@ def bits(mask: int):
         low = mask & -mask
         yield low.bit_length() - 1
         mask ^= low
+
+
+_WORD = 62  # bits packed per int64 word, kept clear of the sign bit
+
+
+def pack_rows(flags: np.ndarray) -> list[int]:
+    """One Python int bit mask per row of a boolean (rows, n) array (bit i = flags[r, i])."""
+    rows, n = flags.shape
+    out = [0] * rows
+    for start in range(0, n, _WORD):
+        chunk = flags[:, start:start + _WORD].astype(np.int64)
+        words = (chunk << np.arange(chunk.shape[1], dtype=np.int64)).sum(axis=1).tolist()
+        out = words if start == 0 else [acc | (w << start) for acc, w in zip(out, words)]
+    return out
+
+
+def pack_bits(flags: np.ndarray) -> list[list[int]]:
+    """Nested lists of bit masks for a boolean (q, k, n) array."""
+    q, k, n = flags.shape
+    flat = pack_rows(flags.reshape(q * k, n))
+    return [flat[i * k:(i + 1) * k] for i in range(q)]
 
 
 def _minimal(masks: set[int]) -> list[int]:
@@ -61,37 +84,50 @@ class GraspModel:
         self.phi = self.ref[:, None] + self.theta[None, :]                 # (n, B)
         self.n_bins = len(self.theta)
 
-        self.reach = np.stack([reachable(o, self.phi[i], gripper, model)
-                               for i, o in enumerate(scene.objects)])      # (n, B)
-        width = np.stack([corridor_width(o, self.phi[i], model) for i, o in enumerate(scene.objects)])
+        objects = list(scene.objects)
+        self.reach = reachable_table(objects, self.phi, gripper, model)   # (n, B)
+        width = corridor_widths(objects, self.phi, model)
         self.half_width = width / 2 + gripper.finger + gripper.safety
-        prints = [footprint(o, model.footprint) for o in scene.objects]
-        self.block = blocking_matrix(self.pos, self.phi, self.half_width, prints, self.eps)  # (n, B, n)
-
-        weights = [1 << i for i in range(self.n)]
-        # masks[q][k]: objects blocking bin k of q, as a bit mask
-        self.masks: list[list[int]] = [
-            [sum(w for w, b in zip(weights, row) if b) for row in self.block[q]] for q in range(self.n)]
-        self.graspable_bins: list[list[int]] = [list(np.flatnonzero(self.reach[q])) for q in range(self.n)]
-        self.min_masks: list[list[int]] = [
-            _minimal({self.masks[q][k] for k in self.graspable_bins[q]}) for q in range(self.n)]
+        self._prints = [footprint(o, model.footprint) for o in scene.objects]
+        self.graspable_bins: list[list[int]] = [np.flatnonzero(self.reach[q]).tolist() for q in range(self.n)]
+        # Planners only ever look at graspable bins, so only their corridors are built here;
+        # the full matrix (for pictures and the histogram of every bin) is built on demand.
+        q_idx, k_idx = np.nonzero(self.reach)
+        hits = blocking_matrix(self.pos[q_idx], self.phi[q_idx, k_idx][:, None],
+                               self.half_width[q_idx, k_idx][:, None], self._prints, self.eps, owners=q_idx)
+        packed = pack_rows(hits[:, 0, :])
+        ends = np.cumsum(self.reach.sum(axis=1)).tolist()
+        # grasp_masks[q][j]: objects blocking graspable bin graspable_bins[q][j]
+        self.grasp_masks: list[list[int]] = [packed[a:b] for a, b in zip([0] + ends[:-1], ends)]
+        self.min_masks: list[list[int]] = [_minimal(set(m)) for m in self.grasp_masks]
+        self._block: np.ndarray | None = None
+        self._masks: list[list[int]] | None = None
 
         diff = self.pos[:, None, :] - self.pos[None, :, :]
         self.dist = np.hypot(diff[..., 0], diff[..., 1])                   # (n, n)
         # per query, objects by distance with cumulative masks, so a focus radius is a bisect
         self._near_d: list[list[float]] = []
         self._near_m: list[list[int]] = []
-        for q in range(self.n):
-            order = np.argsort(self.dist[q], kind="stable")
-            acc, ds, ms = 0, [], []
-            for i in order:
-                acc |= 1 << int(i)
-                ds.append(float(self.dist[q, i]))
-                ms.append(acc)
-            self._near_d.append(ds)
-            self._near_m.append(ms)
+        orders = np.argsort(self.dist, axis=1, kind="stable")
+        for q, order in enumerate(orders.tolist()):
+            self._near_d.append(self.dist[q, order].tolist())
+            self._near_m.append(list(accumulate((1 << i for i in order), or_)))
         self.rank = sorted(range(self.n), key=lambda i: natural_key(self.ids[i]))
         self.id_order = {i: r for r, i in enumerate(self.rank)}
+
+    @property
+    def block(self) -> np.ndarray:
+        """B[q, k, i] over every bin: object i blocks bin k of q."""
+        if self._block is None:
+            self._block = blocking_matrix(self.pos, self.phi, self.half_width, self._prints, self.eps)
+        return self._block
+
+    @property
+    def masks(self) -> list[list[int]]:
+        """masks[q][k]: the objects blocking bin k of q (every bin), as bit masks."""
+        if self._masks is None:
+            self._masks = pack_bits(self.block)
+        return self._masks
 
     # -- states -------------------------------------------------------------------------
     def mask_of(self, ids) -> int:
@@ -116,25 +152,25 @@ class GraspModel:
     def h_g(self, q: int, counted: int) -> float:
         """H_G(q): fewest counted blockers over q's graspable bins; ∞ when q has none."""
         counted &= ~(1 << q)
-        masks = self.masks[q]
-        return min(((masks[k] & counted).bit_count() for k in self.graspable_bins[q]), default=INF)
+        return min(((m & counted).bit_count() for m in self.grasp_masks[q]), default=INF)
+
+    def _sector_masks(self, q: int, counted: int) -> list[tuple[int, int]]:
+        counted &= ~(1 << q)
+        hits = [(k, m & counted) for k, m in zip(self.graspable_bins[q], self.grasp_masks[q])]
+        if not hits:
+            return []
+        low = min(m.bit_count() for _, m in hits)
+        return [(k, m) for k, m in hits if m.bit_count() == low]
 
     def sector(self, q: int, counted: int) -> list[int]:
         """The graspable bins where H_q equals H_G(q)."""
-        counted &= ~(1 << q)
-        masks = self.masks[q]
-        counts = [(masks[k] & counted).bit_count() for k in self.graspable_bins[q]]
-        if not counts:
-            return []
-        low = min(counts)
-        return [k for k, c in zip(self.graspable_bins[q], counts) if c == low]
+        return [k for k, _ in self._sector_masks(q, counted)]
 
     def sector_blockers(self, q: int, counted: int) -> int:
         """Mask of the counted objects that block any bin of q's H_G sector."""
-        counted &= ~(1 << q)
         out = 0
-        for k in self.sector(q, counted):
-            out |= self.masks[q][k] & counted
+        for _, m in self._sector_masks(q, counted):
+            out |= m
         return out
 
     def graspable(self, q: int, remaining: int) -> bool:

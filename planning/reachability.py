@@ -1,7 +1,8 @@
 """Which approach directions the Robotiq 2F-85 can use on an object (spec, "Reachable directions").
 
 The stroke limits the grip width across the closing axis; boxes are only gripped square to a
-face, cups only from the side away from the handle.
+face, cups only from the side away from the handle. Computed for all objects at once: the
+model is rebuilt whenever the world changes, so this sits on the online planner's path.
 """
 
 from __future__ import annotations
@@ -20,32 +21,46 @@ def angle_diff(a: np.ndarray, b: float | np.ndarray) -> np.ndarray:
     return np.abs((np.asarray(a) - b + np.pi) % (2 * np.pi) - np.pi)
 
 
-def grip_width(obj: SceneObject, phi: np.ndarray) -> np.ndarray:
-    """Footprint extent along the closing axis (perpendicular to the approach angle φ)."""
-    phi = np.asarray(phi, dtype=float)
-    if obj.shape == "box":
-        a, b, _ = obj.size
-        d = phi - obj.yaw
-        return a * np.abs(np.sin(d)) + b * np.abs(np.cos(d))
-    return np.full_like(phi, 2 * obj.radius)
+def _params(objects: list[SceneObject]):
+    """Per object: footprint extents across local y and x (a, b), yaw, and whether it is a box/cup."""
+    is_box = np.array([o.shape == "box" for o in objects])
+    is_cup = np.array([o.shape == "cup" for o in objects])
+    a = np.array([o.size[0] if o.shape == "box" else 2 * o.radius for o in objects])
+    b = np.array([o.size[1] if o.shape == "box" else 2 * o.radius for o in objects])
+    yaw = np.array([o.yaw for o in objects])
+    return is_box, is_cup, a[:, None], b[:, None], yaw[:, None]
 
 
-def corridor_width(obj: SceneObject, phi: np.ndarray, model: ModelConfig) -> np.ndarray:
-    """The width the corridor is built around: the grip width, or a box's diagonal in circle mode."""
-    if model.footprint == "circle" and obj.shape == "box":
-        return np.full_like(np.asarray(phi, dtype=float), 2 * circumradius(obj))
-    return grip_width(obj, phi)
+def grip_widths(objects: list[SceneObject], phi: np.ndarray) -> np.ndarray:
+    """W[i, k]: footprint extent of object i along the closing axis (perpendicular to φ[i, k])."""
+    is_box, _, a, b, yaw = _params(objects)
+    d = phi - yaw
+    box_w = a * np.abs(np.sin(d)) + b * np.abs(np.cos(d))
+    return np.where(is_box[:, None], box_w, a)            # a round body is 2r across from anywhere
+
+
+def corridor_widths(objects: list[SceneObject], phi: np.ndarray, model: ModelConfig) -> np.ndarray:
+    """The width each corridor is built around: the grip width, or a box's diagonal in circle mode."""
+    widths = grip_widths(objects, phi)
+    if model.footprint == "circle":
+        diag = np.array([2 * circumradius(o) if o.shape == "box" else np.nan for o in objects])[:, None]
+        widths = np.where(np.isnan(diag), widths, diag)
+    return widths
+
+
+def reachable_table(objects: list[SceneObject], phi: np.ndarray, gripper: GripperConfig,
+                    model: ModelConfig) -> np.ndarray:
+    """R[i, k]: can the open gripper close on object i coming from φ[i, k]?"""
+    is_box, is_cup, _, _, yaw = _params(objects)
+    fits = grip_widths(objects, phi) <= gripper.max_width + model.geometry_eps
+    slack = math.radians(model.angle_eps_deg)
+    cup_ok = angle_diff(phi, yaw + math.pi) <= math.radians(model.cup_half_deg) + slack
+    face_dev = np.min(angle_diff(phi[..., None], yaw[..., None] + np.arange(4) * (math.pi / 2)), axis=-1)
+    box_ok = face_dev <= math.radians(model.box_face_dev_deg) + slack
+    side_ok = np.where(is_box[:, None], box_ok, np.where(is_cup[:, None], cup_ok, True))
+    return fits & side_ok
 
 
 def reachable(obj: SceneObject, phi: np.ndarray, gripper: GripperConfig, model: ModelConfig) -> np.ndarray:
-    """Boolean per approach angle: can the open gripper close on the object coming from φ?"""
-    phi = np.asarray(phi, dtype=float)
-    fits = grip_width(obj, phi) <= gripper.max_width + model.geometry_eps
-    if obj.shape == "cylinder":
-        return fits
-    slack = math.radians(model.angle_eps_deg)
-    if obj.shape == "cup":
-        return fits & (angle_diff(phi, obj.yaw + math.pi) <= math.radians(model.cup_half_deg) + slack)
-    normals = obj.yaw + np.arange(4) * (math.pi / 2)
-    dev = np.min(angle_diff(phi[..., None], normals), axis=-1)
-    return fits & (dev <= math.radians(model.box_face_dev_deg) + slack)
+    """Reachability of one object over a vector of approach angles."""
+    return reachable_table([obj], np.asarray(phi, dtype=float)[None, :], gripper, model)[0]

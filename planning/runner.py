@@ -64,6 +64,8 @@ def plan_scene(scene: Scene, algorithm: str, config: Config, feasible: Feasibili
             result.optimal = None if k_star is None else result.removed == k_star
             return result
         result.reason = f"invalid plan: {why}"
+        if proven_infeasible:
+            result.status = "infeasible"
         return result
     if proven_infeasible:
         result.status = "infeasible"

@@ -129,6 +129,7 @@ class GeneratorConfig(_Strict):
     gap: float = Field(ge=0)
     placement_tries: int = Field(gt=0)
     max_attempts: int = Field(gt=0)
+    max_fill: float = Field(gt=0, le=1)
     require_reachable: bool
     require_solvable: bool
     shape_weights: dict[Literal["cylinder", "cup", "box"], float]

@@ -8,6 +8,7 @@ given.
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -110,6 +111,7 @@ class Scene:
 _NATURAL = re.compile(r"(\d+)")
 
 
+@lru_cache(maxsize=4096)
 def natural_key(object_id: str) -> tuple:
     """Sort key that puts `o2` before `o10`; the tie-break order of every planner."""
     return tuple(int(p) if p.isdigit() else p for p in _NATURAL.split(object_id))

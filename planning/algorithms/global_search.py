@@ -22,7 +22,7 @@ from shelfpick.planning.plan import SearchOutcome
 def _target_blocking(model: GraspModel) -> list[int]:
     """Per object, how many of the target's graspable bins it blocks: the frontier order."""
     t = model.target
-    return [sum(1 for k in model.graspable_bins[t] if model.masks[t][k] >> o & 1) for o in range(model.n)]
+    return [sum(1 for m in model.grasp_masks[t] if m >> o & 1) for o in range(model.n)]
 
 
 def _search(model: GraspModel, feasible: Feasibility, planner: PlannerConfig, heuristic: bool) -> SearchOutcome:

@@ -80,6 +80,8 @@ def summarise(rows: list[dict], algorithms: list[str], ns: list[int], q: float) 
                 "success_rate": len(ok) / len(sel) if sel else None,
                 "optimal_rate": sum(1 for r in sel if r["optimal"]) / len(sel) if sel else None,
                 "k_mean": k_mean, "k_std": k_std,
+                # mean K - K* over successes: K alone flatters a planner that fails the hard scenes
+                "excess_k_mean": float(np.mean([r["removed"] - r["k_star"] for r in ok])) if ok else None,
                 "time_median_s": quantile(times, 0.5), f"time_p{round(q * 100)}_s": quantile(times, q),
                 "nodes_mean": float(np.mean([r["nodes"] for r in sel])) if sel else None,
                 "decision_median_s": quantile(decisions, 0.5),
@@ -89,10 +91,10 @@ def summarise(rows: list[dict], algorithms: list[str], ns: list[int], q: float) 
 
 def table(bench: PlannerBench) -> str:
     qkey = next(k for k in bench.summary[0] if k.startswith("time_p"))
-    header = ["algorithm", "N", "success", "K* hit", "K mean (std)", "median time", qkey[5:8] + " time",
-              "nodes", "per decision"]
+    header = ["algorithm", "N", "success", "K = K*", "K mean (std)", "K − K*", "median time",
+              qkey[5:8] + " time", "nodes", "per decision"]
     rows = [[s["algorithm"], str(s["n"]), fmt(s["success_rate"], 0, 100, "%"), fmt(s["optimal_rate"], 0, 100, "%"),
-             f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})", fmt(s["time_median_s"], 2, 1e3, " ms"),
+             f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})", fmt(s["excess_k_mean"]), fmt(s["time_median_s"], 2, 1e3, " ms"),
              fmt(s[qkey], 2, 1e3, " ms"), fmt(s["nodes_mean"], 1), fmt(s["decision_median_s"], 3, 1e3, " ms")]
             for s in bench.summary]
     return markdown_table(header, rows)

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from shelfpick.bench import planners as planner_bench
-from shelfpick.cli.common import config_option, get_config, reports_errors
+from shelfpick.cli.common import ListOption, config_option, get_config, reports_errors
 from shelfpick.planning.algorithms.registry import ALGORITHMS
 
 
@@ -17,11 +17,12 @@ def bench() -> None:
 
 
 @bench.command("planners")
-@click.option("--n", "ns", type=click.IntRange(min=2), multiple=True,
+@click.option("--n", "ns", type=click.IntRange(min=2), cls=ListOption,
               help="Scene sizes (repeat or list: --n 7 10 13 16). Default: configs/bench.yaml.")
 @click.option("--instances", type=click.IntRange(min=1), default=None)
 @click.option("--seed", type=click.IntRange(min=0), default=None)
-@click.option("--algo", "algos", type=click.Choice(list(ALGORITHMS)), multiple=True, help="Repeatable; default all.")
+@click.option("--algo", "algos", type=click.Choice(list(ALGORITHMS)), cls=ListOption,
+              help="One or more algorithms (default: configs/bench.yaml).")
 @click.option("--width", type=click.FloatRange(min=0, min_open=True), default=None, help="Shelf width [m] for large N.")
 @click.option("--out", type=click.Path(file_okay=False), default="out/bench-planners", show_default=True)
 @config_option

@@ -42,3 +42,30 @@ def get_config(path: str | None) -> Config:
 
 def read_scene(path: str, config: Config) -> Scene:
     return load_scene(path, eps=config.model.geometry_eps)
+
+
+class ListOption(click.Option):
+    """A repeatable option that also takes several values after one flag: `--n 7 10 13 16`.
+
+    Values are read up to the next word that starts with '-', so both `--n 7 --n 10` and
+    `--n 7 10` work. Click has no public hook for this, hence the wrapped parser option.
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs["multiple"] = True
+        super().__init__(*args, **kwargs)
+
+    def add_to_parser(self, parser, ctx):
+        super().add_to_parser(parser, ctx)
+        for name in self.opts:
+            opt = parser._long_opt.get(name) or parser._short_opt.get(name)
+            if opt is None:
+                continue
+            single = opt.process
+
+            def process(value, state, single=single):
+                single(value, state)
+                while state.rargs and not state.rargs[0].startswith("-"):
+                    single(state.rargs.pop(0), state)
+
+            opt.process = process

@@ -1,0 +1,3 @@
+from shelfpick.cli.main import main
+
+main()

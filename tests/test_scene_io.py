@@ -1,0 +1,132 @@
+"""Scene files: the spec's example loads, round trips are exact, and every rejection names its field."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from conftest import spec_example
+from shelfpick.errors import SceneError
+from shelfpick.scene_io import load_scene, save_scene, scene_from_dict, scene_to_dict
+
+
+def test_spec_example_loads_with_defaults(tmp_path):
+    data = spec_example()
+    data["objects"][1].pop("yaw", None)
+    del data["objects"][2]["handle_length"], data["objects"][2]["handle_width"]
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(data))
+    scene = load_scene(path)
+    assert scene.target == "target" and scene.ids == ["target", "o1", "o2"]
+    assert scene.get("o1").yaw == 0.0
+    assert scene.get("o2").handle_length == 0.025 and scene.get("o2").handle_width == 0.01
+    assert scene.get("target").size == (0.12, 0.05, 0.16)
+
+
+def test_round_trip_is_exact(tmp_path):
+    data = spec_example()
+    data["objects"][1]["color"] = [0.1, 0.2, 0.3]
+    data["objects"][1]["mass"] = 0.2
+    data["objects"][1]["pose_sigma"] = {"x": 0.002, "y": 0.003, "yaw": 0.01}
+    scene = scene_from_dict(data)
+    path = tmp_path / "out.json"
+    save_scene(scene, path)
+    again = load_scene(path)
+    assert again == scene
+    assert scene_to_dict(again) == scene_to_dict(scene)
+    assert not (tmp_path / "out.json.tmp").exists()
+
+
+def _mutate(fn):
+    data = spec_example()
+    fn(data)
+    return data
+
+
+REJECTIONS = [
+    ("not this schema", lambda d: d.update(schema="shelfpick.scene/0"), "schema"),
+    ("missing field", lambda d: d["objects"][1].pop("radius"), "objects[1].radius"),
+    ("missing target", lambda d: d.pop("target"), "target"),
+    ("missing workspace", lambda d: d.pop("workspace"), "workspace"),
+    ("wrong type", lambda d: d["objects"][0].update(x="0.1"), "objects[0].x"),
+    ("bool is not a number", lambda d: d["objects"][0].update(y=True), "objects[0].y"),
+    ("size not a list", lambda d: d["objects"][0].update(size=0.1), "objects[0].size"),
+    ("size of two", lambda d: d["objects"][0].update(size=[0.1, 0.1]), "objects[0].size"),
+    ("unknown shape", lambda d: d["objects"][1].update(shape="sphere"), "objects[1].shape"),
+    ("unknown field", lambda d: d["objects"][1].update(raduis=0.03), "objects[1].raduis"),
+    ("empty id", lambda d: d["objects"][1].update(id=""), "objects[1].id"),
+    ("repeated id", lambda d: d["objects"][2].update(id="o1"), "objects[2].id"),
+    ("unknown target", lambda d: d.update(target="nope"), "target"),
+    ("zero radius", lambda d: d["objects"][1].update(radius=0), "objects[1].radius"),
+    ("negative size", lambda d: d["objects"][0].update(size=[0.12, -0.05, 0.16]), "objects[0].size[1]"),
+    ("negative handle", lambda d: d["objects"][2].update(handle_length=-0.01), "objects[2].handle_length"),
+    ("overlap", lambda d: d["objects"][1].update(x=0.1, y=0.1), "objects[2]"),
+    ("leaves workspace", lambda d: d["objects"][1].update(x=-0.29), "objects[1]"),
+    ("empty workspace", lambda d: d["workspace"].update(x=[0.3, -0.3]), "workspace.x"),
+    ("robot base", lambda d: d["robot"].update(base=[0.0]), "robot.base"),
+    ("no objects", lambda d: d.update(objects=[]), "objects"),
+    ("bad colour", lambda d: d["objects"][1].update(color=[2, 0, 0]), "objects[1].color"),
+    ("bad pose sigma", lambda d: d["objects"][1].update(pose_sigma={"x": -1, "y": 0, "yaw": 0}),
+     "objects[1].pose_sigma.x"),
+]
+
+
+@pytest.mark.parametrize("case,mutate,field", REJECTIONS, ids=[r[0] for r in REJECTIONS])
+def test_rejection_names_the_field(case, mutate, field):
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(_mutate(mutate))
+    assert err.value.field == field, str(err.value)
+    assert str(err.value).startswith(field + ":")
+
+
+@pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity"])
+def test_nan_and_infinity_are_rejected(tmp_path, literal):
+    text = json.dumps(spec_example()).replace('"x": -0.05', f'"x": {literal}')
+    path = tmp_path / "s.json"
+    path.write_text(text)
+    with pytest.raises(SceneError, match=r"objects\[1\]\.x: must be finite"):
+        load_scene(path)
+
+
+def test_not_json_names_the_file_and_position(tmp_path):
+    path = tmp_path / "broken.json"
+    path.write_text('{"schema": ')
+    with pytest.raises(SceneError) as err:
+        load_scene(path)
+    assert str(path) in str(err.value) and "not JSON" in str(err.value) and "line 1" in str(err.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(SceneError, match="cannot read scene file"):
+        load_scene(tmp_path / "absent.json")
+
+
+def test_touching_footprints_are_accepted_and_overlap_by_a_hair_is_not():
+    data = spec_example()
+    data["objects"] = [
+        {"id": "target", "shape": "cylinder", "x": 0.0, "y": 0.2, "radius": 0.03, "height": 0.1},
+        {"id": "a", "shape": "cylinder", "x": 0.06, "y": 0.2, "radius": 0.03, "height": 0.1},
+        {"id": "b", "shape": "box", "x": -0.08, "y": 0.2, "size": [0.1, 0.04, 0.1]},
+    ]
+    # b spans x in [-0.13, -0.03]: its face touches the target's disc at x = -0.03
+    scene = scene_from_dict(data, eps=1e-9)
+    assert len(scene) == 3
+    data["objects"][1]["x"] = 0.0599
+    with pytest.raises(SceneError, match="overlaps"):
+        scene_from_dict(data, eps=1e-9)
+
+
+def test_cup_handle_counts_for_overlap():
+    data = spec_example()
+    data["objects"] = [
+        {"id": "target", "shape": "cylinder", "x": 0.0, "y": 0.2, "radius": 0.03, "height": 0.1},
+        # body edge at x = 0.045 is clear of the target; the handle points at it and reaches x = 0.02
+        {"id": "c", "shape": "cup", "x": 0.08, "y": 0.2, "yaw": math.pi, "radius": 0.035, "height": 0.1,
+         "handle_length": 0.025},
+    ]
+    with pytest.raises(SceneError, match=r"objects\[1\].*overlaps"):
+        scene_from_dict(data)
+    data["objects"][1]["yaw"] = 0.0
+    assert len(scene_from_dict(data)) == 2

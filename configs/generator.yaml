@@ -10,18 +10,20 @@ max_fill: 0.5           # refuse at once when the footprints would cover more of
 require_reachable: true # re-draw a pose whose object the gripper could hold from no direction
 require_solvable: true  # keep only scenes with a valid plan (checked with the exact solver)
 shape_weights: {cylinder: 0.4, cup: 0.2, box: 0.4}
+# Heights start at 10 cm: a horizontal side grasp by the Panda needs its pads about 8.5 cm up
+# (configs/sim.yaml grasp.min_height), so shorter objects could not be picked in simulation.
 cylinder:
   radius: [0.02, 0.035]
-  height: [0.08, 0.20]
+  height: [0.10, 0.20]
 cup:
   radius: [0.03, 0.036]
-  height: [0.08, 0.11]
+  height: [0.10, 0.12]
   handle_length: [0.02, 0.03]
   handle_width: [0.008, 0.012]
 box:
   size_a: [0.04, 0.12]
   size_b: [0.03, 0.07]
-  height: [0.06, 0.20]
+  height: [0.10, 0.20]
 target:
   size_a: [0.05, 0.10]
   size_b: [0.04, 0.065]

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from shelfpick.errors import ConfigError
 
-SECTIONS = ("gripper", "model", "planner", "generator", "bench")
+SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim")
 
 
 class _Strict(BaseModel):
@@ -153,12 +153,110 @@ class BenchConfig(_Strict):
     time_quantile: float = Field(gt=0, lt=1)
 
 
+class PhysicsConfig(_Strict):
+    time_step: float = Field(gt=0)
+    gravity: float
+    settle_steps: int = Field(ge=0)
+
+
+class ShelfConfig(_Strict):
+    board_thickness: float = Field(gt=0)
+    clear_height: float = Field(gt=0)
+    wall_thickness: float = Field(gt=0)
+    back_gap: float = Field(ge=0)
+    side_gap: float = Field(ge=0)
+
+
+class TubConfig(_Strict):
+    offset_x: float = Field(gt=0)
+    y: float
+    size: tuple[float, float, float]
+    wall: float = Field(gt=0)
+    drop_height: float = Field(ge=0)
+
+
+class RobotConfig(_Strict):
+    base_z: float
+    home: tuple[float, float, float, float, float, float, float]
+    joint_speed: float = Field(gt=0)
+    arm_force: float = Field(gt=0)
+
+
+class ObjectPhysics(_Strict):
+    mass: dict[Literal["box", "cylinder", "cup"], float]
+    lateral_friction: float = Field(ge=0)
+    spinning_friction: float = Field(ge=0)
+    rolling_friction: float = Field(ge=0)
+
+
+class SimGripperConfig(_Strict):
+    force: float = Field(gt=0)
+    pad_friction: float = Field(ge=0)
+    hold_force: float = Field(gt=0)
+    close_steps: int = Field(gt=0)
+    open_steps: int = Field(gt=0)
+    min_contact_pads: int = Field(ge=0, le=2)
+
+
+class GraspConfig(_Strict):
+    height_fraction: float = Field(gt=0, lt=1)
+    min_height: float = Field(gt=0)
+    top_clearance: float = Field(ge=0)
+    pregrasp_clearance: float = Field(gt=0)
+    lift: float = Field(ge=0)
+    pinch_to_palm: float = Field(gt=0)
+    palm_clearance: float = Field(ge=0)
+
+
+class MotionConfig(_Strict):
+    time_budget_s: float = Field(gt=0)
+    check_resolution: float = Field(gt=0, lt=1)
+    segment_check_step: float = Field(gt=0)
+    cartesian_step: float = Field(gt=0)
+    max_joint_step: float = Field(gt=0)
+    collision_margin: float = Field(ge=0)
+    ik_attempts: int = Field(gt=0)
+    ik_iterations: int = Field(gt=0)
+    ik_position_tol: float = Field(gt=0)
+    ik_orientation_tol: float = Field(gt=0)
+    simplify_time_s: float = Field(ge=0)
+    max_directions: int = Field(gt=0)
+
+
+class JudgeConfig(_Strict):
+    max_shift: float = Field(gt=0)
+    max_tilt_deg: float = Field(gt=0)
+
+
+class RenderConfig(_Strict):
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+    every_steps: int = Field(gt=0)
+    camera_eye: tuple[float, float, float]
+    camera_target: tuple[float, float, float]
+    fov_deg: float = Field(gt=0, lt=180)
+
+
+class SimConfig(_Strict):
+    physics: PhysicsConfig
+    shelf: ShelfConfig
+    tub: TubConfig
+    robot: RobotConfig
+    objects: ObjectPhysics
+    gripper: SimGripperConfig
+    grasp: GraspConfig
+    motion: MotionConfig
+    judge: JudgeConfig
+    render: RenderConfig
+
+
 class Config(_Strict):
     gripper: GripperConfig
     model: ModelConfig
     planner: PlannerConfig
     generator: GeneratorConfig
     bench: BenchConfig
+    sim: SimConfig
 
 
 def _default_dict() -> dict[str, Any]:

@@ -45,22 +45,30 @@ def decide(model: GraspModel, remaining: int, d_max: float, feasible: Feasibilit
     return chain(model.target, 0)
 
 
+def next_removal(model: GraspModel, remaining: int, d_max: float, feasible: Feasibility | None,
+                 planner: PlannerConfig) -> tuple[int | None, int]:
+    """One online decision, as a robot re-planning after every removal makes it: (object, checks)."""
+    budget = Budget(planner.local.max_checks)
+    q = decide(model, remaining, d_max, feasible, budget)
+    if q is None and d_max < model.farthest(model.target):
+        # The focus hid what blocks the chain: look again with every object counted.
+        q = decide(model, remaining, INF, feasible, budget)
+    return q, budget.used
+
+
 def _online(model: GraspModel, feasible: Feasibility | None, planner: PlannerConfig) -> SearchOutcome:
     target = model.target
     remaining, sequence, times, used = model.all, [], [], 0
     d_max = model.farthest(target)
     while len(sequence) < model.n:
         start = time.perf_counter()
-        budget = Budget(planner.local.max_checks)
         try:
-            q = decide(model, remaining, d_max, feasible, budget)
-            if q is None and d_max < model.farthest(target):
-                # The focus hid what blocks the chain: look again with every object counted.
-                q = decide(model, remaining, INF, feasible, budget)
+            q, checks = next_removal(model, remaining, d_max, feasible, planner)
         except BudgetExceeded as exc:
-            return SearchOutcome(None, used + budget.used, f"decision {len(sequence) + 1}: {exc}", decision_times_s=times)
+            return SearchOutcome(None, used + planner.local.max_checks, f"decision {len(sequence) + 1}: {exc}",
+                                 decision_times_s=times)
         times.append(time.perf_counter() - start)
-        used += budget.used
+        used += checks
         if q is None:
             return SearchOutcome(None, used, f"decision {len(sequence) + 1}: the chain found no removable object",
                                  decision_times_s=times)

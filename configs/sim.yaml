@@ -1,0 +1,65 @@
+# The simulated world and its robot (issue 3). Lengths in metres, the scene's world frame.
+physics:
+  time_step: 0.004166666666666667   # 1/240 s, PyBullet's default
+  gravity: -9.81
+  settle_steps: 120                 # steps to let a freshly built world come to rest
+shelf:
+  board_thickness: 0.02
+  clear_height: 0.30                # board top to the top board's underside: no overhead grasps
+  wall_thickness: 0.02
+  back_gap: 0.0                     # from the workspace's back edge to the back wall
+  side_gap: 0.0                     # from the workspace's side edges to the side walls
+tub:
+  offset_x: 0.25                    # beside the shelf: from the workspace's right edge
+  y: -0.2
+  size: [0.22, 0.22, 0.06]          # inner x, y and wall height
+  wall: 0.01
+  drop_height: 0.12                 # release height above the tub's rim
+robot:
+  base_z: 0.0                       # height of the Panda's base above the shelf surface
+  home: [0.0, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]
+  joint_speed: 1.5                  # rad/s, max joint velocity when driving a path
+  arm_force: 240.0                  # N·m, motor limit per joint
+objects:
+  mass: {box: 0.25, cylinder: 0.2, cup: 0.15}    # kg, when the scene gives none
+  lateral_friction: 0.9
+  spinning_friction: 0.002
+  rolling_friction: 0.0001
+gripper:
+  force: 60.0                       # N per finger when closing
+  pad_friction: 1.5
+  hold_force: 200.0                 # N, strength of the grasp once both pads touch
+  close_steps: 150
+  open_steps: 60
+  min_contact_pads: 2               # pads touching the object before it counts as held
+grasp:
+  height_fraction: 0.5              # pads at this fraction of the object's height ...
+  min_height: 0.085                 # ... but no lower: the wrist hangs ~8 cm below the tool axis
+  top_clearance: 0.02               # ... and no higher than the object's top minus this
+  pregrasp_clearance: 0.08          # pre-grasp pinch point this far in front of the shelf
+  lift: 0.015                       # lift before retreating, below the top board
+  pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
+  palm_clearance: 0.005             # kept between a deep object and the housing
+motion:
+  time_budget_s: 3.0                # OMPL time per joint-space query
+  check_resolution: 0.01            # fraction of the space's extent between validity checks
+  segment_check_step: 0.02          # rad between checks on a direct joint-space segment
+  cartesian_step: 0.005             # m between IK waypoints of approach and retreat
+  max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
+  collision_margin: 0.001           # closer than this to an obstacle counts as a collision
+  ik_attempts: 25
+  ik_iterations: 200
+  ik_position_tol: 0.002
+  ik_orientation_tol: 0.02          # rad
+  simplify_time_s: 0.2
+  max_directions: 4                 # free approach directions tried per grasp before giving up
+judge:
+  max_shift: 0.02                   # an unchosen object moved more than this failed the episode
+  max_tilt_deg: 20.0
+render:
+  width: 480
+  height: 360
+  every_steps: 24                   # one GIF frame every this many physics steps
+  camera_eye: [0.9, -1.1, 0.9]
+  camera_target: [0.1, 0.1, 0.05]
+  fov_deg: 50

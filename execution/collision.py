@@ -1,0 +1,93 @@
+"""Is this arm configuration free? Every arm and gripper link against the shelf, the tub, every
+object not held, and the arm itself; a held object is carried along and checked too.
+
+Checks teleport the robot (and the held object) in the live PyBullet world, so callers wrap
+planning in `preserved(world)`, which restores every body exactly afterwards.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from shelfpick.execution.world import SimWorld
+
+
+@dataclass
+class Held:
+    """An object in the gripper: its body and its pose in the pinch frame."""
+
+    oid: str
+    body: int
+    offset_pos: tuple
+    offset_orn: tuple
+    constraint: int | None = None
+
+
+@contextmanager
+def preserved(world: SimWorld):
+    """Run a block that moves bodies around for checking, then put everything back."""
+    state = pb.saveState(physicsClientId=world.client)
+    try:
+        yield
+    finally:
+        pb.restoreState(stateId=state, physicsClientId=world.client)
+        pb.removeState(state, physicsClientId=world.client)
+
+
+class CollisionChecker:
+    def __init__(self, world: SimWorld, margin: float, held: Held | None = None, ignore: set[int] | None = None):
+        self.world = world
+        self.margin = margin
+        self.held = held
+        # bodies that may touch the gripper right now (the object being grasped)
+        self.ignore = set(ignore or ())
+        self.checks = 0
+
+    def place_held(self) -> None:
+        if self.held is None:
+            return
+        w = self.world
+        pos, orn = w.pinch_pose()
+        p, o = pb.multiplyTransforms(pos, orn, self.held.offset_pos, self.held.offset_orn)
+        pb.resetBasePositionAndOrientation(self.held.body, p, o, physicsClientId=w.client)
+
+    def collisions(self, q) -> list[tuple[int, int, float]]:
+        """(body, link, distance) of every contact closer than the margin at configuration q."""
+        w, c = self.world, self.world.client
+        self.checks += 1
+        w.set_arm(q)
+        self.place_held()
+        pb.performCollisionDetection(physicsClientId=c)
+        robot = w.robot.body
+        hits = []
+        for pt in pb.getContactPoints(bodyA=robot, physicsClientId=c):
+            other, link_a, dist = pt[2], pt[3], pt[8]
+            if dist >= self.margin:
+                continue
+            if self.held is not None and other == self.held.body and link_a in w.robot.finger_links:
+                continue           # the fingers are meant to touch what they hold
+            if other in self.ignore and link_a in w.robot.finger_links:
+                continue
+            hits.append((other, link_a, dist))
+        if self.held is not None:
+            for pt in pb.getContactPoints(bodyA=self.held.body, physicsClientId=c):
+                if pt[2] != robot and pt[8] < self.margin:
+                    hits.append((pt[2], -1, pt[8]))
+        return hits
+
+    def free(self, q) -> bool:
+        q = np.asarray(q)
+        r = self.world.robot
+        if np.any(q < r.lower) or np.any(q > r.upper):
+            return False
+        return not self.collisions(q)
+
+    def free_segment(self, a, b, max_step: float) -> bool:
+        """Every configuration on the straight joint-space segment a-b is free (checked every max_step rad)."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
+        return all(self.free(a + (b - a) * (k / n)) for k in range(n + 1))

@@ -1,0 +1,244 @@
+"""A whole retrieval in physics, judged as in the paper.
+
+For each obstacle: plan the grasp, move to the pre-grasp pose, approach, close, lift,
+retreat, carry to the tub and release; then grasp the target and pull it out of the shelf.
+`local` decides each removal from the world as the simulation has it after the previous one
+(positions read back), as an online planner does; `global`, `global-heuristic` and
+`optimal` plan once up front. Success: the target ends up held outside the shelf, and no
+object that was not chosen for removal fell over or moved more than the configured limits.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from shelfpick.config import Config
+from shelfpick.execution import controller as ctl
+from shelfpick.execution.collision import CollisionChecker, Held, preserved
+from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction
+from shelfpick.execution.gif import GifRecorder
+from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.motion import MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect, seed_ompl
+from shelfpick.execution.world import SimWorld
+from shelfpick.planning.algorithms.local import next_removal
+from shelfpick.planning.model import GraspModel
+from shelfpick.planning.runner import plan_scene
+from shelfpick.scene import Scene
+
+ONLINE = {"local"}
+UP_FRONT = {"global", "global-heuristic", "optimal"}
+
+
+@dataclass
+class StepReport:
+    object: str
+    outcome: str                   # "removed", "retrieved" or the failure cause
+    planning_time_s: float = 0.0   # deciding which object (tree search / chain)
+    motion_time_s: float = 0.0     # IK, straight segments and RRTConnect for this object
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+
+
+@dataclass
+class EpisodeResult:
+    scene: str | None
+    algorithm: str
+    seed: int
+    success: bool
+    cause: str | None
+    removed: list[str] = field(default_factory=list)
+    steps: list[StepReport] = field(default_factory=list)
+    planning_time_s: float = 0.0
+    motion_time_s: float = 0.0
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+
+    @property
+    def k(self) -> int:
+        return len([s for s in self.steps if s.outcome == "removed"])
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["K"] = self.k
+        return d
+
+
+class EpisodeFailure(Exception):
+    pass
+
+
+def _drive_checked(world: SimWorld, path, config: Config, what: str) -> None:
+    err = ctl.drive(world, path, config)
+    if err > config.sim.motion.max_joint_step:
+        raise EpisodeFailure(f"the arm could not follow the path {what} (tracking error {err:.2f} rad)")
+
+
+def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, rng, stats: PlanStats,
+              is_target: bool) -> None:
+    """Plan and execute the removal of one object; raises EpisodeFailure naming the cause."""
+    sim = config.sim
+    scene = world.current_scene(present)
+    model = GraspModel(scene, config)
+    q = scene.index(oid)
+    with preserved(world):
+        try:
+            grasp = plan_any_direction(world, model, q, model.all, world.arm_q(), config, rng, stats,
+                                       sim.motion.max_directions)
+        except MotionError as exc:
+            raise EpisodeFailure(f"{oid}: {exc}") from None
+    ctl.open_gripper(world, config)
+    _drive_checked(world, grasp.to_pre, config, f"to the pre-grasp pose of {oid}")
+    _drive_checked(world, grasp.approach, config, f"approaching {oid}")
+    held = ctl.close_gripper(world, config, oid)
+    if held is None:
+        raise EpisodeFailure(f"{oid}: grasp missed (the pads did not both touch it)")
+    # lift and pull out along the approach line, carrying the object
+    pinch, _ = world.pinch_pose()
+    lifted = pinch + np.array([0.0, 0.0, sim.grasp.lift])
+    out = grasp.pre_pos + np.array([0.0, 0.0, sim.grasp.lift])
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
+    with preserved(world):
+        try:
+            lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)
+            retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, grasp.orn, sim.motion, stats)
+        except MotionError as exc:
+            raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
+    _drive_checked(world, lift, config, f"lifting {oid}")
+    _drive_checked(world, retreat, config, f"pulling {oid} out")
+    if ctl.pads_touching(world, held.body) < sim.gripper.min_contact_pads and not _near_pinch(world, held):
+        raise EpisodeFailure(f"{oid}: grasp slipped while pulling it out")
+    if is_target:
+        if world.on_shelf(oid):
+            raise EpisodeFailure(f"{oid}: still on the shelf after the retreat")
+        return
+    _drop_in_tub(world, held, config, rng, stats)
+
+
+def _near_pinch(world: SimWorld, held: Held) -> bool:
+    pinch, _ = world.pinch_pose()
+    return float(np.linalg.norm(world.pose(held.oid)[0] - pinch)) < 0.1
+
+
+def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanStats) -> None:
+    sim = config.sim
+    base = np.asarray(world.scene.robot_base)
+    phi = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
+    orn = horizontal_grasp(phi)
+    pinch, _ = world.pinch_pose()
+    above = world.tub_rim_z + sim.tub.drop_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
+    target = np.array([world.tub_centre[0], world.tub_centre[1], above])
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
+    q_now = world.arm_q()
+    with preserved(world):
+        q_drop = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now], accept=checker.free)
+        if q_drop is None:
+            raise EpisodeFailure(f"{held.oid}: no IK above the tub")
+        try:
+            path = rrt_connect(world, checker, q_now, q_drop, sim.motion, stats)
+        except MotionError as exc:
+            raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {exc}") from None
+    _drive_checked(world, path, config, f"carrying {held.oid} to the tub")
+    ctl.release(world, held, config)
+    world.step(sim.physics.settle_steps)
+    if not world.in_tub(held.oid):
+        raise EpisodeFailure(f"{held.oid}: released but did not land in the tub")
+
+
+def _judge(world: SimWorld, chosen: set[str], config: Config) -> str | None:
+    j = config.sim.judge
+    for oid, (p0, _) in world.start_poses.items():
+        if oid in chosen:
+            continue
+        p, _ = world.pose(oid)
+        if world.tilt_deg(oid) > j.max_tilt_deg:
+            return f"{oid} knocked over ({world.tilt_deg(oid):.0f}° tilt)"
+        shift = float(np.linalg.norm(p[:2] - p0[:2]))
+        if shift > j.max_shift:
+            return f"{oid} moved {shift * 100:.1f} cm"
+    return None
+
+
+def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui: bool = False,
+                gif: str | None = None, scene_path: str | None = None, progress=None) -> EpisodeResult:
+    if algorithm not in ONLINE | UP_FRONT:
+        raise ValueError(f"sim runs {', '.join(sorted(ONLINE | UP_FRONT))}, not {algorithm!r}")
+    seed_ompl(seed)
+    rng = np.random.default_rng(seed)
+    wall0 = time.perf_counter()
+    result = EpisodeResult(scene_path, algorithm, seed, False, None)
+    with SimWorld(scene, config, gui=gui) as world:
+        recorder = GifRecorder(config.sim.render, config.sim.physics.time_step) if gif else None
+        if recorder:
+            recorder.grab(world)
+            world.frame_hook = recorder
+        hook = MotionFeasibility(world, config, rng)
+        present = list(scene.ids)
+        chosen: set[str] = set()
+        queue: list[str] | None = None
+        d_max = None
+        try:
+            if algorithm in UP_FRONT:
+                t0 = time.perf_counter()
+                plan = plan_scene(world.current_scene(present), algorithm, config, feasible=hook, reference=False)
+                result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
+                result.motion_time_s += plan.motion_time_s
+                if not plan.valid:
+                    raise EpisodeFailure(f"no plan: {plan.reason}")
+                queue = list(plan.sequence)
+            while True:
+                step_wall, step_sim = time.perf_counter(), world.sim_time
+                motion_before = hook.motion_time_s + hook.stats.time_s
+                if queue is not None:
+                    oid, decide_s = queue.pop(0), 0.0
+                else:
+                    t0 = time.perf_counter()
+                    current = world.current_scene(present)
+                    model = GraspModel(current, config)
+                    if d_max is None:
+                        d_max = model.farthest(model.target)
+                    motion0 = hook.motion_time_s
+                    idx, _ = next_removal(model, model.all, d_max, hook, config.planner)
+                    decide_s = time.perf_counter() - t0 - (hook.motion_time_s - motion0)
+                    if idx is None:
+                        raise EpisodeFailure("local: the chain found no removable object")
+                    oid = model.ids[idx]
+                chosen.add(oid)
+                is_target = oid == scene.target
+                stats = PlanStats()
+                report = StepReport(oid, "removed")
+                try:
+                    _take_out(world, oid, present, config, rng, stats, is_target)
+                    report.outcome = "retrieved" if is_target else "removed"
+                except EpisodeFailure as exc:
+                    report.outcome = str(exc)
+                    raise
+                finally:
+                    report.planning_time_s = decide_s
+                    report.motion_time_s = hook.motion_time_s + hook.stats.time_s - motion_before + stats.time_s
+                    report.sim_time_s = world.sim_time - step_sim
+                    report.wall_time_s = time.perf_counter() - step_wall
+                    result.steps.append(report)
+                    result.planning_time_s += decide_s
+                    result.motion_time_s += stats.time_s
+                    if progress is not None:
+                        progress(report)
+                present.remove(oid)
+                if is_target:
+                    break
+                result.removed.append(oid)
+                if queue is None:
+                    tp = np.asarray(world.start_poses[scene.target][0][:2])
+                    d_max = float(np.linalg.norm(np.asarray(scene.get(oid).position) - tp))
+            cause = _judge(world, chosen, config)
+            result.success, result.cause = cause is None, cause
+        except EpisodeFailure as exc:
+            result.cause = str(exc)
+        result.sim_time_s = world.sim_time
+        if recorder:
+            recorder.save(gif)
+    result.wall_time_s = time.perf_counter() - wall0
+    return result

@@ -1,0 +1,87 @@
+"""Grasp poses from the planner's choice, and the motions that reach them.
+
+For an object and one of its graspable directions φ the pads close at the object's grasp
+height, the tool horizontal and square to φ; the pre-grasp pose lies on the same line, just
+outside the shelf. Planning a grasp means: checked IK at the grasp pose, the straight
+approach back out to the pre-grasp pose, and an RRTConnect path from where the arm is now.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from shelfpick.config import Config
+from shelfpick.execution.collision import CollisionChecker
+from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
+from shelfpick.execution.world import SimWorld
+from shelfpick.scene import SceneObject
+
+
+@dataclass
+class GraspMotion:
+    oid: str
+    phi: float
+    orn: np.ndarray
+    grasp_pos: np.ndarray
+    pre_pos: np.ndarray
+    to_pre: JointPath
+    approach: JointPath
+
+
+def grasp_height(obj: SceneObject, config: Config) -> float:
+    g = config.sim.grasp
+    return max(g.min_height, min(obj.top * g.height_fraction, obj.top - g.top_clearance))
+
+
+def half_depth(obj: SceneObject, phi: float) -> float:
+    """Half the object's extent along the approach line."""
+    if obj.shape == "box":
+        a, b, _ = obj.size
+        d = phi - obj.yaw
+        return (a * abs(math.cos(d)) + b * abs(math.sin(d))) / 2
+    return obj.radius
+
+
+def grasp_position(obj: SceneObject, phi: float, config: Config) -> np.ndarray:
+    """Pads on the object's centre line, pulled back when a deep object would reach the palm."""
+    g = config.sim.grasp
+    back = max(0.0, half_depth(obj, phi) + g.palm_clearance - g.pinch_to_palm)
+    u = np.array([math.cos(phi), math.sin(phi), 0.0])
+    return np.array([obj.x, obj.y, grasp_height(obj, config)]) + back * u
+
+
+def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config: Config) -> np.ndarray:
+    """The point on the approach line whose pinch point is `pregrasp_clearance` outside the shelf front."""
+    u = np.array([math.cos(phi), math.sin(phi), 0.0])
+    if u[1] >= 0:
+        raise MotionError("the approach direction does not lead out of the shelf front")
+    d = (grasp_pos[1] - (world.shelf_front_y - config.sim.grasp.pregrasp_clearance)) / -u[1]
+    return grasp_pos + max(d, 0.0) * u
+
+
+def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: Config,
+               rng: np.random.Generator, stats: PlanStats) -> GraspMotion:
+    motion = config.sim.motion
+    grasp_pos = grasp_position(obj, phi, config)
+    pre_pos = pregrasp_position(world, grasp_pos, phi, config)
+    checker = CollisionChecker(world, motion.collision_margin, ignore={world.bodies[obj.id]})
+    last: MotionError | None = None
+    for flip in (False, True):
+        orn = horizontal_grasp(phi, flip)
+        q_grasp = solve_ik(world, grasp_pos, orn, motion, rng, seeds=[q_start], accept=checker.free)
+        if q_grasp is None:
+            last = last or MotionError(f"no IK for the grasp pose of {obj.id!r}")
+            continue
+        try:
+            out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
+            to_pre = rrt_connect(world, checker, q_start, out.waypoints[-1], motion, stats)
+        except MotionError as exc:
+            last = exc
+            continue
+        approach = JointPath(out.waypoints[::-1], "line", out.planning_time_s)
+        return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach)
+    raise last

@@ -1,0 +1,139 @@
+"""Motion planning for one grasp: joint-space RRTConnect (OMPL) plus straight Cartesian segments.
+
+A grasp is approached along its graspable direction, horizontally, from a pre-grasp pose
+outside the shelf. The free-space part (current configuration to pre-grasp, or to the tub)
+is OMPL's RRTConnect in the 7-D joint space, simplified and seeded for reproducibility; the
+approach, lift and retreat are straight lines of the pinch point, solved by checked IK every
+few millimetres and collision-checked at each step. An invalid start or goal fails at once.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+from scipy.spatial.transform import Rotation
+
+from shelfpick.config import MotionConfig
+from shelfpick.execution.collision import CollisionChecker
+from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.world import SimWorld
+
+ou.setLogLevel(ou.LOG_WARN)
+_SEEDED: list[int] = []
+
+
+def seed_ompl(seed: int) -> None:
+    """OMPL has one process-wide generator that can be seeded once, before its first use."""
+    if not _SEEDED:
+        ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
+        _SEEDED.append(seed)
+
+
+class MotionError(Exception):
+    """A motion that cannot be planned; the message names the cause (no IK, no plan in budget...)."""
+
+
+def horizontal_grasp(phi: float, flip: bool = False) -> np.ndarray:
+    """Quaternion (x, y, z, w) of a tool coming horizontally from direction φ (object → gripper).
+
+    Tool z (out of the flange) points at the object, x is the closing axis; `flip` turns the
+    hand half a turn about z, which grips the same way with the wrist the other way round.
+    """
+    z = np.array([-math.cos(phi), -math.sin(phi), 0.0])
+    x = np.array([-math.sin(phi), math.cos(phi), 0.0])
+    if flip:
+        x = -x
+    y = np.cross(z, x)
+    return Rotation.from_matrix(np.column_stack([x, y, z])).as_quat()
+
+
+@dataclass
+class JointPath:
+    waypoints: list[np.ndarray]
+    kind: str                  # "rrt" or "line"
+    planning_time_s: float = 0.0
+
+
+@dataclass
+class PlanStats:
+    checks: int = 0
+    time_s: float = 0.0
+    queries: int = 0
+    log: list[str] = field(default_factory=list)
+
+
+def rrt_connect(world: SimWorld, checker: CollisionChecker, start, goal, motion: MotionConfig,
+                stats: PlanStats) -> JointPath:
+    """Joint-space path from start to goal, or MotionError. Both ends are checked first."""
+    t0 = time.perf_counter()
+    stats.queries += 1
+    if not checker.free(start):
+        raise MotionError("the start configuration is in collision")
+    if not checker.free(goal):
+        raise MotionError("the goal configuration is in collision")
+    r = world.robot
+    if checker.free_segment(start, goal, motion.segment_check_step):
+        stats.time_s += time.perf_counter() - t0
+        return JointPath([np.asarray(start), np.asarray(goal)], "rrt", time.perf_counter() - t0)
+    path = _ompl_path(r.lower, r.upper, checker, start, goal, motion)
+    stats.time_s += time.perf_counter() - t0
+    if path is None:
+        raise MotionError(f"no motion plan within {motion.time_budget_s:g} s")
+    return JointPath(path, "rrt", time.perf_counter() - t0)
+
+
+def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: MotionConfig):
+    # Everything OMPL owns stays local to this function: nanobind reports leaks otherwise.
+    space = ob.RealVectorStateSpace(len(lower))
+    bounds = ob.RealVectorBounds(len(lower))
+    for i, (lo, hi) in enumerate(zip(lower, upper)):
+        bounds.setLow(i, float(lo))
+        bounds.setHigh(i, float(hi))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    dim = len(lower)
+    setup.setStateValidityChecker(lambda s: checker.free([s[i] for i in range(dim)]))
+    setup.getSpaceInformation().setStateValidityCheckingResolution(motion.check_resolution)
+    s, g = space.allocState(), space.allocState()
+    for i in range(dim):
+        s[i], g[i] = float(start[i]), float(goal[i])
+    setup.setStartAndGoalStates(s, g)
+    setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
+    status = setup.solve(motion.time_budget_s)
+    if not bool(status) or not setup.haveExactSolutionPath():
+        return None
+    if motion.simplify_time_s > 0:
+        setup.simplifySolution(motion.simplify_time_s)
+    sol = setup.getSolutionPath()
+    return [np.array([sol.getState(k)[i] for i in range(dim)]) for k in range(sol.getStateCount())]
+
+
+def cartesian_line(world: SimWorld, checker: CollisionChecker, q_start, p_from, p_to, orn,
+                   motion: MotionConfig, stats: PlanStats) -> JointPath:
+    """Joint waypoints moving the pinch point on a straight line, every `cartesian_step` metres."""
+    t0 = time.perf_counter()
+    p_from, p_to = np.asarray(p_from, float), np.asarray(p_to, float)
+    steps = max(1, int(math.ceil(np.linalg.norm(p_to - p_from) / motion.cartesian_step)))
+    q_prev = np.asarray(q_start, float)
+    out = [q_prev]
+    for k in range(1, steps + 1):
+        target = p_from + (p_to - p_from) * (k / steps)
+        q = solve_ik(world, target, orn, motion, None, seeds=[q_prev])
+        # only the seeded answer is continuous with the line so far; a re-seeded one would jump
+        if q is None or np.max(np.abs(q - q_prev)) > motion.max_joint_step:
+            stats.time_s += time.perf_counter() - t0
+            raise MotionError(f"no IK along the straight segment ({k}/{steps})")
+        if not checker.free(q):
+            stats.time_s += time.perf_counter() - t0
+            names = sorted({world.name_of(b) for b, _, _ in checker.collisions(q)})
+            raise MotionError(f"straight segment collides with {', '.join(names)}")
+        out.append(q)
+        q_prev = q
+    stats.time_s += time.perf_counter() - t0
+    return JointPath(out, "line", time.perf_counter() - t0)

@@ -1,0 +1,244 @@
+"""The simulated shelf world, built from any `shelfpick.scene/1` scene.
+
+A board the objects stand on (its top is z = 0, the scene's frame), a back wall, side walls
+and a top board low enough that no overhead grasp fits (the paper's assumption iv), a tub
+beside the shelf for removed obstacles, the objects as rigid bodies, and the Panda with its
+2F-85 at the scene's robot base. Each world owns its own PyBullet client, so several can
+live in one process (tests, benchmarks) without sharing state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from shelfpick.config import Config
+from shelfpick.execution.robot_model import (ARM_JOINTS, CAMERA_LINK, FINGER_JOINTS, FINGER_LINKS, PAD_LINKS,
+                                             PINCH_LINK, robot_urdf_path)
+from shelfpick.scene import Scene, SceneObject
+
+
+@dataclass
+class Robot:
+    body: int
+    arm: list[int]            # joint indices of the 7 arm joints
+    fingers: list[int]        # the two prismatic finger joints
+    pinch: int                # link index of the tool centre point
+    pads: list[int]
+    finger_links: list[int]
+    camera: int
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def _rgba(obj: SceneObject, target: bool) -> list[float]:
+    if obj.color is not None:
+        return [*obj.color, 1.0]
+    return [0.95, 0.45, 0.1, 1.0] if target else [0.45, 0.65, 0.85, 1.0]
+
+
+class SimWorld:
+    """One PyBullet world: shelf, tub, objects and robot."""
+
+    def __init__(self, scene: Scene, config: Config, gui: bool = False):
+        self.scene = scene
+        self.config = config
+        self.sim = config.sim
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        c = self.client
+        pb.setGravity(0, 0, self.sim.physics.gravity, physicsClientId=c)
+        pb.setTimeStep(self.sim.physics.time_step, physicsClientId=c)
+        self.static: dict[str, int] = {}
+        self._build_shelf()
+        self._build_tub()
+        self.bodies: dict[str, int] = {o.id: self._add_object(o) for o in scene.objects}
+        self.robot = self._load_robot()
+        self.steps = 0
+        self.frame_hook = None
+        self.settle(self.sim.physics.settle_steps)
+        self.start_poses = {oid: self.pose(oid) for oid in self.bodies}
+
+    # -- building --------------------------------------------------------------------------
+    def _box(self, name: str, half, pos, rgba=(0.75, 0.65, 0.5, 1.0)) -> int:
+        c = self.client
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=rgba, physicsClientId=c)
+        body = pb.createMultiBody(0, col, vis, pos, physicsClientId=c)
+        pb.changeDynamics(body, -1, lateralFriction=self.sim.objects.lateral_friction, physicsClientId=c)
+        self.static[name] = body
+        return body
+
+    def _build_shelf(self) -> None:
+        ws, sh = self.scene.workspace, self.sim.shelf
+        t, h = sh.board_thickness, sh.clear_height
+        x0, x1 = ws.x[0] - sh.side_gap, ws.x[1] + sh.side_gap
+        y0, y1 = ws.y[0], ws.y[1] + sh.back_gap
+        cx, cy, hx, hy = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
+        self._box("board", [hx + t, hy + t / 2, t / 2], [cx, cy + t / 2, -t / 2])
+        self._box("top", [hx + t, hy + t / 2, t / 2], [cx, cy + t / 2, h + t / 2])
+        self._box("back", [hx + t, t / 2, h / 2 + t], [cx, y1 + t / 2, h / 2])
+        self._box("left", [t / 2, hy + t / 2, h / 2 + t], [x0 - t / 2, cy + t / 2, h / 2])
+        self._box("right", [t / 2, hy + t / 2, h / 2 + t], [x1 + t / 2, cy + t / 2, h / 2])
+        self.shelf_front_y = y0
+        self.shelf_box = (x0, x1, y0, y1, h)
+
+    def _build_tub(self) -> None:
+        tub, ws = self.sim.tub, self.scene.workspace
+        ix, iy, wall_h = tub.size
+        w = tub.wall
+        cx = ws.x[1] + tub.offset_x
+        cy = tub.y
+        z0 = -self.sim.shelf.board_thickness
+        rgba = (0.3, 0.3, 0.3, 1.0)
+        self._box("tub_floor", [ix / 2 + w, iy / 2 + w, w / 2], [cx, cy, z0 + w / 2], rgba)
+        self._box("tub_n", [ix / 2 + w, w / 2, wall_h / 2], [cx, cy + iy / 2 + w / 2, z0 + w + wall_h / 2], rgba)
+        self._box("tub_s", [ix / 2 + w, w / 2, wall_h / 2], [cx, cy - iy / 2 - w / 2, z0 + w + wall_h / 2], rgba)
+        self._box("tub_e", [w / 2, iy / 2, wall_h / 2], [cx + ix / 2 + w / 2, cy, z0 + w + wall_h / 2], rgba)
+        self._box("tub_w", [w / 2, iy / 2, wall_h / 2], [cx - ix / 2 - w / 2, cy, z0 + w + wall_h / 2], rgba)
+        self.tub_centre = np.array([cx, cy])
+        self.tub_inner = (cx - ix / 2, cx + ix / 2, cy - iy / 2, cy + iy / 2)
+        self.tub_rim_z = z0 + w + wall_h
+
+    def _add_object(self, obj: SceneObject) -> int:
+        c = self.client
+        rgba = _rgba(obj, obj.id == self.scene.target)
+        if obj.shape == "box":
+            a, b, h = obj.size
+            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[a / 2, b / 2, h / 2], physicsClientId=c)
+            vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[a / 2, b / 2, h / 2], rgbaColor=rgba, physicsClientId=c)
+        elif obj.shape == "cylinder":
+            col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=obj.radius, height=obj.height, physicsClientId=c)
+            vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=obj.radius, length=obj.height, rgbaColor=rgba,
+                                       physicsClientId=c)
+        else:
+            r, hl, hw, h = obj.radius, obj.handle_length, obj.handle_width, obj.height
+            start, end = 0.5 * r, r + hl
+            handle_half = [(end - start) / 2, hw / 2, h * 0.3]
+            handle_pos = [(start + end) / 2, 0.0, h * 0.05]
+            col = pb.createCollisionShapeArray([pb.GEOM_CYLINDER, pb.GEOM_BOX], radii=[r, 0], lengths=[h, 0],
+                                               halfExtents=[[0, 0, 0], handle_half],
+                                               collisionFramePositions=[[0, 0, 0], handle_pos], physicsClientId=c)
+            vis = pb.createVisualShapeArray([pb.GEOM_CYLINDER, pb.GEOM_BOX], radii=[r, 0], lengths=[h, 0],
+                                            halfExtents=[[0, 0, 0], handle_half],
+                                            visualFramePositions=[[0, 0, 0], handle_pos],
+                                            rgbaColors=[rgba, rgba], physicsClientId=c)
+        mass = obj.mass if obj.mass is not None else self.sim.objects.mass[obj.shape]
+        orn = pb.getQuaternionFromEuler([0, 0, obj.yaw])
+        body = pb.createMultiBody(mass, col, vis, [obj.x, obj.y, obj.top / 2], orn, physicsClientId=c)
+        phys = self.sim.objects
+        pb.changeDynamics(body, -1, lateralFriction=phys.lateral_friction, spinningFriction=phys.spinning_friction,
+                          rollingFriction=phys.rolling_friction, physicsClientId=c)
+        return body
+
+    def _load_robot(self) -> Robot:
+        c = self.client
+        bx, by = self.scene.robot_base
+        # the Panda faces +x by default: turn it to face the shelf along +y
+        body = pb.loadURDF(str(robot_urdf_path()), [bx, by, self.sim.robot.base_z],
+                           pb.getQuaternionFromEuler([0, 0, math.pi / 2]), useFixedBase=True,
+                           flags=pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS,
+                           physicsClientId=c)
+        names = {pb.getJointInfo(body, j, physicsClientId=c)[1].decode(): j for j in range(pb.getNumJoints(body, physicsClientId=c))}
+        links = {pb.getJointInfo(body, j, physicsClientId=c)[12].decode(): j for j in range(pb.getNumJoints(body, physicsClientId=c))}
+        arm = [names[n] for n in ARM_JOINTS]
+        info = [pb.getJointInfo(body, j, physicsClientId=c) for j in arm]
+        robot = Robot(body, arm, [names[n] for n in FINGER_JOINTS], links[PINCH_LINK], [links[n] for n in PAD_LINKS],
+                      [links[n] for n in FINGER_LINKS], links[CAMERA_LINK],
+                      np.array([i[8] for i in info]), np.array([i[9] for i in info]))
+        for pad in robot.pads:
+            pb.changeDynamics(body, pad, lateralFriction=self.sim.gripper.pad_friction, physicsClientId=c)
+        self.robot = robot
+        self.set_arm(self.sim.robot.home)
+        self.set_fingers(0.0)
+        return robot
+
+    def name_of(self, body: int) -> str:
+        """A readable name for a body id: an object id, a shelf part, or 'the robot'."""
+        if body == self.robot.body:
+            return "the robot itself"
+        for names in (self.bodies, self.static):
+            for name, b in names.items():
+                if b == body:
+                    return name
+        return f"body {body}"
+
+    # -- state -----------------------------------------------------------------------------
+    def set_arm(self, q) -> None:
+        for j, v in zip(self.robot.arm, q):
+            pb.resetJointState(self.robot.body, j, float(v), physicsClientId=self.client)
+
+    def set_fingers(self, travel: float) -> None:
+        for j in self.robot.fingers:
+            pb.resetJointState(self.robot.body, j, travel, physicsClientId=self.client)
+
+    def arm_q(self) -> np.ndarray:
+        return np.array([pb.getJointState(self.robot.body, j, physicsClientId=self.client)[0] for j in self.robot.arm])
+
+    def finger_travel(self) -> float:
+        return float(np.mean([pb.getJointState(self.robot.body, j, physicsClientId=self.client)[0]
+                              for j in self.robot.fingers]))
+
+    def pinch_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        s = pb.getLinkState(self.robot.body, self.robot.pinch, computeForwardKinematics=True, physicsClientId=self.client)
+        return np.array(s[4]), np.array(s[5])
+
+    def pose(self, oid: str) -> tuple[np.ndarray, np.ndarray]:
+        pos, orn = pb.getBasePositionAndOrientation(self.bodies[oid], physicsClientId=self.client)
+        return np.array(pos), np.array(orn)
+
+    def tilt_deg(self, oid: str) -> float:
+        _, orn = self.pose(oid)
+        z = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
+        return math.degrees(math.acos(float(np.clip(z[2], -1.0, 1.0))))
+
+    def on_shelf(self, oid: str) -> bool:
+        x0, x1, y0, y1, h = self.shelf_box
+        p, _ = self.pose(oid)
+        return x0 <= p[0] <= x1 and y0 <= p[1] <= y1 and -0.01 <= p[2] <= h
+
+    def in_tub(self, oid: str) -> bool:
+        x0, x1, y0, y1 = self.tub_inner
+        p, _ = self.pose(oid)
+        return x0 <= p[0] <= x1 and y0 <= p[1] <= y1 and p[2] < self.tub_rim_z + 0.05
+
+    def current_scene(self, present: list[str]) -> Scene:
+        """The scene as the simulation has it now (positions and yaw read back), for re-planning."""
+        objects = []
+        for o in self.scene.objects:
+            if o.id not in present:
+                continue
+            p, orn = self.pose(o.id)
+            yaw = pb.getEulerFromQuaternion(orn)[2]
+            objects.append(o.moved(x=float(p[0]), y=float(p[1]), yaw=float(yaw)))
+        return Scene(self.scene.workspace, self.scene.robot_base, self.scene.target, tuple(objects))
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            pb.stepSimulation(physicsClientId=self.client)
+            self.steps += 1
+            if self.frame_hook is not None:
+                self.frame_hook(self)
+
+    def settle(self, n: int) -> None:
+        self.step(n)
+
+    @property
+    def robot_finger_limit(self) -> float:
+        return float(pb.getJointInfo(self.robot.body, self.robot.fingers[0], physicsClientId=self.client)[9])
+
+    @property
+    def sim_time(self) -> float:
+        return self.steps * self.sim.physics.time_step
+
+    def close(self) -> None:
+        if pb.isConnected(self.client):
+            pb.disconnect(self.client)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

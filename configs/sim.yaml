@@ -5,16 +5,19 @@ physics:
   settle_steps: 120                 # steps to let a freshly built world come to rest
 shelf:
   board_thickness: 0.02
-  clear_height: 0.30                # board top to the top board's underside: no overhead grasps
+  clear_height: 0.38                # board top to the top board's underside: too low for any overhead
+                                    # grasp (a 0.2 m object + 0.156 m gripper + wrist), room for the elbow
   wall_thickness: 0.02
-  back_gap: 0.0                     # from the workspace's back edge to the back wall
-  side_gap: 0.0                     # from the workspace's side edges to the side walls
+  back_gap: 0.03                    # from the workspace's back edge to the back wall
+  side_gap: 0.08                    # from the workspace's side edges to the side walls: the
+                                    # planar model knows no walls, so leave the fingers room
 tub:
-  offset_x: 0.25                    # beside the shelf: from the workspace's right edge
-  y: -0.2
+  offset_x: 0.32                    # beside the shelf: from the workspace's right edge
+  y: -0.3
   size: [0.22, 0.22, 0.06]          # inner x, y and wall height
   wall: 0.01
   drop_height: 0.12                 # release height above the tub's rim
+  drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried above the tub
 robot:
   base_z: 0.0                       # height of the Panda's base above the shelf surface
   home: [0.0, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]
@@ -40,6 +43,8 @@ grasp:
   lift: 0.015                       # lift before retreating, below the top board
   pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
   palm_clearance: 0.005             # kept between a deep object and the housing
+  pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)
+  fingertip_overhang: 0.004         # how far the fingertips may pass the object's centre line
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
   check_resolution: 0.01            # fraction of the space's extent between validity checks
@@ -48,6 +53,7 @@ motion:
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision
   ik_attempts: 25
+  grasp_ik_solutions: 3             # distinct IK solutions tried per grasp orientation
   ik_iterations: 200
   ik_position_tol: 0.002
   ik_orientation_tol: 0.02          # rad

@@ -68,8 +68,8 @@ class CollisionChecker:
             other, link_a, dist = pt[2], pt[3], pt[8]
             if dist >= self.margin:
                 continue
-            if self.held is not None and other == self.held.body and link_a in w.robot.finger_links:
-                continue           # the fingers are meant to touch what they hold
+            if self.held is not None and other == self.held.body:
+                continue           # what the hand holds may touch the hand
             if other in self.ignore and link_a in w.robot.finger_links:
                 continue
             hits.append((other, link_a, dist))

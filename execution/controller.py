@@ -53,8 +53,9 @@ def drive(world: SimWorld, path: JointPath, config: Config) -> float:
     return err
 
 
-def open_gripper(world: SimWorld, config: Config) -> None:
-    _hold_fingers(world, FULLY_OPEN, config.sim.gripper.force)
+def open_gripper(world: SimWorld, config: Config, travel: float = FULLY_OPEN) -> None:
+    """Open to `travel` per finger (0 = the full 85 mm stroke) and wait until the fingers are there."""
+    _hold_fingers(world, travel, config.sim.gripper.force)
     world.step(config.sim.gripper.open_steps)
 
 

@@ -56,6 +56,8 @@ class EpisodeResult:
     motion_time_s: float = 0.0
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
+    final_positions: dict[str, list[float]] = field(default_factory=dict)
+    tub_inner: list[float] = field(default_factory=list)   # x0, x1, y0, y1 of the drop-off tub
 
     @property
     def k(self) -> int:
@@ -90,7 +92,7 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, rng
                                        sim.motion.max_directions)
         except MotionError as exc:
             raise EpisodeFailure(f"{oid}: {exc}") from None
-    ctl.open_gripper(world, config)
+    ctl.open_gripper(world, config, grasp.finger_travel)
     _drive_checked(world, grasp.to_pre, config, f"to the pre-grasp pose of {oid}")
     _drive_checked(world, grasp.approach, config, f"approaching {oid}")
     held = ctl.close_gripper(world, config, oid)
@@ -126,15 +128,20 @@ def _near_pinch(world: SimWorld, held: Held) -> bool:
 def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanStats) -> None:
     sim = config.sim
     base = np.asarray(world.scene.robot_base)
-    phi = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
-    orn = horizontal_grasp(phi)
+    facing = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
     pinch, _ = world.pinch_pose()
     above = world.tub_rim_z + sim.tub.drop_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
     target = np.array([world.tub_centre[0], world.tub_centre[1], above])
     checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
     q_now = world.arm_q()
     with preserved(world):
-        q_drop = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now], accept=checker.free)
+        # any horizontal heading over the tub will do: try the one facing away from the robot first
+        q_drop = None
+        for turn in sim.tub.drop_headings_deg:
+            q_drop = solve_ik(world, target, horizontal_grasp(facing + math.radians(turn)), sim.motion, rng,
+                              seeds=[q_now], accept=checker.free)
+            if q_drop is not None:
+                break
         if q_drop is None:
             raise EpisodeFailure(f"{held.oid}: no IK above the tub")
         try:
@@ -238,6 +245,8 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
         except EpisodeFailure as exc:
             result.cause = str(exc)
         result.sim_time_s = world.sim_time
+        result.final_positions = {oid: [float(v) for v in world.pose(oid)[0]] for oid in world.bodies}
+        result.tub_inner = [float(v) for v in world.tub_inner]
         if recorder:
             recorder.save(gif)
     result.wall_time_s = time.perf_counter() - wall0

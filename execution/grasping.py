@@ -18,6 +18,7 @@ from shelfpick.execution.collision import CollisionChecker
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
 from shelfpick.execution.world import SimWorld
+from shelfpick.planning.reachability import grip_widths
 from shelfpick.scene import SceneObject
 
 
@@ -30,6 +31,7 @@ class GraspMotion:
     pre_pos: np.ndarray
     to_pre: JointPath
     approach: JointPath
+    finger_travel: float       # the pre-shaped opening, as travel of each finger from fully open
 
 
 def grasp_height(obj: SceneObject, config: Config) -> float:
@@ -47,9 +49,15 @@ def half_depth(obj: SceneObject, phi: float) -> float:
 
 
 def grasp_position(obj: SceneObject, phi: float, config: Config) -> np.ndarray:
-    """Pads on the object's centre line, pulled back when a deep object would reach the palm."""
+    """Pads just across the object's centre line, pulled back when a deep object would reach the palm.
+
+    The graspability model's corridor starts at the object's centre; fingertips reaching
+    further would touch neighbours the model does not count, so the pads stop
+    `fingertip_overhang` past the centre (they still cover the object's widest line).
+    """
     g = config.sim.grasp
-    back = max(0.0, half_depth(obj, phi) + g.palm_clearance - g.pinch_to_palm)
+    back = max(g.pad_half_length - g.fingertip_overhang,
+               half_depth(obj, phi) + g.palm_clearance - g.pinch_to_palm)
     u = np.array([math.cos(phi), math.sin(phi), 0.0])
     return np.array([obj.x, obj.y, grasp_height(obj, config)]) + back * u
 
@@ -63,25 +71,43 @@ def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config
     return grasp_pos + max(d, 0.0) * u
 
 
+def preshape_travel(obj: SceneObject, phi: float, config: Config) -> float:
+    """Open only to the grip width plus the margin, as the graspability model's corridor assumes."""
+    stroke = config.gripper.stroke
+    opening = min(stroke, float(grip_widths([obj], np.array([[phi]]))[0, 0]) + config.gripper.grip_margin)
+    return (stroke - opening) / 2
+
+
 def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: Config,
                rng: np.random.Generator, stats: PlanStats) -> GraspMotion:
+    """Plan with the fingers pre-shaped; the caller restores the world (`preserved`)."""
     motion = config.sim.motion
+    travel = preshape_travel(obj, phi, config)
+    world.set_fingers(travel)
     grasp_pos = grasp_position(obj, phi, config)
     pre_pos = pregrasp_position(world, grasp_pos, phi, config)
     checker = CollisionChecker(world, motion.collision_margin, ignore={world.bodies[obj.id]})
     last: MotionError | None = None
     for flip in (False, True):
         orn = horizontal_grasp(phi, flip)
-        q_grasp = solve_ik(world, grasp_pos, orn, motion, rng, seeds=[q_start], accept=checker.free)
-        if q_grasp is None:
-            last = last or MotionError(f"no IK for the grasp pose of {obj.id!r}")
-            continue
-        try:
-            out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
-            to_pre = rrt_connect(world, checker, q_start, out.waypoints[-1], motion, stats)
-        except MotionError as exc:
-            last = exc
-            continue
-        approach = JointPath(out.waypoints[::-1], "line", out.planning_time_s)
-        return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach)
+        for attempt in range(motion.grasp_ik_solutions):
+            # the first try starts from the current arm; later ones from random seeds, which
+            # reach other elbow and wrist branches whose straight approach may be feasible
+            seeds = [q_start] if attempt == 0 else []
+            q_grasp = solve_ik(world, grasp_pos, orn, motion, rng, seeds=seeds, accept=checker.free)
+            if q_grasp is None:
+                last = last or MotionError(f"no IK for the grasp pose of {obj.id!r}")
+                break
+            try:
+                out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
+                # the way back out is lifted a little: make sure the arm will have room for it
+                up = np.array([0.0, 0.0, config.sim.grasp.lift])
+                lift = cartesian_line(world, checker, q_grasp, grasp_pos, grasp_pos + up, orn, motion, stats)
+                cartesian_line(world, checker, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion, stats)
+                to_pre = rrt_connect(world, checker, q_start, out.waypoints[-1], motion, stats)
+            except MotionError as exc:
+                last = exc
+                continue
+            approach = JointPath(out.waypoints[::-1], "line", out.planning_time_s)
+            return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach, travel)
     raise last

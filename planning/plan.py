@@ -37,6 +37,7 @@ class PlanResult:
             "planning_time_s": self.planning_time_s, "status": self.status, "reason": self.reason,
             "nodes": self.nodes, "decision_times_s": d["decision_times_s"],
             "motion_time_s": self.motion_time_s,
+            "tree_search_time_s": self.planning_time_s - self.motion_time_s,
         }
 
 

@@ -173,6 +173,7 @@ class TubConfig(_Strict):
     size: tuple[float, float, float]
     wall: float = Field(gt=0)
     drop_height: float = Field(ge=0)
+    drop_headings_deg: list[float]
 
 
 class RobotConfig(_Strict):
@@ -206,6 +207,8 @@ class GraspConfig(_Strict):
     lift: float = Field(ge=0)
     pinch_to_palm: float = Field(gt=0)
     palm_clearance: float = Field(ge=0)
+    pad_half_length: float = Field(gt=0)
+    fingertip_overhang: float = Field(ge=0)
 
 
 class MotionConfig(_Strict):
@@ -216,6 +219,7 @@ class MotionConfig(_Strict):
     max_joint_step: float = Field(gt=0)
     collision_margin: float = Field(ge=0)
     ik_attempts: int = Field(gt=0)
+    grasp_ik_solutions: int = Field(gt=0)
     ik_iterations: int = Field(gt=0)
     ik_position_tol: float = Field(gt=0)
     ik_orientation_tol: float = Field(gt=0)

@@ -94,7 +94,7 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
         counter += 1
         heapq.heappush(heap, (*key, counter, chosen, stuck, order))
 
-    hook_rejected = False
+    hook_rejected: str | None = None
     try:
         for m in masks[target]:
             push(m)
@@ -106,18 +106,20 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
                     push(child)
                 continue
             plan = order + [target]
-            if check_sequence(model, plan, feasible) is None:
+            refused = check_sequence(model, plan, feasible)
+            if refused is None:
                 return SearchOutcome(plan, budget.used)
             # The hook (a motion planner) refused a step the model allows: taking out one
             # more object may clear the way, so widen this set by one.
-            hook_rejected = True
+            hook_rejected = refused
             for o in bits(model.all & ~chosen & ~(1 << target)):
                 if masks[o]:
                     push(chosen | (1 << o))
     except BudgetExceeded as exc:
         return SearchOutcome(None, budget.used, str(exc))
     if hook_rejected:
-        return SearchOutcome(None, budget.used, "every model-valid plan was refused by the feasibility check")
+        return SearchOutcome(None, budget.used,
+                             f"every model-valid plan was refused by the feasibility check (last: {hook_rejected})")
     return SearchOutcome(None, budget.used,
                          f"exhaustive search over {len(seen)} removal sets: none frees the target",
                          proven_infeasible=True)

@@ -9,6 +9,7 @@ from shelfpick.cli.bench_cmd import bench
 from shelfpick.cli.demo_cmd import demo
 from shelfpick.cli.plan_cmd import plan
 from shelfpick.cli.scene_cmd import scene
+from shelfpick.cli.sim_cmd import sim
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -17,7 +18,7 @@ def cli() -> None:
     """Get a side-grasping robot to a target buried in a cluttered shelf."""
 
 
-for command in (plan, scene, bench, demo):
+for command in (plan, scene, sim, bench, demo):
     cli.add_command(command)
 
 

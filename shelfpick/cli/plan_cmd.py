@@ -15,12 +15,25 @@ from shelfpick.planning.plan import PlanResult
 from shelfpick.planning.runner import plan_scene
 
 
+def _plan_with_motion(scene, algo: str, config, seed: int) -> PlanResult:
+    import numpy as np
+
+    from shelfpick.execution.feasibility import MotionFeasibility
+    from shelfpick.execution.motion import seed_ompl
+    from shelfpick.execution.world import SimWorld
+
+    seed_ompl(seed)
+    with SimWorld(scene, config) as world:
+        return plan_scene(scene, algo, config, feasible=MotionFeasibility(world, config, np.random.default_rng(seed)))
+
+
 def _line(path: str, r: PlanResult) -> str:
     head = f"{path}: {r.algorithm}"
     if r.valid:
         opt = {True: ", optimal", False: ", not optimal", None: ""}[r.optimal]
+        motion = f", of which motion planning {r.motion_time_s * 1e3:.0f} ms" if r.motion_time_s else ""
         return (f"{head}: K={r.removed}{opt} (lower bound {r.lower_bound}) "
-                f"remove {' -> '.join(r.sequence)} [{r.planning_time_s * 1e3:.2f} ms]")
+                f"remove {' -> '.join(r.sequence)} [{r.planning_time_s * 1e3:.2f} ms{motion}]")
     return f"{head}: {r.status}: {r.reason}"
 
 
@@ -30,8 +43,12 @@ def _line(path: str, r: PlanResult) -> str:
               help="Planner (default: planner.default_algo in configs/planner.yaml).")
 @config_option
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line.")
+@click.option("--motion", is_flag=True,
+              help="Accept a removal only if the simulated robot can plan its grasp motion (OMPL).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="With --motion: IK and OMPL seed.")
 @reports_errors
-def plan(scenes: tuple[str, ...], algo: str | None, config_path: str | None, as_json: bool) -> None:
+def plan(scenes: tuple[str, ...], algo: str | None, config_path: str | None, as_json: bool, motion: bool,
+         seed: int) -> None:
     """Plan which obstacles to remove, in which order, to grasp each scene's target.
 
     Exit status: 0 all planned, 3 some scene has no plan, 2 bad input (every other scene is
@@ -49,7 +66,7 @@ def plan(scenes: tuple[str, ...], algo: str | None, config_path: str | None, as_
             click.echo(f"shelfpick: error: {exc}", err=True)
             bad = True
             continue
-        result = plan_scene(scene, algo, config)
+        result = _plan_with_motion(scene, algo, config, seed) if motion else plan_scene(scene, algo, config)
         no_plan |= not result.valid
         click.echo(json.dumps(result.to_json(path)) if as_json else _line(path, result))
     sys.exit(EXIT_BAD_INPUT if bad else EXIT_NO_PLAN if no_plan else EXIT_OK)

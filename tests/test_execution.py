@@ -1,0 +1,153 @@
+"""The simulated robot: the 2F-85 model, collision checking, and whole retrievals in physics."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pybullet as pb
+import pytest
+from click.testing import CliRunner
+
+from conftest import box, cyl, make_scene
+from shelfpick.cli.main import cli
+from shelfpick.execution.collision import CollisionChecker
+from shelfpick.execution.episode import run_episode
+from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.motion import horizontal_grasp, seed_ompl
+from shelfpick.execution.world import SimWorld
+from shelfpick.scene_io import save_scene
+
+seed_ompl(0)
+
+
+def small_scene():
+    # the target behind two cylinders that stand in its way; both can be taken out frontally
+    return make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15), cyl("a", 0.0, 0.12, r=0.03, h=0.14),
+                       cyl("b", 0.1, 0.2, r=0.025, h=0.12)], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+@pytest.fixture(scope="module")
+def world(config):
+    with SimWorld(small_scene(), config) as w:
+        yield w
+
+
+def _joint(world, name):
+    c = world.client
+    for j in range(pb.getNumJoints(world.robot.body, physicsClientId=c)):
+        info = pb.getJointInfo(world.robot.body, j, physicsClientId=c)
+        if info[1].decode() == name:
+            return info
+    raise KeyError(name)
+
+
+def _link_pos(world, link):
+    return np.array(pb.getLinkState(world.robot.body, link, computeForwardKinematics=True,
+                                    physicsClientId=world.client)[4])
+
+
+def test_gripper_joint_limits_and_stroke(world):
+    for name in ("robotiq_left_finger_joint", "robotiq_right_finger_joint"):
+        info = _joint(world, name)
+        assert info[2] == pb.JOINT_PRISMATIC and (info[8], info[9]) == (0.0, 0.0425)
+    left, right = world.robot.pads
+    for travel, gap in ((0.0, 0.085), (0.0425, 0.0)):
+        world.set_fingers(travel)
+        # inner pad faces: pad centre minus half its 4 mm thickness on each side
+        d = np.linalg.norm(_link_pos(world, left) - _link_pos(world, right)) - 0.004
+        assert d == pytest.approx(gap, abs=1e-6)
+    world.set_fingers(0.0)
+
+
+def test_flange_to_pinch_and_pads(world):
+    flange = _joint(world, "robotiq_mount_joint")[16]  # link8 index via its parent
+    link8 = [j for j in range(pb.getNumJoints(world.robot.body, physicsClientId=world.client))
+             if pb.getJointInfo(world.robot.body, j, physicsClientId=world.client)[12].decode() == "panda_link8"][0]
+    assert flange == link8
+    assert np.linalg.norm(_link_pos(world, world.robot.pinch) - _link_pos(world, link8)) == pytest.approx(0.156, abs=1e-6)
+    for pad in world.robot.pads:
+        dims = pb.getCollisionShapeData(world.robot.body, pad, physicsClientId=world.client)[0][3]
+        assert sorted(np.round(dims, 4)) == [0.004, 0.022, 0.0375]
+
+
+def test_open_outer_width(world):
+    world.set_fingers(0.0)
+    c, body = world.client, world.robot.body
+    ps = pb.getLinkState(body, world.robot.pinch, computeForwardKinematics=True, physicsClientId=c)
+    inv = pb.invertTransform(ps[4], ps[5])
+    outer = []
+    for link in world.robot.finger_links[:2]:
+        st = pb.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=c)
+        shape = pb.getCollisionShapeData(body, link, physicsClientId=c)[0]
+        centre, _ = pb.multiplyTransforms(st[0], st[1], shape[5], shape[6])
+        local, _ = pb.multiplyTransforms(*inv, centre, (0, 0, 0, 1))
+        outer.append(abs(local[0]) + shape[3][0] / 2)   # x is the closing axis of the gripper frame
+    assert sum(outer) == pytest.approx(0.1486, abs=1e-4)
+
+
+def test_loads_without_self_collision_at_home(world, config):
+    world.set_arm(config.sim.robot.home)
+    pb.performCollisionDetection(physicsClientId=world.client)
+    self_hits = [p for p in pb.getContactPoints(bodyA=world.robot.body, bodyB=world.robot.body,
+                                                physicsClientId=world.client) if p[8] < 0]
+    assert self_hits == []
+    assert CollisionChecker(world, config.sim.motion.collision_margin).free(config.sim.robot.home)
+
+
+def test_collision_checker_catches_the_board(world, config):
+    rng = np.random.default_rng(0)
+    # a horizontal grasp pose with the pinch point 1 cm above the board: the wrist hangs lower
+    q = solve_ik(world, (0.0, 0.05, 0.01), horizontal_grasp(-math.pi / 2), config.sim.motion, rng,
+                 seeds=[np.array(config.sim.robot.home)])
+    assert q is not None
+    checker = CollisionChecker(world, config.sim.motion.collision_margin)
+    hits = {world.name_of(b) for b, _, _ in checker.collisions(q)}
+    assert "board" in hits and not checker.free(q)
+    # outside the joint limits is never free
+    assert not checker.free(np.array(world.robot.upper) + 0.1)
+
+
+def test_three_object_retrieval(config):
+    r = run_episode(small_scene(), "optimal", config, seed=0)
+    assert r.success, r.cause
+    assert r.removed and r.steps[-1].object == "t" and r.steps[-1].outcome == "retrieved"
+    x0, x1, y0, y1 = r.tub_inner
+    for oid in r.removed:
+        x, y, _ = r.final_positions[oid]
+        assert x0 <= x <= x1 and y0 <= y <= y1, oid      # every transfer let go inside the tub
+    assert r.final_positions["t"][1] < 0.0                # the target is out of the shelf
+    assert r.motion_time_s > 0 and r.sim_time_s > 0
+
+
+def test_target_out_of_reach_fails_with_the_reason(config):
+    far = make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15), cyl("a", 0.2, 0.1)], base=(0.0, -1.6),
+                     x=(-0.3, 0.3), y=(0.0, 0.4))
+    r = run_episode(far, "local", config, seed=0)
+    assert not r.success
+    assert "no IK for the grasp pose of 't'" in r.cause or "chain found no removable object" in r.cause
+
+
+def test_cli_sim_json_and_gif(tmp_path, config):
+    path = tmp_path / "s.json"
+    save_scene(make_scene([box("t", 0.0, 0.25, 0.05, 0.05, h=0.15), cyl("a", 0.0, 0.1, r=0.03, h=0.14)],
+                          x=(-0.3, 0.3), y=(0.0, 0.4)), path)
+    gif = tmp_path / "ep.gif"
+    res = CliRunner().invoke(cli, ["sim", str(path), "--algo", "local", "--json", "--gif", str(gif)])
+    d = json.loads(res.stdout)
+    assert res.exit_code == (0 if d["success"] else 3)
+    assert d["success"], d["cause"]
+    assert d["K"] == 1 and [s["object"] for s in d["steps"]] == ["a", "t"]
+    assert {"planning_time_s", "motion_time_s", "sim_time_s", "wall_time_s", "outcome"} <= set(d["steps"][0])
+    assert gif.read_bytes()[:6] == b"GIF89a"
+
+
+def test_plan_with_motion_reports_motion_time(tmp_path):
+    path = tmp_path / "s.json"
+    save_scene(small_scene(), path)
+    res = CliRunner().invoke(cli, ["plan", str(path), "--motion", "--json"])
+    d = json.loads(res.stdout)
+    assert res.exit_code == 0 and d["valid"]
+    assert d["motion_time_s"] > 0 and d["tree_search_time_s"] >= 0
+    assert d["planning_time_s"] == pytest.approx(d["motion_time_s"] + d["tree_search_time_s"])

@@ -4,6 +4,7 @@ default_algo: optimal
 optimal:
   max_nodes: 2000000
   time_limit_s: 60.0
+  max_refusals: 12      # plans the feasibility hook (motion planning) may refuse before giving up
 global:
   max_nodes: 200000
   time_limit_s: 60.0

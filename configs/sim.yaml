@@ -12,12 +12,14 @@ shelf:
   side_gap: 0.08                    # from the workspace's side edges to the side walls: the
                                     # planar model knows no walls, so leave the fingers room
 tub:
-  offset_x: 0.32                    # beside the shelf: from the workspace's right edge
+  offset_x: 0.36                    # beside the shelf: from the workspace's right edge
   y: -0.3
-  size: [0.22, 0.22, 0.06]          # inner x, y and wall height
+  size: [0.30, 0.30, 0.06]          # inner x, y and wall height
   wall: 0.01
-  drop_height: 0.12                 # release height above the tub's rim
+  drop_height: 0.05                 # release height of the object's bottom above the tub's rim
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried above the tub
+  spot_offset: 0.075                # drop spots: the middle and the four quarters, this far out
+  back_off: 0.08                    # rise straight up this much after letting go
 robot:
   base_z: 0.0                       # height of the Panda's base above the shelf surface
   home: [0.0, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]

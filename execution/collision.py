@@ -39,12 +39,15 @@ def preserved(world: SimWorld):
 
 
 class CollisionChecker:
-    def __init__(self, world: SimWorld, margin: float, held: Held | None = None, ignore: set[int] | None = None):
+    def __init__(self, world: SimWorld, margin: float, held: Held | None = None, ignore: set[int] | None = None,
+                 passable: set[int] | None = None):
         self.world = world
         self.margin = margin
         self.held = held
-        # bodies that may touch the gripper right now (the object being grasped)
+        # bodies that may touch the fingers right now (the object being grasped)
         self.ignore = set(ignore or ())
+        # bodies nothing needs to avoid (objects already dropped in the tub)
+        self.passable = set(passable or ())
         self.checks = 0
 
     def place_held(self) -> None:
@@ -66,16 +69,17 @@ class CollisionChecker:
         hits = []
         for pt in pb.getContactPoints(bodyA=robot, physicsClientId=c):
             other, link_a, dist = pt[2], pt[3], pt[8]
-            if dist >= self.margin:
+            # the arm's own links sit millimetres apart in many poses: only overlap counts there
+            if dist >= (0.0 if other == robot else self.margin):
                 continue
             if self.held is not None and other == self.held.body:
                 continue           # what the hand holds may touch the hand
-            if other in self.ignore and link_a in w.robot.finger_links:
+            if other in self.ignore and link_a in w.robot.finger_links or other in self.passable:
                 continue
             hits.append((other, link_a, dist))
         if self.held is not None:
             for pt in pb.getContactPoints(bodyA=self.held.body, physicsClientId=c):
-                if pt[2] != robot and pt[8] < self.margin:
+                if pt[2] != robot and pt[8] < self.margin and pt[2] not in self.passable:
                     hits.append((pt[2], -1, pt[8]))
         return hits
 
@@ -91,3 +95,12 @@ class CollisionChecker:
         a, b = np.asarray(a, float), np.asarray(b, float)
         n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
         return all(self.free(a + (b - a) * (k / n)) for k in range(n + 1))
+
+    def describe(self, q) -> str:
+        """What configuration q touches, for error messages."""
+        q = np.asarray(q)
+        r = self.world.robot
+        if np.any(q < r.lower) or np.any(q > r.upper):
+            return "the joint limits"
+        names = sorted({self.world.name_of(b) for b, _, _ in self.collisions(q)})
+        return ", ".join(names) or "nothing"

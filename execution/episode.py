@@ -15,11 +15,12 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+import pybullet as pb
 
 from shelfpick.config import Config
 from shelfpick.execution import controller as ctl
 from shelfpick.execution.collision import CollisionChecker, Held, preserved
-from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction
+from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction, query_rng
 from shelfpick.execution.gif import GifRecorder
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect, seed_ompl
@@ -79,13 +80,19 @@ def _drive_checked(world: SimWorld, path, config: Config, what: str) -> None:
         raise EpisodeFailure(f"the arm could not follow the path {what} (tracking error {err:.2f} rad)")
 
 
-def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, rng, stats: PlanStats,
+def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, seed: int, stats: PlanStats,
               is_target: bool) -> None:
-    """Plan and execute the removal of one object; raises EpisodeFailure naming the cause."""
+    """Plan and execute the removal of one object; raises EpisodeFailure naming the cause.
+
+    Each removal starts from the home configuration, as the feasibility hook assumed, and
+    draws its IK restarts from the same per-query generator, so it finds the grasp the hook found.
+    """
     sim = config.sim
     scene = world.current_scene(present)
     model = GraspModel(scene, config)
     q = scene.index(oid)
+    gone = [o for o in world.scene.ids if o not in present]
+    rng = query_rng(seed, oid, gone)
     with preserved(world):
         try:
             grasp = plan_any_direction(world, model, q, model.all, world.arm_q(), config, rng, stats,
@@ -118,6 +125,24 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, rng
             raise EpisodeFailure(f"{oid}: still on the shelf after the retreat")
         return
     _drop_in_tub(world, held, config, rng, stats)
+    _go_home(world, config, stats)
+
+
+def _dropped(world: SimWorld) -> set[int]:
+    return {b for oid, b in world.bodies.items() if world.in_tub(oid)}
+
+
+def _go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
+    # what lies in the tub may be brushed on the way out: it has been removed already
+    checker = CollisionChecker(world, config.sim.motion.collision_margin, passable=_dropped(world))
+    home = np.array(config.sim.robot.home)
+    q_now = world.arm_q()
+    with preserved(world):
+        try:
+            path = rrt_connect(world, checker, q_now, home, config.sim.motion, stats)
+        except MotionError as exc:
+            raise EpisodeFailure(f"returning home: {exc}") from None
+    _drive_checked(world, path, config, "home")
 
 
 def _near_pinch(world: SimWorld, held: Held) -> bool:
@@ -131,19 +156,31 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     facing = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
     pinch, _ = world.pinch_pose()
     above = world.tub_rim_z + sim.tub.drop_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
-    target = np.array([world.tub_centre[0], world.tub_centre[1], above])
     checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
     q_now = world.arm_q()
     with preserved(world):
-        # any horizontal heading over the tub will do: try the one facing away from the robot first
+        # any free spot and horizontal heading over the tub will do: the middle first, then the
+        # quarters (objects already dropped may stand in the middle)
         q_drop = None
-        for turn in sim.tub.drop_headings_deg:
-            q_drop = solve_ik(world, target, horizontal_grasp(facing + math.radians(turn)), sim.motion, rng,
-                              seeds=[q_now], accept=checker.free)
+        spots = [(0.0, 0.0)] + [(sx * sim.tub.spot_offset, sy * sim.tub.spot_offset) for sx in (-1, 1) for sy in (-1, 1)]
+        occupied = [world.pose(oid)[0][:2] - world.tub_centre for oid in world.bodies if world.in_tub(oid)]
+        # emptiest spot first: an object dropped onto another may bounce out of the tub
+        spots.sort(key=lambda s_: -min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0))
+        for dx, dy in spots:
+            for turn in sim.tub.drop_headings_deg:
+                orn = horizontal_grasp(facing + math.radians(turn))
+                # put the object's centre, not the pinch point, over the spot
+                reach, _ = pb.multiplyTransforms((0, 0, 0), orn, held.offset_pos, (0, 0, 0, 1))
+                target = np.array([world.tub_centre[0] + dx - reach[0], world.tub_centre[1] + dy - reach[1], above])
+                q_drop = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now], accept=checker.free)
+                if q_drop is not None:
+                    break
             if q_drop is not None:
                 break
         if q_drop is None:
-            raise EpisodeFailure(f"{held.oid}: no IK above the tub")
+            q_any = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now])
+            why = "out of reach" if q_any is None else f"every solution touches {checker.describe(q_any)}"
+            raise EpisodeFailure(f"{held.oid}: no IK above the tub ({why})")
         try:
             path = rrt_connect(world, checker, q_now, q_drop, sim.motion, stats)
         except MotionError as exc:
@@ -153,6 +190,17 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     world.step(sim.physics.settle_steps)
     if not world.in_tub(held.oid):
         raise EpisodeFailure(f"{held.oid}: released but did not land in the tub")
+    # back off upwards, clear of what was just dropped, before planning the way home
+    pinch, orn = world.pinch_pose()
+    clear = CollisionChecker(world, sim.motion.collision_margin, ignore=set(world.bodies.values()))
+    with preserved(world):
+        try:
+            up = cartesian_line(world, clear, world.arm_q(), pinch, pinch + np.array([0, 0, sim.tub.back_off]), orn,
+                                sim.motion, stats)
+        except MotionError:
+            up = None
+    if up is not None:
+        _drive_checked(world, up, config, "backing off the tub")
 
 
 def _judge(world: SimWorld, chosen: set[str], config: Config) -> str | None:
@@ -174,7 +222,6 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
     if algorithm not in ONLINE | UP_FRONT:
         raise ValueError(f"sim runs {', '.join(sorted(ONLINE | UP_FRONT))}, not {algorithm!r}")
     seed_ompl(seed)
-    rng = np.random.default_rng(seed)
     wall0 = time.perf_counter()
     result = EpisodeResult(scene_path, algorithm, seed, False, None)
     with SimWorld(scene, config, gui=gui) as world:
@@ -182,7 +229,7 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
         if recorder:
             recorder.grab(world)
             world.frame_hook = recorder
-        hook = MotionFeasibility(world, config, rng)
+        hook = MotionFeasibility(world, config, seed)
         present = list(scene.ids)
         chosen: set[str] = set()
         queue: list[str] | None = None
@@ -218,7 +265,7 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
                 stats = PlanStats()
                 report = StepReport(oid, "removed")
                 try:
-                    _take_out(world, oid, present, config, rng, stats, is_target)
+                    _take_out(world, oid, present, config, seed, stats, is_target)
                     report.outcome = "retrieved" if is_target else "removed"
                 except EpisodeFailure as exc:
                     report.outcome = str(exc)

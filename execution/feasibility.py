@@ -30,6 +30,13 @@ def free_directions(model: GraspModel, q: int, remaining: int) -> list[float]:
     return [float(model.phi[q, k]) for k in free]
 
 
+def query_rng(seed: int, oid: str, gone) -> np.random.Generator:
+    """One generator per (episode seed, object, state): the hook and the execution that follows it
+    then draw the same IK restarts and find the same grasp."""
+    words = [seed, *(oid + "|" + ",".join(sorted(gone))).encode()]
+    return np.random.default_rng(words)
+
+
 def plan_any_direction(world: SimWorld, model: GraspModel, q: int, remaining: int, q_start, config: Config,
                        rng: np.random.Generator, stats: PlanStats, max_directions: int) -> GraspMotion:
     """The first free direction (most frontal first) whose grasp motion can be planned."""
@@ -54,10 +61,10 @@ def plan_any_direction(world: SimWorld, model: GraspModel, q: int, remaining: in
 class MotionFeasibility:
     """Feasibility = full-model graspable and a grasp motion exists (IK, approach, RRTConnect)."""
 
-    def __init__(self, world: SimWorld, config: Config, rng: np.random.Generator):
+    def __init__(self, world: SimWorld, config: Config, seed: int):
         self.world = world
         self.config = config
-        self.rng = rng
+        self.seed = seed
         self.stats = PlanStats()
         self.cache: dict[tuple[str, frozenset], str | None] = {}
         self.motion_time_s = 0.0
@@ -80,7 +87,8 @@ class MotionFeasibility:
             w.set_arm(self.config.sim.robot.home)
             try:
                 plan_any_direction(w, model, q, remaining, np.array(self.config.sim.robot.home), self.config,
-                                   self.rng, self.stats, self.config.sim.motion.max_directions)
+                                   query_rng(self.seed, model.ids[q], gone), self.stats,
+                                   self.config.sim.motion.max_directions)
                 answer = None
             except MotionError as exc:
                 answer = f"no motion for {model.ids[q]!r}: {exc}"

@@ -73,11 +73,12 @@ def rrt_connect(world: SimWorld, checker: CollisionChecker, start, goal, motion:
     """Joint-space path from start to goal, or MotionError. Both ends are checked first."""
     t0 = time.perf_counter()
     stats.queries += 1
-    if not checker.free(start):
-        raise MotionError("the start configuration is in collision")
-    if not checker.free(goal):
-        raise MotionError("the goal configuration is in collision")
     r = world.robot
+    # a measured configuration can sit a hair outside a limit after physics; pull it back in
+    start = np.clip(np.asarray(start, float), r.lower, r.upper)
+    for name, q in (("start", start), ("goal", goal)):
+        if not checker.free(q):
+            raise MotionError(f"the {name} configuration is in collision ({checker.describe(q)})")
     if checker.free_segment(start, goal, motion.segment_check_step):
         stats.time_s += time.perf_counter() - t0
         return JointPath([np.asarray(start), np.asarray(goal)], "rrt", time.perf_counter() - t0)
@@ -131,8 +132,7 @@ def cartesian_line(world: SimWorld, checker: CollisionChecker, q_start, p_from, 
             raise MotionError(f"no IK along the straight segment ({k}/{steps})")
         if not checker.free(q):
             stats.time_s += time.perf_counter() - t0
-            names = sorted({world.name_of(b) for b, _, _ in checker.collisions(q)})
-            raise MotionError(f"straight segment collides with {', '.join(names)}")
+            raise MotionError(f"straight segment collides with {checker.describe(q)}")
         out.append(q)
         q_prev = q
     stats.time_s += time.perf_counter() - t0

@@ -75,9 +75,13 @@ class LocalBudget(_Strict):
     max_checks: int = Field(gt=0)
 
 
+class OptimalBudget(SearchBudget):
+    max_refusals: int = Field(ge=0)
+
+
 class PlannerConfig(_Strict):
     default_algo: str
-    optimal: SearchBudget
+    optimal: OptimalBudget
     # `global` is a Python keyword, hence the alias.
     global_: SearchBudget = Field(alias="global")
     local: LocalBudget
@@ -145,12 +149,19 @@ class GeneratorConfig(_Strict):
         return self
 
 
+class SimBenchConfig(_Strict):
+    n: list[int]
+    instances: int = Field(gt=0)
+    algorithms: list[Literal["local", "global", "global-heuristic", "optimal"]]
+
+
 class BenchConfig(_Strict):
     n: list[int]
     instances: int = Field(gt=0)
     seed: int = Field(ge=0)
     algorithms: list[str]
     time_quantile: float = Field(gt=0, lt=1)
+    sim: SimBenchConfig
 
 
 class PhysicsConfig(_Strict):
@@ -174,6 +185,8 @@ class TubConfig(_Strict):
     wall: float = Field(gt=0)
     drop_height: float = Field(ge=0)
     drop_headings_deg: list[float]
+    spot_offset: float = Field(ge=0)
+    back_off: float = Field(ge=0)
 
 
 class RobotConfig(_Strict):

@@ -95,6 +95,7 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
         heapq.heappush(heap, (*key, counter, chosen, stuck, order))
 
     hook_rejected: str | None = None
+    refusals = 0
     try:
         for m in masks[target]:
             push(m)
@@ -112,6 +113,10 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
             # The hook (a motion planner) refused a step the model allows: taking out one
             # more object may clear the way, so widen this set by one.
             hook_rejected = refused
+            refusals += 1
+            if refusals > planner.optimal.max_refusals:
+                return SearchOutcome(None, budget.used, f"the feasibility check refused {refusals} plans "
+                                                        f"(last: {refused})")
             for o in bits(model.all & ~chosen & ~(1 << target)):
                 if masks[o]:
                     push(chosen | (1 << o))

@@ -36,3 +36,28 @@ def planners(ns, instances, seed, algos, width, out, config_path) -> None:
     paths = planner_bench.write(result, Path(out))
     click.echo(planner_bench.table(result))
     click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
+
+
+@bench.command("sim")
+@click.option("--n", "ns", type=click.IntRange(min=2), cls=ListOption, help="Scene sizes, e.g. --n 7 10 13 16.")
+@click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml.")
+@click.option("--seed", type=click.IntRange(min=0), default=None)
+@click.option("--algo", "algos", type=click.Choice(["local", "global", "global-heuristic", "optimal"]), cls=ListOption,
+              help="One or more algorithms (default: configs/bench.yaml).")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Processes (default: every core).")
+@click.option("--out", type=click.Path(file_okay=False), default="out/bench-sim", show_default=True)
+@config_option
+@reports_errors
+def sim(ns, instances, seed, algos, workers, out, config_path) -> None:
+    """Success rate, K, planning, motion-planning and episode times of whole retrievals in physics."""
+    import os
+
+    from shelfpick.bench import sim as sim_bench
+
+    config = get_config(config_path)
+    b = config.bench
+    result = sim_bench.run(list(ns) or b.sim.n, instances or b.sim.instances, b.seed if seed is None else seed,
+                           list(algos) or b.sim.algorithms, config, workers or os.cpu_count() or 1)
+    paths = sim_bench.write(result, Path(out))
+    click.echo(sim_bench.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)

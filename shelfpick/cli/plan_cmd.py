@@ -16,15 +16,13 @@ from shelfpick.planning.runner import plan_scene
 
 
 def _plan_with_motion(scene, algo: str, config, seed: int) -> PlanResult:
-    import numpy as np
-
     from shelfpick.execution.feasibility import MotionFeasibility
     from shelfpick.execution.motion import seed_ompl
     from shelfpick.execution.world import SimWorld
 
     seed_ompl(seed)
     with SimWorld(scene, config) as world:
-        return plan_scene(scene, algo, config, feasible=MotionFeasibility(world, config, np.random.default_rng(seed)))
+        return plan_scene(scene, algo, config, feasible=MotionFeasibility(world, config, seed))
 
 
 def _line(path: str, r: PlanResult) -> str:

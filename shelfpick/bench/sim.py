@@ -1,0 +1,120 @@
+"""`shelfpick bench sim`: whole retrievals in physics on generated scenes (the paper's Table 3,
+Fig. 10b). Episodes run in a process pool, one PyBullet world each; every episode's seed is
+derived from (run seed, N, instance), so results do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from shelfpick.bench.planners import scene_seed
+from shelfpick.bench.stats import fmt, markdown_table, mean_std, quantile
+from shelfpick.config import Config
+
+
+def _episode(args) -> dict:
+    n, instance, seed, algo, config = args
+    from shelfpick.datasets.generator import generate_scene
+    from shelfpick.execution.episode import run_episode
+    from shelfpick.execution.motion import seed_ompl
+
+    seed_ompl(seed)
+    scene = generate_scene(n, seed, config)
+    r = run_episode(scene, algo, config, seed=seed)
+    grasps = [s.motion_time_s for s in r.steps]
+    return {"n": n, "instance": instance, "scene_seed": seed, "algorithm": algo, "success": r.success,
+            "cause": r.cause, "removed": r.k, "planning_time_s": r.planning_time_s, "motion_time_s": r.motion_time_s,
+            "motion_per_grasp_s": float(np.mean(grasps)) if grasps else None, "sim_time_s": r.sim_time_s,
+            "wall_time_s": r.wall_time_s}
+
+
+@dataclass
+class SimBench:
+    rows: list[dict]
+    summary: list[dict]
+    settings: dict
+
+
+def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config: Config, workers: int,
+        progress: bool = True) -> SimBench:
+    jobs = [(n, i, scene_seed(seed, n, i), a, config) for n in ns for i in range(instances) for a in algorithms]
+    rows = []
+    # one process per episode: OMPL's generator can be seeded only once per process, so a
+    # fresh process is what makes an episode's result independent of the worker it ran on
+    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
+        for row in tqdm(pool.map(_episode, jobs), total=len(jobs), desc="bench sim", unit="episode",
+                        disable=not progress):
+            rows.append(row)
+    summary = []
+    for a in algorithms:
+        for n in ns:
+            sel = [r for r in rows if r["algorithm"] == a and r["n"] == n]
+            ok = [r for r in sel if r["success"]]
+            k_mean, k_std = mean_std([r["removed"] for r in ok])
+            causes: dict[str, int] = {}
+            for r in sel:
+                if not r["success"]:
+                    kind = (r["cause"] or "?").split(":")[-1].strip()[:60]
+                    causes[kind] = causes.get(kind, 0) + 1
+            summary.append({
+                "algorithm": a, "n": n, "episodes": len(sel), "success_rate": len(ok) / len(sel) if sel else None,
+                "k_mean": k_mean, "k_std": k_std,
+                "planning_median_s": quantile([r["planning_time_s"] for r in sel], 0.5),
+                "motion_per_grasp_median_s": quantile([r["motion_per_grasp_s"] for r in sel
+                                                       if r["motion_per_grasp_s"] is not None], 0.5),
+                "wall_median_s": quantile([r["wall_time_s"] for r in sel], 0.5),
+                "wall_max_s": max((r["wall_time_s"] for r in sel), default=None),
+                "failure_causes": causes,
+            })
+    settings = {"n": ns, "instances": instances, "seed": seed, "algorithms": algorithms, "workers": workers}
+    return SimBench(rows, summary, settings)
+
+
+def table(b: SimBench) -> str:
+    header = ["algorithm", "N", "success", "K mean (std)", "planning (median)", "motion per grasp (median)",
+              "episode wall (median / max)"]
+    rows = [[s["algorithm"], str(s["n"]), fmt(s["success_rate"], 0, 100, "%"), f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})",
+             fmt(s["planning_median_s"], 1, 1e3, " ms"), fmt(s["motion_per_grasp_median_s"], 2, 1, " s"),
+             f"{fmt(s['wall_median_s'], 1, 1, ' s')} / {fmt(s['wall_max_s'], 1, 1, ' s')}"] for s in b.summary]
+    text = markdown_table(header, rows)
+    causes = [f"- {s['algorithm']} N={s['n']}: " + ", ".join(f"{k} ({v})" for k, v in s["failure_causes"].items())
+              for s in b.summary if s["failure_causes"]]
+    return text + ("\n\nFailure causes:\n" + "\n".join(causes) if causes else "")
+
+
+def write(b: SimBench, out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "results.json", out / "results.csv", out / "summary.md", out / "success_vs_n.png",
+             out / "time_vs_n.png"]
+    paths[0].write_text(json.dumps({"settings": b.settings, "summary": b.summary, "rows": b.rows}, indent=1))
+    with paths[1].open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(b.rows[0]))
+        w.writeheader()
+        w.writerows(b.rows)
+    paths[2].write_text(table(b) + "\n")
+    for path, key, label, scale in ((paths[3], "success_rate", "success rate [%]", 100),
+                                    (paths[4], "wall_median_s", "median episode wall time [s]", 1)):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for a in b.settings["algorithms"]:
+            pts = [(s["n"], s[key] * scale) for s in b.summary if s["algorithm"] == a and s[key] is not None]
+            if pts:
+                ax.plot(*zip(*pts), marker="o", label=a)
+        ax.set_xlabel("number of objects N")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return paths

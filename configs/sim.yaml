@@ -12,13 +12,13 @@ shelf:
   side_gap: 0.08                    # from the workspace's side edges to the side walls: the
                                     # planar model knows no walls, so leave the fingers room
 tub:
-  offset_x: 0.36                    # beside the shelf: from the workspace's right edge
+  offset_x: 0.40                    # beside the shelf: from the workspace's right edge
   y: -0.3
-  size: [0.30, 0.30, 0.06]          # inner x, y and wall height
+  size: [0.40, 0.40, 0.05]          # inner x, y and wall height
   wall: 0.01
   drop_height: 0.05                 # release height of the object's bottom above the tub's rim
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried above the tub
-  spot_offset: 0.075                # drop spots: the middle and the four quarters, this far out
+  spot_offset: 0.1                  # drop spots: the middle and the four quarters, this far out
   back_off: 0.08                    # rise straight up this much after letting go
 robot:
   base_z: 0.0                       # height of the Panda's base above the shelf surface
@@ -46,7 +46,7 @@ grasp:
   pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
   palm_clearance: 0.005             # kept between a deep object and the housing
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)
-  fingertip_overhang: 0.004         # how far the fingertips may pass the object's centre line
+  fingertip_overhang: 0.0           # how far the fingertips may pass the object's centre line
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
   check_resolution: 0.01            # fraction of the space's extent between validity checks
@@ -54,13 +54,14 @@ motion:
   cartesian_step: 0.005             # m between IK waypoints of approach and retreat
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision
+  held_margin: 0.005                # the same for a carried object, which sways a little in the hand
   ik_attempts: 25
   grasp_ik_solutions: 3             # distinct IK solutions tried per grasp orientation
   ik_iterations: 200
   ik_position_tol: 0.002
   ik_orientation_tol: 0.02          # rad
   simplify_time_s: 0.2
-  max_directions: 4                 # free approach directions tried per grasp before giving up
+  max_directions: 6                 # free approach directions tried per grasp before giving up
 judge:
   max_shift: 0.02                   # an unchosen object moved more than this failed the episode
   max_tilt_deg: 20.0

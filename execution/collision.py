@@ -40,9 +40,10 @@ def preserved(world: SimWorld):
 
 class CollisionChecker:
     def __init__(self, world: SimWorld, margin: float, held: Held | None = None, ignore: set[int] | None = None,
-                 passable: set[int] | None = None):
+                 passable: set[int] | None = None, held_margin: float | None = None):
         self.world = world
         self.margin = margin
+        self.held_margin = margin if held_margin is None else held_margin
         self.held = held
         # bodies that may touch the fingers right now (the object being grasped)
         self.ignore = set(ignore or ())
@@ -69,8 +70,11 @@ class CollisionChecker:
         hits = []
         for pt in pb.getContactPoints(bodyA=robot, physicsClientId=c):
             other, link_a, dist = pt[2], pt[3], pt[8]
-            # the arm's own links sit millimetres apart in many poses: only overlap counts there
+            # the arm's own links sit millimetres apart in many poses: only overlap counts there,
+            # and closed fingers pressing on each other are no collision at all
             if dist >= (0.0 if other == robot else self.margin):
+                continue
+            if other == robot and link_a in w.robot.finger_links and pt[4] in w.robot.finger_links:
                 continue
             if self.held is not None and other == self.held.body:
                 continue           # what the hand holds may touch the hand
@@ -79,7 +83,7 @@ class CollisionChecker:
             hits.append((other, link_a, dist))
         if self.held is not None:
             for pt in pb.getContactPoints(bodyA=self.held.body, physicsClientId=c):
-                if pt[2] != robot and pt[8] < self.margin and pt[2] not in self.passable:
+                if pt[2] != robot and pt[8] < self.held_margin and pt[2] not in self.passable:
                     hits.append((pt[2], -1, pt[8]))
         return hits
 

@@ -23,7 +23,8 @@ from shelfpick.execution.collision import CollisionChecker, Held, preserved
 from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction, query_rng
 from shelfpick.execution.gif import GifRecorder
 from shelfpick.execution.ik import solve_ik
-from shelfpick.execution.motion import MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect, seed_ompl
+from shelfpick.execution.motion import (JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp,
+                                        rrt_connect, seed_ompl)
 from shelfpick.execution.world import SimWorld
 from shelfpick.planning.algorithms.local import next_removal
 from shelfpick.planning.model import GraspModel
@@ -109,7 +110,7 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     pinch, _ = world.pinch_pose()
     lifted = pinch + np.array([0.0, 0.0, sim.grasp.lift])
     out = grasp.pre_pos + np.array([0.0, 0.0, sim.grasp.lift])
-    checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
     with preserved(world):
         try:
             lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)
@@ -141,7 +142,14 @@ def _go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
         try:
             path = rrt_connect(world, checker, q_now, home, config.sim.motion, stats)
         except MotionError as exc:
-            raise EpisodeFailure(f"returning home: {exc}") from None
+            # Let go above the tub, the arm can rest a hair inside its own links' contact
+            # distance; a straight joint move home that is free once under way is safe then.
+            start_stuck = str(exc).startswith("the start configuration")
+            step = config.sim.motion.segment_check_step
+            away = q_now + (home - q_now) * min(1.0, step / max(float(np.max(np.abs(home - q_now))), step))
+            if not (start_stuck and checker.free_segment(away, home, step)):
+                raise EpisodeFailure(f"returning home: {exc}") from None
+            path = JointPath([q_now, home], "line")
     _drive_checked(world, path, config, "home")
 
 
@@ -156,7 +164,7 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     facing = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
     pinch, _ = world.pinch_pose()
     above = world.tub_rim_z + sim.tub.drop_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
-    checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
     q_now = world.arm_q()
     with preserved(world):
         # any free spot and horizontal heading over the tub will do: the middle first, then the

@@ -96,7 +96,7 @@ def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: C
             seeds = [q_start] if attempt == 0 else []
             q_grasp = solve_ik(world, grasp_pos, orn, motion, rng, seeds=seeds, accept=checker.free)
             if q_grasp is None:
-                last = last or MotionError(f"no IK for the grasp pose of {obj.id!r}")
+                last = MotionError(f"no collision-free IK for the grasp pose of {obj.id!r}")
                 break
             try:
                 out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)

@@ -202,7 +202,8 @@ class SimWorld:
     def in_tub(self, oid: str) -> bool:
         x0, x1, y0, y1 = self.tub_inner
         p, _ = self.pose(oid)
-        return x0 <= p[0] <= x1 and y0 <= p[1] <= y1 and p[2] < self.tub_rim_z + 0.05
+        # centre over the tub's floor, and no higher than an object standing on that floor
+        return x0 <= p[0] <= x1 and y0 <= p[1] <= y1 and p[2] - self.scene.get(oid).top / 2 < self.tub_rim_z
 
     def current_scene(self, present: list[str]) -> Scene:
         """The scene as the simulation has it now (positions and yaw read back), for re-planning."""

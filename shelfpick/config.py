@@ -231,6 +231,7 @@ class MotionConfig(_Strict):
     cartesian_step: float = Field(gt=0)
     max_joint_step: float = Field(gt=0)
     collision_margin: float = Field(ge=0)
+    held_margin: float = Field(ge=0)
     ik_attempts: int = Field(gt=0)
     grasp_ik_solutions: int = Field(gt=0)
     ik_iterations: int = Field(gt=0)

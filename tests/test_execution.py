@@ -122,11 +122,11 @@ def test_three_object_retrieval(config):
 
 
 def test_target_out_of_reach_fails_with_the_reason(config):
-    far = make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15), cyl("a", 0.2, 0.1)], base=(0.0, -1.6),
-                     x=(-0.3, 0.3), y=(0.0, 0.4))
-    r = run_episode(far, "local", config, seed=0)
-    assert not r.success
-    assert "no IK for the grasp pose of 't'" in r.cause or "chain found no removable object" in r.cause
+    # the target alone on the shelf, but the robot stands 1.6 m in front of it
+    far = make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15)], base=(0.0, -1.6), x=(-0.3, 0.3), y=(0.0, 0.4))
+    r = run_episode(far, "optimal", config, seed=0)
+    assert not r.success and r.steps == []
+    assert r.cause.startswith("no plan:") and "no collision-free IK for the grasp pose of 't'" in r.cause
 
 
 def test_cli_sim_json_and_gif(tmp_path, config):

@@ -8,14 +8,13 @@ pays for it.
 
 from __future__ import annotations
 
-import csv
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from shelfpick.bench.plots import plot_vs_n, write_results
 from shelfpick.bench.stats import fmt, markdown_table, mean_std, quantile
 from shelfpick.config import Config
 from shelfpick.datasets.generator import generate_scene
@@ -100,39 +99,11 @@ def table(bench: PlannerBench) -> str:
     return markdown_table(header, rows)
 
 
-def _plot(bench: PlannerBench, key: str, ylabel: str, path: Path, scale: float = 1.0, log: bool = False) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for algo in bench.settings["algorithms"]:
-        pts = [(s["n"], s[key] * scale) for s in bench.summary if s["algorithm"] == algo and s[key] is not None]
-        if pts:
-            ax.plot(*zip(*pts), marker="o", label=algo)
-    ax.set_xlabel("number of objects N")
-    ax.set_ylabel(ylabel)
-    if log:
-        ax.set_yscale("log")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def write(bench: PlannerBench, out: Path) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "results.json", out / "results.csv", out / "summary.md", out / "k_vs_n.png",
-             out / "time_vs_n.png", out / "success_vs_n.png"]
-    paths[0].write_text(json.dumps({"settings": bench.settings, "summary": bench.summary, "rows": bench.rows},
-                                   indent=1))
-    with paths[1].open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(bench.rows[0]))
-        w.writeheader()
-        w.writerows(bench.rows)
-    paths[2].write_text(table(bench) + "\n")
-    _plot(bench, "k_mean", "mean removals K (successful runs)", paths[3])
-    _plot(bench, "time_median_s", "median planning time [ms]", paths[4], scale=1e3, log=True)
-    _plot(bench, "success_rate", "success rate [%]", paths[5], scale=100)
+    paths = write_results(out, bench.settings, bench.summary, bench.rows, table(bench))
+    paths += [out / "k_vs_n.png", out / "time_vs_n.png", out / "success_vs_n.png"]
+    algos = bench.settings["algorithms"]
+    plot_vs_n(bench.summary, algos, "k_mean", "mean removals K (successful runs)", paths[3])
+    plot_vs_n(bench.summary, algos, "time_median_s", "median planning time [ms]", paths[4], scale=1e3, log=True)
+    plot_vs_n(bench.summary, algos, "success_rate", "success rate [%]", paths[5], scale=100)
     return paths

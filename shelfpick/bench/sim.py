@@ -5,8 +5,6 @@ derived from (run seed, N, instance), so results do not depend on the number of 
 
 from __future__ import annotations
 
-import csv
-import json
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from shelfpick.bench.planners import scene_seed
+from shelfpick.bench.plots import plot_vs_n, write_results
 from shelfpick.bench.stats import fmt, markdown_table, mean_std, quantile
 from shelfpick.config import Config
 
@@ -90,31 +89,9 @@ def table(b: SimBench) -> str:
 
 
 def write(b: SimBench, out: Path) -> list[Path]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "results.json", out / "results.csv", out / "summary.md", out / "success_vs_n.png",
-             out / "time_vs_n.png"]
-    paths[0].write_text(json.dumps({"settings": b.settings, "summary": b.summary, "rows": b.rows}, indent=1))
-    with paths[1].open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(b.rows[0]))
-        w.writeheader()
-        w.writerows(b.rows)
-    paths[2].write_text(table(b) + "\n")
-    for path, key, label, scale in ((paths[3], "success_rate", "success rate [%]", 100),
-                                    (paths[4], "wall_median_s", "median episode wall time [s]", 1)):
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for a in b.settings["algorithms"]:
-            pts = [(s["n"], s[key] * scale) for s in b.summary if s["algorithm"] == a and s[key] is not None]
-            if pts:
-                ax.plot(*zip(*pts), marker="o", label=a)
-        ax.set_xlabel("number of objects N")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+    paths = write_results(out, b.settings, b.summary, b.rows, table(b))
+    paths += [out / "success_vs_n.png", out / "time_vs_n.png"]
+    algos = b.settings["algorithms"]
+    plot_vs_n(b.summary, algos, "success_rate", "success rate [%]", paths[3], scale=100)
+    plot_vs_n(b.summary, algos, "wall_median_s", "median episode wall time [s]", paths[4])
     return paths

@@ -25,6 +25,7 @@ robot:
   home: [0.0, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]
   joint_speed: 1.5                  # rad/s, max joint velocity when driving a path
   arm_force: 240.0                  # N·m, motor limit per joint
+  converge_steps: 240               # steps allowed at a path's end to settle on its last waypoint
 objects:
   mass: {box: 0.25, cylinder: 0.2, cup: 0.15}    # kg, when the scene gives none
   lateral_friction: 0.9
@@ -54,7 +55,7 @@ motion:
   cartesian_step: 0.005             # m between IK waypoints of approach and retreat
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision
-  held_margin: 0.005                # the same for a carried object, which sways a little in the hand
+  held_margin: 0.005                # the same for an object carried to the tub, which sways in the hand
   ik_attempts: 25
   grasp_ik_solutions: 3             # distinct IK solutions tried per grasp orientation
   ik_iterations: 200

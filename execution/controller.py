@@ -45,7 +45,7 @@ def drive(world: SimWorld, path: JointPath, config: Config) -> float:
         world.step(1)
     goal = np.asarray(path.waypoints[-1])
     err = float(np.max(np.abs(world.arm_q() - goal)))
-    for _ in range(sim.gripper.open_steps):
+    for _ in range(sim.robot.converge_steps):
         if err < 1e-3:
             break
         world.step(1)
@@ -71,6 +71,8 @@ def close_gripper(world: SimWorld, config: Config, oid: str) -> Held | None:
     _hold_fingers(world, world.robot_finger_limit, g.force)
     world.step(g.close_steps)
     body = world.bodies[oid]
+    if pads_touching(world, body) < g.min_contact_pads:
+        world.step(g.close_steps)      # a light object pushed by the first pad needs longer
     if pads_touching(world, body) < g.min_contact_pads:
         return None
     pos, orn = world.pinch_pose()

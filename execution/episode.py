@@ -110,7 +110,8 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     pinch, _ = world.pinch_pose()
     lifted = pinch + np.array([0.0, 0.0, sim.grasp.lift])
     out = grasp.pre_pos + np.array([0.0, 0.0, sim.grasp.lift])
-    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
+    # pulling out, the object slides past neighbours that may stand just the generator's gap away
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
     with preserved(world):
         try:
             lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)

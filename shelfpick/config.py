@@ -194,6 +194,7 @@ class RobotConfig(_Strict):
     home: tuple[float, float, float, float, float, float, float]
     joint_speed: float = Field(gt=0)
     arm_force: float = Field(gt=0)
+    converge_steps: int = Field(ge=0)
 
 
 class ObjectPhysics(_Strict):

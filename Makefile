@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 SYSTEM_PACKAGES :=
 OUT ?= out
 
-.PHONY: setup system-packages demo test bench clean
+.PHONY: setup system-packages demo test bench bench-sim clean
 
 setup: $(VENV)/.installed
 
@@ -29,6 +29,9 @@ test: setup
 
 bench: setup
 	$(BIN)/shelfpick bench planners --out $(OUT)/bench-planners
+
+bench-sim: setup
+	$(BIN)/shelfpick bench sim --n 10 --instances 30 --algo optimal local --out $(OUT)/bench-sim
 
 clean:
 	rm -rf $(VENV) $(OUT) *.egg-info

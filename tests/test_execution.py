@@ -151,3 +151,15 @@ def test_plan_with_motion_reports_motion_time(tmp_path):
     assert res.exit_code == 0 and d["valid"]
     assert d["motion_time_s"] > 0 and d["tree_search_time_s"] >= 0
     assert d["planning_time_s"] == pytest.approx(d["motion_time_s"] + d["tree_search_time_s"])
+
+
+def test_cli_sim_bad_input(tmp_path, monkeypatch):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    res = CliRunner().invoke(cli, ["sim", str(bad)])
+    assert res.exit_code == 2 and "schema: missing" in res.stderr
+    monkeypatch.delenv("DISPLAY", raising=False)
+    path = tmp_path / "s.json"
+    save_scene(small_scene(), path)
+    res = CliRunner().invoke(cli, ["sim", str(path), "--gui"])
+    assert res.exit_code == 2 and "DISPLAY" in res.stderr

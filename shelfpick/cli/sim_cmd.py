@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 import click
 
 from shelfpick.cli.common import config_option, get_config, read_scene, reports_errors
-from shelfpick.errors import EXIT_NO_PLAN, EXIT_OK
+from shelfpick.errors import EXIT_NO_PLAN, EXIT_OK, InputError
 
 
 def _describe_step(step) -> str:
@@ -34,6 +35,8 @@ def sim(scene_path, algo, gui, gif, as_json, seed, config_path) -> None:
     """
     from shelfpick.execution.episode import run_episode
 
+    if gui and not os.environ.get("DISPLAY"):
+        raise InputError("--gui needs a display, and DISPLAY is not set (run headless without --gui)")
     config = get_config(config_path)
     scene = read_scene(scene_path, config)
     progress = None if as_json else (lambda step: click.echo(_describe_step(step)))

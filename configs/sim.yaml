@@ -57,12 +57,12 @@ motion:
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision
   held_margin: 0.005                # the same for an object carried to the tub, which sways in the hand
   ik_attempts: 25
-  grasp_ik_solutions: 3             # distinct IK solutions tried per grasp orientation
+  grasp_ik_solutions: 4             # distinct IK solutions tried per grasp orientation
   ik_iterations: 200
   ik_position_tol: 0.002
   ik_orientation_tol: 0.02          # rad
   simplify_time_s: 0.2
-  max_directions: 6                 # free approach directions tried per grasp before giving up
+  max_directions: 10                # free approach directions tried per grasp before giving up
 judge:
   max_shift: 0.02                   # an unchosen object moved more than this failed the episode
   max_tilt_deg: 20.0

@@ -55,6 +55,11 @@ def drive(world: SimWorld, path: JointPath, config: Config) -> float:
 
 def open_gripper(world: SimWorld, config: Config, travel: float = FULLY_OPEN) -> None:
     """Open to `travel` per finger (0 = the full 85 mm stroke) and wait until the fingers are there."""
+    limit = world.robot_finger_limit
+    for j in world.robot.fingers:
+        # PyBullet's prismatic limits are soft: fingers pressed past closed must be brought back
+        if pb.getJointState(world.robot.body, j, physicsClientId=world.client)[0] > limit:
+            pb.resetJointState(world.robot.body, j, limit, physicsClientId=world.client)
     _hold_fingers(world, travel, config.sim.gripper.force)
     world.step(config.sim.gripper.open_steps)
 
@@ -83,6 +88,9 @@ def close_gripper(world: SimWorld, config: Config, oid: str) -> Held | None:
                               parentFramePosition=rel_p, childFramePosition=[0, 0, 0],
                               parentFrameOrientation=rel_o, physicsClientId=world.client)
     pb.changeConstraint(cid, maxForce=g.hold_force, physicsClientId=world.client)
+    # hold the fingers where they closed: squeezing on towards fully closed would let them slide
+    # past the object (and past their limit) as it shifts in the hand during transport
+    _hold_fingers(world, world.finger_travel(), g.force)
     return Held(oid, body, rel_p, rel_o, constraint=cid)
 
 

@@ -40,7 +40,8 @@ class StepReport:
     object: str
     outcome: str                   # "removed", "retrieved" or the failure cause
     planning_time_s: float = 0.0   # deciding which object (tree search / chain)
-    motion_time_s: float = 0.0     # IK, straight segments and RRTConnect for this object
+    motion_time_s: float = 0.0     # every motion query of this removal: hook checks, grasp, carry, home
+    grasp_planning_s: float = 0.0  # planning the grasp itself: IK, approach line, RRTConnect to pre-grasp
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
 
@@ -94,12 +95,15 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     q = scene.index(oid)
     gone = [o for o in world.scene.ids if o not in present]
     rng = query_rng(seed, oid, gone)
+    t0 = time.perf_counter()
     with preserved(world):
         try:
             grasp = plan_any_direction(world, model, q, model.all, world.arm_q(), config, rng, stats,
                                        sim.motion.max_directions)
         except MotionError as exc:
             raise EpisodeFailure(f"{oid}: {exc}") from None
+        finally:
+            stats.grasp_s = time.perf_counter() - t0
     ctl.open_gripper(world, config, grasp.finger_travel)
     _drive_checked(world, grasp.to_pre, config, f"to the pre-grasp pose of {oid}")
     _drive_checked(world, grasp.approach, config, f"approaching {oid}")
@@ -282,6 +286,7 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
                 finally:
                     report.planning_time_s = decide_s
                     report.motion_time_s = hook.motion_time_s + hook.stats.time_s - motion_before + stats.time_s
+                    report.grasp_planning_s = stats.grasp_s
                     report.sim_time_s = world.sim_time - step_sim
                     report.wall_time_s = time.perf_counter() - step_wall
                     result.steps.append(report)

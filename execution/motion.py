@@ -65,7 +65,7 @@ class PlanStats:
     checks: int = 0
     time_s: float = 0.0
     queries: int = 0
-    log: list[str] = field(default_factory=list)
+    grasp_s: float = 0.0       # time spent planning the grasp of the current removal
 
 
 def rrt_connect(world: SimWorld, checker: CollisionChecker, start, goal, motion: MotionConfig,

@@ -163,3 +163,14 @@ def test_cli_sim_bad_input(tmp_path, monkeypatch):
     save_scene(small_scene(), path)
     res = CliRunner().invoke(cli, ["sim", str(path), "--gui"])
     assert res.exit_code == 2 and "DISPLAY" in res.stderr
+
+
+def test_bench_sim_small(tmp_path):
+    out = tmp_path / "bench"
+    res = CliRunner().invoke(cli, ["bench", "sim", "--n", "3", "--instances", "1", "--algo", "optimal",
+                                   "--workers", "1", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    data = json.loads((out / "results.json").read_text())
+    assert len(data["rows"]) == 1 and data["rows"][0]["n"] == 3
+    assert "| optimal | 3 |" in res.stdout
+    assert (out / "success_vs_n.png").stat().st_size > 1000

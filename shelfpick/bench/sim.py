@@ -28,9 +28,11 @@ def _episode(args) -> dict:
     scene = generate_scene(n, seed, config)
     r = run_episode(scene, algo, config, seed=seed)
     grasps = [s.motion_time_s for s in r.steps]
+    grasp_plans = [s.grasp_planning_s for s in r.steps if s.grasp_planning_s > 0]
     return {"n": n, "instance": instance, "scene_seed": seed, "algorithm": algo, "success": r.success,
             "cause": r.cause, "removed": r.k, "planning_time_s": r.planning_time_s, "motion_time_s": r.motion_time_s,
-            "motion_per_grasp_s": float(np.mean(grasps)) if grasps else None, "sim_time_s": r.sim_time_s,
+            "motion_per_grasp_s": float(np.mean(grasps)) if grasps else None,
+            "grasp_planning_s": grasp_plans, "sim_time_s": r.sim_time_s,
             "wall_time_s": r.wall_time_s}
 
 
@@ -68,6 +70,7 @@ def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config:
                 "planning_median_s": quantile([r["planning_time_s"] for r in sel], 0.5),
                 "motion_per_grasp_median_s": quantile([r["motion_per_grasp_s"] for r in sel
                                                        if r["motion_per_grasp_s"] is not None], 0.5),
+                "grasp_planning_median_s": quantile([t for r in sel for t in r["grasp_planning_s"]], 0.5),
                 "wall_median_s": quantile([r["wall_time_s"] for r in sel], 0.5),
                 "wall_max_s": max((r["wall_time_s"] for r in sel), default=None),
                 "failure_causes": causes,
@@ -77,10 +80,11 @@ def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config:
 
 
 def table(b: SimBench) -> str:
-    header = ["algorithm", "N", "success", "K mean (std)", "planning (median)", "motion per grasp (median)",
-              "episode wall (median / max)"]
+    header = ["algorithm", "N", "success", "K mean (std)", "planning (median)", "grasp motion plan (median)",
+              "all motion per removal (median)", "episode wall (median / max)"]
     rows = [[s["algorithm"], str(s["n"]), fmt(s["success_rate"], 0, 100, "%"), f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})",
-             fmt(s["planning_median_s"], 1, 1e3, " ms"), fmt(s["motion_per_grasp_median_s"], 2, 1, " s"),
+             fmt(s["planning_median_s"], 1, 1e3, " ms"), fmt(s["grasp_planning_median_s"], 2, 1, " s"),
+             fmt(s["motion_per_grasp_median_s"], 2, 1, " s"),
              f"{fmt(s['wall_median_s'], 1, 1, ' s')} / {fmt(s['wall_max_s'], 1, 1, ' s')}"] for s in b.summary]
     text = markdown_table(header, rows)
     causes = [f"- {s['algorithm']} N={s['n']}: " + ", ".join(f"{k} ({v})" for k, v in s["failure_causes"].items())

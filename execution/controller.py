@@ -88,9 +88,6 @@ def close_gripper(world: SimWorld, config: Config, oid: str) -> Held | None:
                               parentFramePosition=rel_p, childFramePosition=[0, 0, 0],
                               parentFrameOrientation=rel_o, physicsClientId=world.client)
     pb.changeConstraint(cid, maxForce=g.hold_force, physicsClientId=world.client)
-    # hold the fingers where they closed: squeezing on towards fully closed would let them slide
-    # past the object (and past their limit) as it shifts in the hand during transport
-    _hold_fingers(world, world.finger_travel(), g.force)
     return Held(oid, body, rel_p, rel_o, constraint=cid)
 
 

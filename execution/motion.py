@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from ompl import base as ob
@@ -62,7 +62,6 @@ class JointPath:
 
 @dataclass
 class PlanStats:
-    checks: int = 0
     time_s: float = 0.0
     queries: int = 0
     grasp_s: float = 0.0       # time spent planning the grasp of the current removal

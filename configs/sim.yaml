@@ -48,6 +48,7 @@ grasp:
   palm_clearance: 0.005             # kept between a deep object and the housing
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)
   fingertip_overhang: 0.0           # how far the fingertips may pass the object's centre line
+  slip_distance: 0.1                # a held object farther than this from the pinch point has slipped
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
   check_resolution: 0.01            # fraction of the space's extent between validity checks

@@ -124,7 +124,7 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
             raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
     _drive_checked(world, lift, config, f"lifting {oid}")
     _drive_checked(world, retreat, config, f"pulling {oid} out")
-    if ctl.pads_touching(world, held.body) < sim.gripper.min_contact_pads and not _near_pinch(world, held):
+    if ctl.pads_touching(world, held.body) < sim.gripper.min_contact_pads and not _near_pinch(world, held, config):
         raise EpisodeFailure(f"{oid}: grasp slipped while pulling it out")
     if is_target:
         if world.on_shelf(oid):
@@ -158,9 +158,9 @@ def _go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
     _drive_checked(world, path, config, "home")
 
 
-def _near_pinch(world: SimWorld, held: Held) -> bool:
+def _near_pinch(world: SimWorld, held: Held, config: Config) -> bool:
     pinch, _ = world.pinch_pose()
-    return float(np.linalg.norm(world.pose(held.oid)[0] - pinch)) < 0.1
+    return float(np.linalg.norm(world.pose(held.oid)[0] - pinch)) < config.sim.grasp.slip_distance
 
 
 def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanStats) -> None:
@@ -258,7 +258,7 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
                 queue = list(plan.sequence)
             while True:
                 step_wall, step_sim = time.perf_counter(), world.sim_time
-                motion_before = hook.motion_time_s + hook.stats.time_s
+                hook_before = hook.motion_time_s
                 if queue is not None:
                     oid, decide_s = queue.pop(0), 0.0
                 else:
@@ -267,9 +267,8 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
                     model = GraspModel(current, config)
                     if d_max is None:
                         d_max = model.farthest(model.target)
-                    motion0 = hook.motion_time_s
                     idx, _ = next_removal(model, model.all, d_max, hook, config.planner)
-                    decide_s = time.perf_counter() - t0 - (hook.motion_time_s - motion0)
+                    decide_s = time.perf_counter() - t0 - (hook.motion_time_s - hook_before)
                     if idx is None:
                         raise EpisodeFailure("local: the chain found no removable object")
                     oid = model.ids[idx]
@@ -285,13 +284,14 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
                     raise
                 finally:
                     report.planning_time_s = decide_s
-                    report.motion_time_s = hook.motion_time_s + hook.stats.time_s - motion_before + stats.time_s
+                    # the hook's wall time already contains the motion queries it made
+                    report.motion_time_s = hook.motion_time_s - hook_before + stats.time_s
                     report.grasp_planning_s = stats.grasp_s
                     report.sim_time_s = world.sim_time - step_sim
                     report.wall_time_s = time.perf_counter() - step_wall
                     result.steps.append(report)
                     result.planning_time_s += decide_s
-                    result.motion_time_s += stats.time_s
+                    result.motion_time_s += report.motion_time_s
                     if progress is not None:
                         progress(report)
                 present.remove(oid)

@@ -40,12 +40,8 @@ def grasp_height(obj: SceneObject, config: Config) -> float:
 
 
 def half_depth(obj: SceneObject, phi: float) -> float:
-    """Half the object's extent along the approach line."""
-    if obj.shape == "box":
-        a, b, _ = obj.size
-        d = phi - obj.yaw
-        return (a * abs(math.cos(d)) + b * abs(math.sin(d))) / 2
-    return obj.radius
+    """Half the object's extent along the approach line: its grip width turned a quarter turn."""
+    return float(grip_widths([obj], np.array([[phi + math.pi / 2]]))[0, 0]) / 2
 
 
 def grasp_position(obj: SceneObject, phi: float, config: Config) -> np.ndarray:

@@ -223,6 +223,7 @@ class GraspConfig(_Strict):
     palm_clearance: float = Field(ge=0)
     pad_half_length: float = Field(gt=0)
     fingertip_overhang: float = Field(ge=0)
+    slip_distance: float = Field(gt=0)
 
 
 class MotionConfig(_Strict):

@@ -5,6 +5,7 @@ optimal:
   max_nodes: 2000000
   time_limit_s: 60.0
   max_refusals: 12      # plans the feasibility hook (motion planning) may refuse before giving up
+  max_orders: 24        # states searched for another removal order of a set the hook refused
 global:
   max_nodes: 200000
   time_limit_s: 60.0

@@ -43,6 +43,10 @@ grasp:
   min_height: 0.085                 # ... but no lower: the wrist hangs ~8 cm below the tool axis
   top_clearance: 0.02               # ... and no higher than the object's top minus this
   pregrasp_clearance: 0.08          # pre-grasp pinch point this far in front of the shelf
+  wall_clearance: 0.05              # ... or, for a line that meets a side wall first, with the tool
+                                    # this far from the wall inside the shelf
+  tool_length: 0.26                 # pinch point to the Panda's wrist along the tool axis (0.156 + 0.107)
+  min_approach: 0.06                # but never a straight approach shorter than this
   lift: 0.015                       # lift before retreating, below the top board
   pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
   palm_clearance: 0.005             # kept between a deep object and the housing

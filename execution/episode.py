@@ -22,6 +22,7 @@ from shelfpick.execution import controller as ctl
 from shelfpick.execution.collision import CollisionChecker, Held, preserved
 from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction, query_rng
 from shelfpick.execution.gif import GifRecorder
+from shelfpick.execution.grasping import exit_position
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import (JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp,
                                         rrt_connect, seed_ompl)
@@ -128,10 +129,34 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
         raise EpisodeFailure(f"{oid}: grasp slipped while pulling it out")
     if is_target:
         if world.on_shelf(oid):
+            _carry_out_of_shelf(world, held, grasp.orn, config, rng, stats)
+        if world.on_shelf(oid):
             raise EpisodeFailure(f"{oid}: still on the shelf after the retreat")
         return
     _drop_in_tub(world, held, config, rng, stats)
     _go_home(world, config, stats)
+
+
+def _carry_out_of_shelf(world: SimWorld, held: Held, orn, config: Config, rng, stats: PlanStats) -> None:
+    """The approach began inside the shelf (a shallow line meets a side wall first): bring the
+    held target out through the opening, in free space, to a pose in front of the shelf."""
+    sim = config.sim
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
+    pinch, _ = world.pinch_pose()
+    q_now = world.arm_q()
+    goal = exit_position(world, pinch, config)
+    with preserved(world):
+        try:   # the straight way out first: the tool keeps its heading, the shortest sweep
+            path = cartesian_line(world, checker, q_now, pinch, goal, orn, sim.motion, stats)
+        except MotionError:
+            q_out = solve_ik(world, goal, orn, sim.motion, rng, seeds=[q_now], accept=checker.free)
+            if q_out is None:
+                raise EpisodeFailure(f"{held.oid}: no IK for carrying it out in front of the shelf") from None
+            try:
+                path = rrt_connect(world, checker, q_now, q_out, sim.motion, stats)
+            except MotionError as exc:
+                raise EpisodeFailure(f"{held.oid}: carrying it out of the shelf: {exc}") from None
+    _drive_checked(world, path, config, f"carrying {held.oid} out of the shelf")
 
 
 def _dropped(world: SimWorld) -> set[int]:

@@ -52,7 +52,7 @@ def plan_any_direction(world: SimWorld, model: GraspModel, q: int, remaining: in
     last: MotionError | None = None
     for phi in picks:
         try:
-            return plan_grasp(world, obj, phi, q_start, config, rng, stats)
+            return plan_grasp(world, obj, phi, q_start, config, rng, stats, must_exit=q == model.target)
         except MotionError as exc:
             last = exc
     raise last

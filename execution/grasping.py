@@ -59,12 +59,32 @@ def grasp_position(obj: SceneObject, phi: float, config: Config) -> np.ndarray:
 
 
 def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config: Config) -> np.ndarray:
-    """The point on the approach line whose pinch point is `pregrasp_clearance` outside the shelf front."""
+    """Where the straight approach starts: `pregrasp_clearance` outside the shelf front, or,
+    when the line would first run into a side wall (a shallow direction to a corner
+    object), `wall_clearance` short of that wall inside the shelf, reached by a free-space
+    motion through the shelf instead (the tool, `tool_length` long behind the pinch point,
+    still inside)."""
+    g = config.sim.grasp
     u = np.array([math.cos(phi), math.sin(phi), 0.0])
     if u[1] >= 0:
         raise MotionError("the approach direction does not lead out of the shelf front")
-    d = (grasp_pos[1] - (world.shelf_front_y - config.sim.grasp.pregrasp_clearance)) / -u[1]
-    return grasp_pos + max(d, 0.0) * u
+    d_front = max((grasp_pos[1] - (world.shelf_front_y - g.pregrasp_clearance)) / -u[1], 0.0)
+    x0, x1 = world.shelf_box[0] + g.wall_clearance, world.shelf_box[1] - g.wall_clearance
+    if abs(u[0]) < 1e-9:
+        d_wall = math.inf
+    else:
+        # the gripper and wrist stand behind the pinch point along the line: they must fit too
+        d_wall = ((x1 if u[0] > 0 else x0) - grasp_pos[0]) / u[0] - g.tool_length
+    if d_front <= d_wall:
+        return grasp_pos + d_front * u
+    return grasp_pos + max(d_wall, g.min_approach) * u
+
+
+def exit_position(world: SimWorld, pos: np.ndarray, config: Config) -> np.ndarray:
+    """A point straight in front of the shelf opening, for a held object whose approach began inside."""
+    g = config.sim.grasp
+    x0, x1 = world.shelf_box[0] + g.wall_clearance, world.shelf_box[1] - g.wall_clearance
+    return np.array([float(np.clip(pos[0], x0, x1)), world.shelf_front_y - g.pregrasp_clearance, pos[2]])
 
 
 def preshape_travel(obj: SceneObject, phi: float, config: Config) -> float:
@@ -75,8 +95,11 @@ def preshape_travel(obj: SceneObject, phi: float, config: Config) -> float:
 
 
 def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: Config,
-               rng: np.random.Generator, stats: PlanStats) -> GraspMotion:
-    """Plan with the fingers pre-shaped; the caller restores the world (`preserved`)."""
+               rng: np.random.Generator, stats: PlanStats, must_exit: bool = False) -> GraspMotion:
+    """Plan with the fingers pre-shaped; the caller restores the world (`preserved`).
+
+    `must_exit` (the target) also checks the straight way out of the shelf when the approach
+    began inside it; obstacles are carried to the tub in free space instead."""
     motion = config.sim.motion
     travel = preshape_travel(obj, phi, config)
     world.set_fingers(travel)
@@ -99,7 +122,12 @@ def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: C
                 # the way back out is lifted a little: make sure the arm will have room for it
                 up = np.array([0.0, 0.0, config.sim.grasp.lift])
                 lift = cartesian_line(world, checker, q_grasp, grasp_pos, grasp_pos + up, orn, motion, stats)
-                cartesian_line(world, checker, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion, stats)
+                back = cartesian_line(world, checker, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion,
+                                      stats)
+                if must_exit and pre_pos[1] > world.shelf_front_y:
+                    # the target must come out of the shelf, and this line began inside it
+                    cartesian_line(world, checker, back.waypoints[-1], pre_pos + up,
+                                   exit_position(world, pre_pos + up, config), orn, motion, stats)
                 to_pre = rrt_connect(world, checker, q_start, out.waypoints[-1], motion, stats)
             except MotionError as exc:
                 last = exc

@@ -39,3 +39,46 @@ def check_sequence(model: GraspModel, sequence: list[int], feasible: Feasibility
             return why
         remaining &= ~(1 << q)
     return None
+
+
+def find_order(model: GraspModel, chosen: int, preferred: list[int], feasible: Feasibility,
+               max_states: int) -> tuple[list[int] | None, str | None]:
+    """An order removing the set `chosen`, then the target, that the hook accepts at every step.
+
+    The model's greedy order is tried first; when the hook refuses a step (the arm, not the
+    gripper, runs into a neighbour) another member of the set may come out first and make
+    room, so the orders are searched depth first, over at most `max_states` states. Returns
+    (order, None) or (None, the last refusal).
+    """
+    rank = {q: i for i, q in enumerate(preferred)}
+    dead: set[int] = set()
+    last: str | None = None
+    visited = 0
+
+    def dfs(remaining: int, todo: int) -> list[int] | None:
+        nonlocal last, visited
+        if remaining in dead or visited >= max_states:
+            return None
+        visited += 1
+        if not todo:
+            why = feasible(model, remaining, model.target)
+            if why is None:
+                return [model.target]
+            last = why
+        else:
+            members = sorted((q for q in range(model.n) if todo >> q & 1), key=lambda q: rank.get(q, model.n + q))
+            for q in members:
+                if not model.graspable(q, remaining):
+                    continue
+                why = feasible(model, remaining, q)
+                if why is not None:
+                    last = why
+                    continue
+                rest = dfs(remaining & ~(1 << q), todo & ~(1 << q))
+                if rest is not None:
+                    return [q, *rest]
+        dead.add(remaining)
+        return None
+
+    order = dfs(model.all, chosen)
+    return order, (None if order is not None else last or "no member of the set can come out first")

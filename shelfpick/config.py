@@ -77,6 +77,7 @@ class LocalBudget(_Strict):
 
 class OptimalBudget(SearchBudget):
     max_refusals: int = Field(ge=0)
+    max_orders: int = Field(ge=1)
 
 
 class PlannerConfig(_Strict):
@@ -218,6 +219,9 @@ class GraspConfig(_Strict):
     min_height: float = Field(gt=0)
     top_clearance: float = Field(ge=0)
     pregrasp_clearance: float = Field(gt=0)
+    wall_clearance: float = Field(ge=0)
+    tool_length: float = Field(ge=0)
+    min_approach: float = Field(gt=0)
     lift: float = Field(ge=0)
     pinch_to_palm: float = Field(gt=0)
     palm_clearance: float = Field(ge=0)

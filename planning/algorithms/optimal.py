@@ -22,7 +22,7 @@ import heapq
 
 from shelfpick.config import PlannerConfig
 from shelfpick.planning.algorithms.budget import Budget, BudgetExceeded
-from shelfpick.planning.feasibility import Feasibility, check_sequence
+from shelfpick.planning.feasibility import Feasibility, find_order
 from shelfpick.planning.model import GraspModel, bits
 from shelfpick.planning.plan import SearchOutcome
 
@@ -106,9 +106,8 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
                 for child in _repairs(masks, chosen, stuck):
                     push(child)
                 continue
-            plan = order + [target]
-            refused = check_sequence(model, plan, feasible)
-            if refused is None:
+            plan, refused = find_order(model, chosen, order, feasible, planner.optimal.max_orders)
+            if plan is not None:
                 return SearchOutcome(plan, budget.used)
             # The hook (a motion planner) refused a step the model allows: taking out one
             # more object may clear the way, so widen this set by one.

@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 # Debian packages the Python stack needs at run time (none yet; open3d will add libusb-1.0-0).
-SYSTEM_PACKAGES :=
+SYSTEM_PACKAGES := libusb-1.0-0
 OUT ?= out
 
 .PHONY: setup system-packages demo test bench bench-sim clean

@@ -8,3 +8,9 @@ sim:                    # shelfpick bench sim
   n: [7, 10]
   instances: 30
   algorithms: [local, optimal]
+perception:             # shelfpick bench perception
+  n: [5, 8, 10]
+  instances: 30
+  camera: fixed
+  min_visible: 0.3      # recall counts objects the camera sees at least this much of (vs. seen alone)
+  match_distance: 0.03  # m: a detection farther than this from its object's true centre is a miss

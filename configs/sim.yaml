@@ -31,6 +31,23 @@ objects:
   lateral_friction: 0.9
   spinning_friction: 0.002
   rolling_friction: 0.0001
+  # Paint for objects whose scene gives no colour: the target in the colour perception looks
+  # for (configs/perception.yaml target.color), the others in turn from a palette of distinct
+  # hues, as on a real shelf, so neighbours differ in colour as well as in depth.
+  target_color: [0.95, 0.45, 0.1]
+  palette:
+    - [0.30, 0.55, 0.85]
+    - [0.35, 0.75, 0.35]
+    - [0.60, 0.40, 0.80]
+    - [0.25, 0.75, 0.75]
+    - [0.90, 0.85, 0.30]
+    - [0.90, 0.50, 0.70]
+    - [0.55, 0.55, 0.55]
+    - [0.65, 0.75, 0.30]
+    - [0.40, 0.40, 0.85]
+    - [0.80, 0.30, 0.40]
+    - [0.30, 0.60, 0.50]
+    - [0.75, 0.65, 0.85]
 gripper:
   force: 60.0                       # N per finger when closing
   pad_friction: 1.5

@@ -34,10 +34,10 @@ class Robot:
     upper: np.ndarray
 
 
-def _rgba(obj: SceneObject, target: bool) -> list[float]:
+def _rgba(obj: SceneObject, target: bool, index: int, paint) -> list[float]:
     if obj.color is not None:
         return [*obj.color, 1.0]
-    return [0.95, 0.45, 0.1, 1.0] if target else [0.45, 0.65, 0.85, 1.0]
+    return [*(paint.target_color if target else paint.palette[index % len(paint.palette)]), 1.0]
 
 
 class SimWorld:
@@ -104,7 +104,7 @@ class SimWorld:
 
     def _add_object(self, obj: SceneObject) -> int:
         c = self.client
-        rgba = _rgba(obj, obj.id == self.scene.target)
+        rgba = _rgba(obj, obj.id == self.scene.target, self.scene.index(obj.id), self.sim.objects)
         if obj.shape == "box":
             a, b, h = obj.size
             col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[a / 2, b / 2, h / 2], physicsClientId=c)

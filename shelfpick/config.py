@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from shelfpick.errors import ConfigError
 
-SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim")
+SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim", "camera", "perception")
 
 
 class _Strict(BaseModel):
@@ -156,6 +156,14 @@ class SimBenchConfig(_Strict):
     algorithms: list[Literal["local", "global", "global-heuristic", "optimal"]]
 
 
+class PerceptionBenchConfig(_Strict):
+    n: list[int]
+    instances: int = Field(gt=0)
+    camera: Literal["fixed", "wrist"]
+    min_visible: float = Field(ge=0, le=1)
+    match_distance: float = Field(gt=0)
+
+
 class BenchConfig(_Strict):
     n: list[int]
     instances: int = Field(gt=0)
@@ -163,6 +171,7 @@ class BenchConfig(_Strict):
     algorithms: list[str]
     time_quantile: float = Field(gt=0, lt=1)
     sim: SimBenchConfig
+    perception: PerceptionBenchConfig
 
 
 class PhysicsConfig(_Strict):
@@ -203,6 +212,8 @@ class ObjectPhysics(_Strict):
     lateral_friction: float = Field(ge=0)
     spinning_friction: float = Field(ge=0)
     rolling_friction: float = Field(ge=0)
+    target_color: tuple[float, float, float]
+    palette: list[tuple[float, float, float]] = Field(min_length=1)
 
 
 class SimGripperConfig(_Strict):
@@ -274,6 +285,123 @@ class SimConfig(_Strict):
     render: RenderConfig
 
 
+class IntrinsicsConfig(_Strict):
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+    fx: float = Field(gt=0)
+    fy: float = Field(gt=0)
+    cx: float
+    cy: float
+
+
+class FixedMount(_Strict):
+    eye: tuple[float, float, float]
+    target: tuple[float, float, float]
+    arm_park: tuple[float, float, float, float, float, float, float]
+
+
+class WristMount(_Strict):
+    position: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    view_eye: tuple[float, float, float]
+    view_target: tuple[float, float, float]
+
+
+class FrameIds(_Strict):
+    world: str = Field(min_length=1)
+    camera: str = Field(min_length=1)
+
+
+class CameraConfig(_Strict):
+    intrinsics: IntrinsicsConfig
+    clip: tuple[float, float]
+    min_range: float = Field(ge=0)
+    max_range: float = Field(gt=0)
+    noise_per_m2: float = Field(ge=0)
+    grazing_deg: float = Field(gt=0, le=90)
+    edge_jump: float = Field(gt=0)
+    fixed: FixedMount
+    wrist: WristMount
+    frame_ids: FrameIds
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "CameraConfig":
+        if not 0 < self.clip[0] < self.clip[1]:
+            raise ValueError("clip must be [near, far] with 0 < near < far")
+        if self.min_range >= self.max_range:
+            raise ValueError("min_range must be below max_range")
+        return self
+
+
+class TopicsConfig(_Strict):
+    color: str = Field(min_length=1)
+    color_info: str = Field(min_length=1)
+    depth: str = Field(min_length=1)
+    depth_info: str = Field(min_length=1)
+    tf: str = Field(min_length=1)
+    tf_static: str = Field(min_length=1)
+    ground_truth: str = Field(min_length=1)
+
+
+class ShelfCalibration(_Strict):
+    workspace_x: tuple[float, float]
+    workspace_y: tuple[float, float]
+    robot_base: tuple[float, float]
+    z_max: float = Field(gt=0)
+
+
+class CloudConfig(_Strict):
+    surface_clearance: float = Field(ge=0)
+    crop_margin: float = Field(ge=0)
+    plane_band: float = Field(gt=0)
+    plane_distance: float = Field(gt=0)
+    median_px: int = Field(ge=1)
+    seed: int = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _odd(self) -> "CloudConfig":
+        if self.median_px > 1 and (self.median_px % 2 == 0 or self.median_px > 5):
+            raise ValueError("median_px must be 1, 3 or 5 (OpenCV's median filter on 16-bit depth)")
+        return self
+
+
+class SegmentConfig(_Strict):
+    depth_jump: float = Field(gt=0)
+    depth_jump_per_m: float = Field(ge=0)
+    color_jump: float = Field(gt=0)
+    min_pixels: int = Field(ge=1)
+    color_tol: float = Field(ge=0)
+    join_gap: float = Field(ge=0)
+
+
+class TargetRule(_Strict):
+    id: str = Field(min_length=1)
+    rule: Literal["color", "nearest"]
+    color: tuple[float, float, float]
+    max_color_distance: float = Field(gt=0)
+    position: tuple[float, float] | None = None
+
+    @model_validator(mode="after")
+    def _position(self) -> "TargetRule":
+        if self.rule == "nearest" and self.position is None:
+            raise ValueError("rule 'nearest' needs position: [x, y]")
+        return self
+
+
+class LayoutConfig(_Strict):
+    step: float = Field(gt=0)
+    max_iterations: int = Field(gt=0)
+
+
+class PerceptionConfig(_Strict):
+    topics: TopicsConfig
+    shelf: ShelfCalibration
+    cloud: CloudConfig
+    segment: SegmentConfig
+    target: TargetRule
+    layout: LayoutConfig
+
+
 class Config(_Strict):
     gripper: GripperConfig
     model: ModelConfig
@@ -281,6 +409,8 @@ class Config(_Strict):
     generator: GeneratorConfig
     bench: BenchConfig
     sim: SimConfig
+    camera: CameraConfig
+    perception: PerceptionConfig
 
 
 def _default_dict() -> dict[str, Any]:

@@ -72,6 +72,14 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
                "every graspable direction of the target is blocked by an object that can never be removed")
         return SearchOutcome(None, 0, why, proven_infeasible=True)
 
+    # Every plan ends with the target alone in a shelf emptied of what was removed; if the
+    # hook refuses even the emptiest state, no removal set helps (obstacles only ever add
+    # collisions), so say so now rather than after refusing every set one by one.
+    alone = feasible(model, 1 << target, target)
+    if alone is not None:
+        return SearchOutcome(None, 0, f"the target cannot be taken even with every other object gone ({alone})",
+                             proven_infeasible=True)
+
     heap: list[tuple] = []
     seen: set[int] = set()
     counter = 0

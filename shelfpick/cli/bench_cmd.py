@@ -61,3 +61,28 @@ def sim(ns, instances, seed, algos, workers, out, config_path) -> None:
     paths = sim_bench.write(result, Path(out))
     click.echo(sim_bench.table(result))
     click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
+
+
+@bench.command("perception")
+@click.option("--n", "ns", type=click.IntRange(min=1), cls=ListOption, help="Scene sizes, e.g. --n 5 8 10.")
+@click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml.")
+@click.option("--seed", type=click.IntRange(min=0), default=None)
+@click.option("--format", "fmt_bag", type=click.Choice(["ros2", "ros2-mcap", "ros1"]), default="ros2", show_default=True,
+              help="Bag format each scene is recorded to and read back from.")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Processes (default: every core).")
+@click.option("--out", type=click.Path(file_okay=False), default="out/bench-perception", show_default=True)
+@config_option
+@reports_errors
+def perception(ns, instances, seed, fmt_bag, workers, out, config_path) -> None:
+    """Recall, precision, pose and size errors, plan validity on the truth, and time per frame."""
+    import os
+
+    from shelfpick.bench import perception as perception_bench
+
+    config = get_config(config_path)
+    b = config.bench
+    result = perception_bench.run(list(ns) or b.perception.n, instances or b.perception.instances,
+                                  b.seed if seed is None else seed, config, workers or os.cpu_count() or 1, fmt_bag)
+    paths = perception_bench.write(result, Path(out))
+    click.echo(perception_bench.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)

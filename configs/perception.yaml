@@ -1,0 +1,37 @@
+# Point clouds to scene files (issue 4).
+topics:                           # realsense-ros names; the ROS2 wrapper adds a /camera/camera/ namespace
+  color: /camera/color/image_raw
+  color_info: /camera/color/camera_info
+  depth: /camera/aligned_depth_to_color/image_raw
+  depth_info: /camera/aligned_depth_to_color/camera_info
+  tf: /tf
+  tf_static: /tf_static
+  ground_truth: /shelfpick/ground_truth
+shelf:                            # calibration: where the shelf is in the world frame
+  workspace_x: [-0.3, 0.3]
+  workspace_y: [0.0, 0.4]
+  robot_base: [0.0, -0.3]
+  z_max: 0.37                     # m above the board: below the top board's underside
+cloud:
+  surface_clearance: 0.004        # points this close above the board belong to it
+  crop_margin: 0.01               # m beyond the workspace still kept (fits near the edge)
+  plane_band: 0.02                # the board's RANSAC plane is fitted to points within this of z = 0
+  plane_distance: 0.003           # RANSAC inlier distance
+  median_px: 5                    # median filter on depth before differencing neighbours
+  seed: 0                         # RANSAC's sampling
+segment:
+  depth_jump: 0.008               # m between neighbouring points that cuts two instances ...
+  depth_jump_per_m: 0.01          # ... plus this per metre of range (noise and pixel footprint grow)
+  color_jump: 0.06                # chromaticity change (L1) that cuts two instances
+  min_pixels: 80                  # smaller fragments are dropped
+  color_tol: 0.05                 # parts of one colour ...
+  join_gap: 0.03                  # ... this close in the shelf plane are one object split by an occluder
+target:
+  id: target
+  rule: color                     # color | nearest
+  color: [0.95, 0.45, 0.1]        # the target's colour (the simulator paints it so: sim.objects.target_color)
+  max_color_distance: 0.08        # chromaticity L1 distance still counted as that colour
+  position: null                  # [x, y] for rule: nearest
+layout:
+  step: 0.001                     # m: overlapping detections are pushed apart this much per round
+  max_iterations: 200

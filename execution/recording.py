@@ -1,0 +1,106 @@
+"""Frames of the simulated world as a bag would hold them: `shelfpick record` and `sim --record`.
+
+The fixed camera stands where the arm could block it, so its shots are taken with the arm
+swung aside (set, not driven: rendering does not step physics, and the arm is put back
+at once). The wrist camera shoots from wherever the arm is; `record` first puts the arm in
+the configured viewing pose, found by checked IK.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+from scipy.spatial.transform import Rotation
+
+from shelfpick.config import Config
+from shelfpick.execution import camera as cam
+from shelfpick.execution.collision import CollisionChecker, preserved
+from shelfpick.execution.feasibility import AWAY
+from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.world import SimWorld
+from shelfpick.perception.frame import Frame, Recording
+from shelfpick.scene import Scene
+from shelfpick.scene_io import scene_to_dict
+
+MOUNTS = ("fixed", "wrist")
+NS = 1_000_000_000
+
+
+class RecordingError(RuntimeError):
+    pass
+
+
+def capture(world: SimWorld, mount: str, config: Config, rng: np.random.Generator) -> tuple[Frame, np.ndarray]:
+    """One frame now (stamped with simulated time) and the segmentation for evaluation."""
+    stamp = int(round(world.sim_time * NS))
+    if mount == "fixed":
+        with preserved(world):
+            world.set_arm(config.camera.fixed.arm_park)
+            return cam.render(world.client, cam.fixed_pose(config.camera), config.camera, rng, stamp, mount)
+    if mount == "wrist":
+        pose = cam.wrist_pose(world.client, world.robot.body, world.robot.camera, config.camera)
+        return cam.render(world.client, pose, config.camera, rng, stamp, mount)
+    raise ValueError(f"camera must be one of {', '.join(MOUNTS)}, not {mount!r}")
+
+
+def wrist_view_q(world: SimWorld, config: Config, rng: np.random.Generator) -> np.ndarray:
+    """A collision-free arm configuration holding the wrist camera at the configured view."""
+    c = config.camera
+    want = cam.look_at(c.wrist.view_eye, c.wrist.view_target)
+    # pinch pose = camera pose * (camera ← link offset)^-1 * (link ← pinch)
+    state = pb.getLinkState(world.robot.body, world.robot.camera, computeForwardKinematics=True,
+                            physicsClientId=world.client)
+    link = cam.pose_matrix(state[4], state[5])
+    pinch_state = pb.getLinkState(world.robot.body, world.robot.pinch, computeForwardKinematics=True,
+                                  physicsClientId=world.client)
+    link_from_pinch = np.linalg.inv(link) @ cam.pose_matrix(pinch_state[4], pinch_state[5])
+    offset = cam.pose_matrix(c.wrist.position, pb.getQuaternionFromEuler(c.wrist.rpy))
+    pinch = want @ np.linalg.inv(offset) @ link_from_pinch
+    quat = Rotation.from_matrix(pinch[:3, :3]).as_quat()
+    checker = CollisionChecker(world, config.sim.motion.collision_margin)
+    with preserved(world):
+        q = solve_ik(world, pinch[:3, 3], quat, config.sim.motion, rng, seeds=[np.array(config.sim.robot.home)],
+                     accept=checker.free)
+    if q is None:
+        raise RecordingError("the arm cannot hold the wrist camera at camera.wrist.view_eye "
+                             "(no collision-free IK): move the view in configs/camera.yaml")
+    return q
+
+
+@dataclass
+class SceneShot:
+    """A one-frame recording with what evaluation needs beside it: which object each pixel
+    shows, and how much of each object the camera sees compared with seeing it alone."""
+    recording: Recording
+    seg: np.ndarray
+    bodies: dict[str, int]
+    visible: dict[str, float] = field(default_factory=dict)
+
+
+def _visible_fractions(world: SimWorld, mount: str, config: Config, seg: np.ndarray) -> dict[str, float]:
+    out = {}
+    for oid, body in world.bodies.items():
+        with preserved(world):
+            for other, b in world.bodies.items():
+                if other != oid:
+                    pb.resetBasePositionAndOrientation(b, AWAY, (0, 0, 0, 1), physicsClientId=world.client)
+            _, alone = capture(world, mount, config, np.random.default_rng(0))
+        full = int((alone == body).sum())
+        out[oid] = float((seg == body).sum()) / full if full else 0.0
+    return out
+
+
+def record_scene(scene: Scene, config: Config, mount: str, seed: int, visibility: bool = False) -> SceneShot:
+    """The scene at rest, one frame; with `visibility`, also each object's visible fraction."""
+    rng = np.random.default_rng(seed)
+    with SimWorld(scene, config) as world:
+        if mount == "wrist":
+            world.set_arm(wrist_view_q(world, config, rng))
+        frame, seg = capture(world, mount, config, rng)
+        shot = SceneShot(Recording([frame], json.dumps(scene_to_dict(scene))), seg, dict(world.bodies))
+        if visibility:
+            shot.visible = _visible_fractions(world, mount, config, seg)
+    return shot

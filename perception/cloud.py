@@ -1,0 +1,71 @@
+"""Depth pixels to world points, kept in image layout so that segmentation can use neighbours.
+
+The shelf's geometry is known from calibration (the workspace and shelf sizes in configs);
+perception crops to the volume objects can stand in and drops the board, whose height it
+re-estimates with a RANSAC plane (open3d) so that a slightly tilted or offset board does not
+leave a skin of points on every object's foot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from shelfpick.perception.frame import Frame
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """World points per pixel (H×W×3, NaN where there is no depth) and which pixels may belong
+    to an object (inside the shelf volume, off its surfaces)."""
+    points: np.ndarray
+    valid: np.ndarray
+    objects: np.ndarray
+    board_z: float
+
+
+def world_points(frame: Frame, median_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pixel world points from a median-filtered depth: stereo noise is independent from
+    pixel to pixel, so without it neighbouring pixels on one face look like a depth jump."""
+    k = frame.intrinsics
+    raw = frame.depth_mm
+    depth = cv2.medianBlur(raw, median_px) if median_px > 1 else raw
+    depth = np.where(raw > 0, depth, 0)
+    z = depth.astype(np.float32) / 1000.0
+    v, u = np.mgrid[0:k.height, 0:k.width].astype(np.float32)
+    cam = np.dstack([(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z])
+    r, t = frame.world_from_camera[:3, :3].astype(np.float32), frame.world_from_camera[:3, 3].astype(np.float32)
+    pts = cam @ r.T + t
+    valid = z > 0
+    pts[~valid] = np.nan
+    return pts, valid
+
+
+def board_height(points: np.ndarray, band: float, distance: float, seed: int) -> float:
+    """The board's height near the calibrated z = 0, from a RANSAC plane through the points there."""
+    near = points[np.abs(points[:, 2]) < band]
+    if len(near) < 3:
+        return 0.0
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near.astype(np.float64)))
+    o3d.utility.random.seed(seed)
+    (a, b, c, d), inliers = pc.segment_plane(distance_threshold=distance, ransac_n=3, num_iterations=200)
+    if abs(c) < 0.9 or len(inliers) < len(near) // 4:   # not a horizontal plane: keep calibration
+        return 0.0
+    return float(np.median(near[inliers, 2]))
+
+
+def shelf_cloud(frame: Frame, x: tuple[float, float], y: tuple[float, float], z_max: float,
+                surface_clearance: float, crop_margin: float, plane_band: float, plane_distance: float,
+                median_px: int, seed: int) -> Cloud:
+    pts, valid = world_points(frame, median_px)
+    flat = pts[valid]
+    z0 = board_height(flat, plane_band, plane_distance, seed)
+    with np.errstate(invalid="ignore"):
+        inside = (valid
+                  & (pts[..., 0] >= x[0] - crop_margin) & (pts[..., 0] <= x[1] + crop_margin)
+                  & (pts[..., 1] >= y[0] - crop_margin) & (pts[..., 1] <= y[1] + crop_margin)
+                  & (pts[..., 2] > z0 + surface_clearance) & (pts[..., 2] < z_max))
+    return Cloud(pts, valid, inside, z0)

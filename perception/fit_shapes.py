@@ -1,0 +1,638 @@
+"""Amodal shape fits for one segmented shelf object: box, cylinder or cup.
+
+The camera sees an object from the front and a little above, so at most two vertical faces
+(or about half of a round wall) and the top at a grazing angle; the back is never seen.
+Each fit therefore completes the hidden half from what the visible half implies (a face
+that is fully visible spans the whole object along its length; the top spans it in depth)
+and says how much it had to guess through `visible_fraction` and the sigmas, so that the
+planner can leave a margin where perception was unsure.
+
+Everything here is a pure function of the points, the camera position and explicit
+thresholds: the caller owns the configuration, so none of the thresholds has a default.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ShapeFit", "fit_circle", "fit_box", "fit_cylinder", "fit_cup", "classify_and_fit"]
+
+# A yaw about which nothing is known is uniform on a full turn; this is its standard deviation.
+# Cylinders carry it because their yaw has no meaning.
+UNKNOWN_YAW_SIGMA = math.pi / math.sqrt(3.0)
+
+# Below this many points no fit is attempted whatever the caller's `min_points` says: a circle
+# and its Gauss-Newton covariance need a few more points than parameters.
+_ABSOLUTE_MIN_POINTS = 5
+
+# The coarse yaw search only has to land within the basin of the L-shape refinement, which
+# converges from a few degrees away; a 1° grid over the 90° period is ample.
+_COARSE_YAW_STEPS = 90
+# The coarse search is scored on a subsample: the score is a sum over points, so a few
+# hundred evenly spread points rank angles as well as thousands do.
+_COARSE_MAX_POINTS = 400
+_L_ITERATIONS = 6
+_ROBUST_ITERATIONS = 12
+_MAD_TO_SIGMA = 1.4826
+
+
+@dataclass(frozen=True)
+class ShapeFit:
+    """One object's fitted shape, world frame (x along the shelf, y into it, z up from the board).
+
+    A box's (a, b) go with its yaw: a along the local x axis at `yaw`. `residual` is the RMS
+    distance of the points (the worst `residual_trim` fraction left out) to the fitted
+    surface. `visible_fraction` is how much of the side wall the points cover (angular
+    coverage for round shapes, perimeter share of the faces seen for boxes). The sigmas are
+    1-σ statistical estimates from residual and visibility; they grow when little is seen but
+    do not include sensor biases.
+    """
+
+    shape: str
+    x: float
+    y: float
+    yaw: float
+    size: tuple[float, float, float] | None
+    radius: float | None
+    height: float | None
+    residual: float
+    visible_fraction: float
+    sigma_xy: float
+    sigma_yaw: float
+    handle_seen: bool = True
+    handle_length: float | None = None  # cup only, when the handle was seen (radial reach past r)
+    handle_width: float | None = None   # cup only, when the handle was seen (lateral extent seen)
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _wrap(angle: float) -> float:
+    """Angle in (-π, π]."""
+    return math.pi - (math.pi - angle) % (2.0 * math.pi)
+
+
+def _wrap_arr(angle: np.ndarray) -> np.ndarray:
+    return np.pi - (np.pi - angle) % (2.0 * np.pi)
+
+
+def _prepare(points, camera_xyz, min_points: int) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"points must be an N×3 array, got shape {p.shape}")
+    p = p[np.isfinite(p).all(axis=1)]
+    need = max(int(min_points), _ABSOLUTE_MIN_POINTS)
+    if len(p) < need:
+        raise ValueError(f"too few points to fit a shape: need at least {need} finite points, got {len(p)}")
+    cam = np.asarray(camera_xyz, dtype=float).reshape(-1)
+    if cam.shape != (3,) or not np.isfinite(cam).all():
+        raise ValueError(f"camera_xyz must be 3 finite numbers, got {camera_xyz!r}")
+    return p, cam
+
+
+def _top_height(z: np.ndarray, height_percentile: float, top_band: float) -> float:
+    """Height of the top surface.
+
+    The maximum is set by the noisiest point; a high percentile lands inside the top's noise
+    cluster, and the median of that cluster is then unbiased by where the percentile fell.
+    """
+    h0 = float(np.percentile(z, height_percentile))
+    near = np.abs(z - h0) <= top_band
+    return float(np.median(z[near])) if near.any() else h0
+
+
+def _trimmed_rms(d: np.ndarray, trim: float) -> float:
+    """RMS of all but the worst `trim` fraction: a few stray points must not decide a shape."""
+    d2 = d * d
+    k = max(1, int(math.ceil((1.0 - trim) * len(d2))))
+    if k < len(d2):
+        d2 = np.partition(d2, k - 1)[:k]
+    return float(math.sqrt(d2.mean()))
+
+
+def _box_distance(u, v, z, hu, hv, zlo, zhi, *, bottom: bool) -> np.ndarray:
+    """Distance to the surface of an axis-aligned box in its own frame.
+
+    Objects stand on the board, so a body's bottom face is not a surface points can lie on
+    (`bottom=False`); a cup's handle has a real underside.
+    """
+    ou = np.abs(u) - hu
+    ov = np.abs(v) - hv
+    top = z - zhi
+    if bottom:
+        below = zlo - z
+        oz = np.maximum(top, below)
+    else:
+        oz = top
+    out = np.sqrt(np.maximum(ou, 0.0) ** 2 + np.maximum(ov, 0.0) ** 2 + np.maximum(oz, 0.0) ** 2)
+    inside = np.minimum(np.minimum(-ou, -ov), -oz)
+    return np.where((ou > 0) | (ov > 0) | (oz > 0), out, inside)
+
+
+def _cylinder_distance(p: np.ndarray, c: np.ndarray, r: float, h: float) -> np.ndarray:
+    rho = np.hypot(p[:, 0] - c[0], p[:, 1] - c[1])
+    orho = rho - r
+    oz = p[:, 2] - h
+    out = np.hypot(np.maximum(orho, 0.0), np.maximum(oz, 0.0))
+    return np.where((orho > 0) | (oz > 0), out, np.minimum(-orho, -oz))
+
+
+def _arc_coverage(xy: np.ndarray, c: np.ndarray) -> float:
+    """Angular coverage in radians: a full turn minus the largest empty gap between points."""
+    if len(xy) < 2:
+        return 0.0
+    phi = np.sort(np.arctan2(xy[:, 1] - c[1], xy[:, 0] - c[0]))
+    gaps = np.diff(np.concatenate([phi, phi[:1] + 2.0 * np.pi]))
+    return float(2.0 * np.pi - gaps.max())
+
+
+# --------------------------------------------------------------------------- circles
+
+def _kasa(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algebraic (Kåsa) circle: linear, so it needs no start; biased on short noisy arcs, which
+    the geometric refinement removes. Centred and scaled for conditioning."""
+    m = xy.mean(axis=0)
+    q = xy - m
+    s = math.sqrt(float((q * q).sum(axis=1).mean()))
+    if s == 0.0:
+        raise ValueError("all points coincide: no circle is defined")
+    q = q / s
+    sv = np.linalg.svd(q, compute_uv=False)
+    if sv[-1] <= 1e-12 * sv[0]:
+        raise ValueError("points are collinear: no finite circle fits them")
+    A = np.column_stack([q, np.ones(len(q))])
+    b = (q * q).sum(axis=1)
+    sol = np.linalg.lstsq(A, b, rcond=None)[0]
+    cx, cy = sol[0] / 2.0, sol[1] / 2.0
+    r2 = sol[2] + cx * cx + cy * cy
+    if not r2 > 0.0:
+        raise ValueError("degenerate circle fit")
+    return m + s * np.array([cx, cy]), s * math.sqrt(r2)
+
+
+def _circle_gn(xy: np.ndarray, c0: np.ndarray, r0: float, max_iter: int = 50):
+    """Geometric (orthogonal-distance) circle by damped Gauss-Newton (Levenberg-Marquardt).
+
+    Returns centre, radius, residuals and JᵀJ at the solution (for the covariance).
+    """
+    m = xy.mean(axis=0)
+    q = xy - m
+    p = np.array([c0[0] - m[0], c0[1] - m[1], r0], dtype=float)
+
+    def residuals(par):
+        return np.hypot(q[:, 0] - par[0], q[:, 1] - par[1]) - par[2]
+
+    res = residuals(p)
+    cost = float(res @ res)
+    lam = 1e-3
+    JtJ = None
+    for _ in range(max_iter):
+        dx = q[:, 0] - p[0]
+        dy = q[:, 1] - p[1]
+        rho = np.maximum(np.hypot(dx, dy), 1e-300)
+        J = np.column_stack([-dx / rho, -dy / rho, -np.ones(len(q))])
+        JtJ = J.T @ J
+        g = J.T @ res
+        diag = np.diag(np.diag(JtJ))
+        improved = False
+        step = np.zeros(3)
+        while lam < 1e10:
+            try:
+                step = np.linalg.solve(JtJ + lam * diag, -g)
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            trial = p + step
+            res_t = residuals(trial)
+            cost_t = float(res_t @ res_t)
+            if cost_t <= cost:
+                p, res, cost = trial, res_t, cost_t
+                lam = max(lam / 10.0, 1e-12)
+                improved = True
+                break
+            lam *= 10.0
+        if not improved or np.abs(step).max() <= 1e-13 * (1.0 + abs(p[2])):
+            break
+    if JtJ is None:
+        dx = q[:, 0] - p[0]
+        dy = q[:, 1] - p[1]
+        rho = np.maximum(np.hypot(dx, dy), 1e-300)
+        J = np.column_stack([-dx / rho, -dy / rho, -np.ones(len(q))])
+        JtJ = J.T @ J
+    return m + p[:2], float(abs(p[2])), res, JtJ
+
+
+def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Least-squares circle through 2-D points: (centre, radius, RMS orthogonal distance).
+
+    Kåsa gives a start without iterations; the geometric refinement then removes its
+    shrinking bias, which on a 60° noisy arc would otherwise be several millimetres.
+    Raises ValueError for fewer than 3 points or collinear points.
+    """
+    xy = np.asarray(xy, dtype=float)
+    if xy.ndim != 2 or xy.shape[1] != 2:
+        raise ValueError(f"xy must be an N×2 array, got shape {xy.shape}")
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    if len(xy) < 3:
+        raise ValueError(f"too few points to fit a circle: need at least 3, got {len(xy)}")
+    c0, r0 = _kasa(xy)
+    c, r, res, _ = _circle_gn(xy, c0, r0)
+    return c, r, float(math.sqrt(float(res @ res) / len(res)))
+
+
+def _robust_circle(xy: np.ndarray, inlier_tol: float):
+    """Circle with outliers (a cup's handle, stray depth pixels) iteratively trimmed.
+
+    The band is 3 robust sigmas of the current residuals (MAD, which ignores up to half the
+    points being off), never narrower than `inlier_tol` so that noise alone cannot shrink it
+    onto a sub-arc.
+    """
+    c, r = _kasa(xy)
+    c, r, _, JtJ = _circle_gn(xy, c, r, max_iter=30)
+    mask = np.ones(len(xy), dtype=bool)
+    for _ in range(_ROBUST_ITERATIONS):
+        d = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
+        mad = _MAD_TO_SIGMA * float(np.median(np.abs(d - np.median(d))))
+        new = np.abs(d) <= max(3.0 * mad, inlier_tol)
+        if new.sum() < _ABSOLUTE_MIN_POINTS or np.array_equal(new, mask):
+            break
+        mask = new
+        c, r, _, JtJ = _circle_gn(xy[mask], c, r, max_iter=20)
+    d = np.hypot(xy[mask, 0] - c[0], xy[mask, 1] - c[1]) - r
+    return c, r, mask, d, JtJ
+
+
+@dataclass(frozen=True)
+class _Round:
+    """What the cylinder fit knows, kept so the cup fit and the classifier need not refit."""
+    p: np.ndarray
+    cam: np.ndarray
+    centre: np.ndarray
+    radius: float
+    height: float
+    side_idx: np.ndarray        # indices into p of the side-wall points
+    inliers: np.ndarray         # mask over side_idx
+    rms: float
+    sigma_xy: float
+    arc: float                  # radians covered by the inliers
+
+
+def _fit_round(points, camera_xyz, *, min_points, height_percentile, top_band, inlier_tol) -> _Round:
+    p, cam = _prepare(points, camera_xyz, min_points)
+    h = _top_height(p[:, 2], height_percentile, top_band)
+    side_idx = np.flatnonzero(p[:, 2] < h - top_band)
+    if len(side_idx) < _ABSOLUTE_MIN_POINTS:
+        raise ValueError(f"too few side-wall points to fit a round shape: got {len(side_idx)}")
+    xy = p[side_idx, :2]
+    c, r, mask, d, JtJ = _robust_circle(xy, inlier_tol)
+    n = int(mask.sum())
+    rms = float(math.sqrt(float(d @ d) / max(n - 3, 1)))
+    try:
+        cov = rms * rms * np.linalg.inv(JtJ)
+        sigma_xy = float(math.sqrt(max(np.linalg.eigvalsh(cov[:2, :2])[-1], 0.0)))
+    except np.linalg.LinAlgError:
+        sigma_xy = math.inf
+    arc = _arc_coverage(xy[mask], c)
+    return _Round(p, cam, c, r, h, side_idx, mask, rms, sigma_xy, arc)
+
+
+def _cylinder_from_round(rd: _Round, residual_trim: float) -> ShapeFit:
+    resid = _trimmed_rms(_cylinder_distance(rd.p, rd.centre, rd.radius, rd.height), residual_trim)
+    return ShapeFit("cylinder", float(rd.centre[0]), float(rd.centre[1]), 0.0, None, rd.radius, rd.height,
+                    resid, min(rd.arc / (2.0 * math.pi), 1.0), rd.sigma_xy, UNKNOWN_YAW_SIGMA)
+
+
+def fit_cylinder(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
+                 inlier_tol: float, residual_trim: float) -> ShapeFit:
+    """Upright cylinder: a robust circle through the side-wall points, the top from the z cluster.
+
+    The top disc is left out of the circle because at a grazing view it fills the inside of
+    the circle and would pull the radius in. Yaw is meaningless and reported as 0 with the
+    sigma of a uniformly unknown angle.
+
+    min_points: fewer finite points raise ValueError. height_percentile: percentile of z that
+    lands in the top's noise cluster. top_band: m; points within this of the top are the top.
+    inlier_tol: m; the narrowest half-band of the side-wall inliers (≈ 3 σ of the depth
+    noise). residual_trim: fraction of worst points left out of `residual`.
+    """
+    rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
+                    top_band=top_band, inlier_tol=inlier_tol)
+    return _cylinder_from_round(rd, residual_trim)
+
+
+# --------------------------------------------------------------------------- cups
+
+def _find_handle(rd: _Round, handle_margin: float, handle_min_points: int, handle_max_halfangle: float):
+    """Indices (into rd.p) of a compact cluster of points standing out of the wall, or None.
+
+    Stray depth points also stand out, but scattered in angle; the handle is the one direction
+    where many of them bunch up, so the densest angular window is taken.
+    """
+    xy = rd.p[rd.side_idx, :2]
+    rho = np.hypot(xy[:, 0] - rd.centre[0], xy[:, 1] - rd.centre[1])
+    cand = np.flatnonzero(rho - rd.radius > handle_margin)
+    if len(cand) < max(handle_min_points, 1):
+        return None
+    phi = np.arctan2(xy[cand, 1] - rd.centre[1], xy[cand, 0] - rd.centre[0])
+    probe = phi[:: max(1, len(phi) // 300)]
+    counts = (np.abs(_wrap_arr(probe[:, None] - phi[None, :])) <= handle_max_halfangle).sum(axis=1)
+    best = float(probe[int(np.argmax(counts))])
+    for _ in range(2):  # re-centre the window on its members
+        members = np.abs(_wrap_arr(phi - best)) <= handle_max_halfangle
+        best = math.atan2(float(np.sin(phi[members]).mean()), float(np.cos(phi[members]).mean()))
+    members = np.abs(_wrap_arr(phi - best)) <= handle_max_halfangle
+    if members.sum() < handle_min_points:
+        return None
+    return rd.side_idx[cand[members]]
+
+
+def _cup_from_round(rd: _Round, handle_idx, *, edge_quantile: float, residual_trim: float,
+                    unseen_handle_sigma_yaw: float) -> ShapeFit:
+    c, r, h = rd.centre, rd.radius, rd.height
+    body = _cylinder_distance(rd.p, c, r, h)
+    coverage = min(rd.arc / (2.0 * math.pi), 1.0)
+    if handle_idx is None:
+        # A handle the camera cannot see is most likely hidden behind the body, i.e. pointing
+        # away from the camera; that is the best guess, with the caller's (large) sigma.
+        yaw = math.atan2(c[1] - rd.cam[1], c[0] - rd.cam[0])
+        return ShapeFit("cup", float(c[0]), float(c[1]), _wrap(yaw), None, r, h,
+                        _trimmed_rms(body, residual_trim), coverage, rd.sigma_xy,
+                        float(unseen_handle_sigma_yaw), handle_seen=False)
+    hp = rd.p[handle_idx]
+    off = hp[:, :2] - c
+    cen = off.mean(axis=0)
+    yaw = math.atan2(cen[1], cen[0])
+    ex = np.array([math.cos(yaw), math.sin(yaw)])
+    radial = off @ ex
+    lateral = off @ np.array([-ex[1], ex[0]])
+    q = edge_quantile
+    reach = float(np.quantile(radial, 1.0 - q))
+    length = max(reach - r, 0.0)
+    lat_lo, lat_hi = np.quantile(lateral, [q, 1.0 - q])
+    width = float(lat_hi - lat_lo)
+    zlo, zhi = np.quantile(hp[:, 2], [q, 1.0 - q])
+    # handle solid: radially from 0.5 r (it is rooted in the wall) to the reach
+    start = 0.5 * r
+    d = rd.p[:, :2] - c
+    u = d @ ex - 0.5 * (start + reach)
+    v = d @ np.array([-ex[1], ex[0]]) - 0.5 * (lat_lo + lat_hi)
+    handle = _box_distance(u, v, rd.p[:, 2], 0.5 * (reach - start), 0.5 * width, zlo, zhi, bottom=True)
+    resid = _trimmed_rms(np.minimum(body, handle), residual_trim)
+    rho_h = max(float(np.linalg.norm(cen)), r)
+    # Centroid direction: its error is the centre's error over the lever arm plus the part of
+    # the handle's width that may be unseen (one side face only), bounded by the lateral spread.
+    sigma_yaw = math.hypot(rd.sigma_xy, float(lateral.std())) / rho_h
+    return ShapeFit("cup", float(c[0]), float(c[1]), _wrap(yaw), None, r, h, resid, coverage,
+                    rd.sigma_xy, sigma_yaw, handle_seen=True, handle_length=length, handle_width=width)
+
+
+def fit_cup(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
+            inlier_tol: float, edge_quantile: float, residual_trim: float, handle_margin: float,
+            handle_min_points: int, handle_max_halfangle: float, unseen_handle_sigma_yaw: float) -> ShapeFit:
+    """Cup: the body is the robust cylinder (the handle is trimmed from it as outliers); the
+    handle is the compact cluster of points standing out of the wall, and the yaw is the
+    direction of its centroid from the axis. Without a visible handle `handle_seen` is False,
+    the yaw points away from the camera and sigma_yaw is `unseen_handle_sigma_yaw`.
+
+    Parameters as fit_cylinder, plus: edge_quantile: quantile taken as the handle's ends (robust
+    max). handle_margin: m outside the wall a point must be to belong to the handle (above the
+    noise, ≈ 2-3 σ). handle_min_points: fewer such points in one direction is no handle.
+    handle_max_halfangle: rad; half-width of the angular window the handle must fit in.
+    unseen_handle_sigma_yaw: rad; sigma_yaw when no handle is seen.
+    """
+    rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
+                    top_band=top_band, inlier_tol=inlier_tol)
+    idx = _find_handle(rd, handle_margin, handle_min_points, handle_max_halfangle)
+    return _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
+                           unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)
+
+
+# --------------------------------------------------------------------------- boxes
+
+def _coarse_yaw(xy: np.ndarray, d0: float, q: float) -> float:
+    """Yaw (mod 90°) maximising the L-shape closeness criterion (Zhang et al., 2017).
+
+    Points on the visible faces sit on the edges of their bounding rectangle only when the
+    rectangle is aligned with the box; unlike the minimum-area rectangle, this does not tie
+    between the two legs and the hypotenuse of an L.
+    """
+    sub = xy[:: max(1, len(xy) // _COARSE_MAX_POINTS)]
+    sub = sub - sub.mean(axis=0)
+    th = np.arange(_COARSE_YAW_STEPS) * (0.5 * np.pi / _COARSE_YAW_STEPS)
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    u = c * sub[:, 0] + s * sub[:, 1]
+    v = -s * sub[:, 0] + c * sub[:, 1]
+    ulo, uhi = np.quantile(u, [q, 1.0 - q], axis=1)
+    vlo, vhi = np.quantile(v, [q, 1.0 - q], axis=1)
+    du = np.minimum(np.abs(u - ulo[:, None]), np.abs(uhi[:, None] - u))
+    dv = np.minimum(np.abs(v - vlo[:, None]), np.abs(vhi[:, None] - v))
+    score = (1.0 / np.maximum(np.minimum(du, dv), d0)).sum(axis=1)
+    return float(th[int(np.argmax(score))])
+
+
+def _axes_facing(theta: float, cam_xy: np.ndarray, ref: np.ndarray):
+    """Box axes at `theta`, each signed so the camera lies on its negative side (near faces at
+    the low ends)."""
+    e1 = np.array([math.cos(theta), math.sin(theta)])
+    e2 = np.array([-e1[1], e1[0]])
+    to_cam = cam_xy - ref
+    if to_cam @ e1 > 0:
+        e1 = -e1
+    if to_cam @ e2 > 0:
+        e2 = -e2
+    return e1, e2
+
+
+def _fit_l(side: np.ndarray, cam_xy: np.ndarray, theta: float, *, tol: float, q: float, min_face_points: int):
+    """Refine yaw by fitting two perpendicular lines to the near faces jointly.
+
+    With face normals n and R·n, minimising the squared offsets of both faces is the smallest
+    eigenvector of S1 + Rᵀ S2 R (S = scatter matrices), so no iteration on the angle itself is
+    needed; the loop only re-assigns points to faces. Points near the corner are left out of
+    both faces so that the end of one face is not mistaken for a sliver of the other.
+    """
+    ref = np.median(side, axis=0)
+    o1 = o2 = None
+    f1 = f2 = np.zeros(len(side), dtype=bool)
+    for _ in range(_L_ITERATIONS):
+        e1, e2 = _axes_facing(theta, cam_xy, ref)
+        u, v = side @ e1, side @ e2
+        o1 = float(np.median(u[f1])) if f1.sum() >= min_face_points else float(np.quantile(u, q))
+        o2 = float(np.median(v[f2])) if f2.sum() >= min_face_points else float(np.quantile(v, q))
+        du, dv = u - o1, v - o2
+        f1 = (np.abs(du) <= tol) & (np.abs(du) < np.abs(dv)) & (dv > tol)
+        f2 = (np.abs(dv) <= tol) & (np.abs(dv) <= np.abs(du)) & (du > tol)
+        use1, use2 = f1.sum() >= min_face_points, f2.sum() >= min_face_points
+        if not (use1 or use2):
+            break
+        M = np.zeros((2, 2))
+        if use1:
+            a = side[f1] - side[f1].mean(axis=0)
+            M += a.T @ a
+        if use2:
+            b = side[f2] - side[f2].mean(axis=0)
+            S2 = b.T @ b
+            M += np.array([[S2[1, 1], -S2[0, 1]], [-S2[0, 1], S2[0, 0]]])  # Rᵀ S2 R, R = rot(90°)
+        w, V = np.linalg.eigh(M)
+        new = math.atan2(V[1, 0], V[0, 0])
+        done = abs(_wrap(4.0 * (new - theta))) < 1e-9
+        theta = new
+        if done:
+            break
+    e1, e2 = _axes_facing(theta, cam_xy, ref)
+    u, v = side @ e1, side @ e2
+    if f1.sum() >= min_face_points:
+        o1 = float(np.median(u[f1]))
+    if f2.sum() >= min_face_points:
+        o2 = float(np.median(v[f2]))
+    return theta, e1, e2, f1, f2
+
+
+def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
+            inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
+            prior_depth: float, prior_depth_sigma: float, residual_trim: float) -> ShapeFit:
+    """Amodal upright box from its visible faces.
+
+    Yaw comes from the vertical faces (closeness search, then a joint fit of two perpendicular
+    lines). Each axis has a near face (seen, or edge-on) and a far face (never seen). The near
+    edge is the seen face's median offset, else the near end of what spans that axis. The far
+    edge is the far end of what spans the axis: the other vertical face, when seen, spans it
+    fully; the top does too. When neither is seen (camera level with or below the top, face-on)
+    the depth is the caller's `prior_depth` and its uncertainty `prior_depth_sigma` enters
+    sigma_xy. The returned yaw is in (-π/4, π/4] with (a, b) swapped to match.
+
+    min_points, height_percentile, top_band, inlier_tol, residual_trim: as fit_cylinder
+    (inlier_tol is the half-width of a face's point band). edge_quantile: quantile taken as a
+    robust end of a span (≈ the stray-point fraction). min_face_points / min_top_points: fewer
+    points on a vertical face / the top and it counts as unseen. prior_depth, prior_depth_sigma:
+    m; depth assumed for an axis whose far face nothing reveals, and its 1-σ uncertainty.
+    """
+    p, cam = _prepare(points, camera_xyz, min_points)
+    h = _top_height(p[:, 2], height_percentile, top_band)
+    is_top = p[:, 2] >= h - top_band
+    xy = p[:, :2]
+    side = xy[~is_top]
+    top = xy[is_top]
+    top_seen = len(top) >= min_top_points
+    if len(side) < max(min_face_points, _ABSOLUTE_MIN_POINTS):
+        side = xy  # seen from above only: the top's outline has to stand in for the walls
+    q = edge_quantile
+    cam_xy = cam[:2]
+    theta = _coarse_yaw(side, inlier_tol, q)
+    theta, e1, e2, f1, f2 = _fit_l(side, cam_xy, theta, tol=inlier_tol, q=q, min_face_points=min_face_points)
+    seen1, seen2 = f1.sum() >= min_face_points, f2.sum() >= min_face_points
+
+    u, v = side @ e1, side @ e2
+    tu, tv = (top @ e1, top @ e2) if top_seen else (np.empty(0), np.empty(0))
+
+    # noise scale of the faces (perpendicular offsets), for the sigmas
+    offs = []
+    if seen1:
+        offs.append(u[f1] - np.median(u[f1]))
+    if seen2:
+        offs.append(v[f2] - np.median(v[f2]))
+    allv = np.concatenate(offs) if offs else np.array([inlier_tol / 3.0])
+    s_perp = max(_MAD_TO_SIGMA * float(np.median(np.abs(allv))), 1e-6)
+
+    def axis_extent(near_seen: bool, near_vals: np.ndarray, span_vals: np.ndarray):
+        """(near, far, sigma_near, sigma_far, prior used) along one axis."""
+        n_span = len(span_vals)
+        if near_seen:
+            near = float(np.median(near_vals))
+            sig_near = s_perp / math.sqrt(len(near_vals))
+        else:
+            near = float(np.quantile(span_vals if n_span else near_vals, q))
+            sig_near = s_perp
+        if n_span:
+            far = float(np.quantile(span_vals, 1.0 - q))
+            if far > near:
+                sig_far = math.hypot(s_perp, (far - near) * math.sqrt(q * (1.0 - q) / n_span))
+                return near, far, sig_near, sig_far, False
+        return near, near + prior_depth, sig_near, prior_depth_sigma, True
+
+    # what spans an axis end to end: the perpendicular vertical face, when seen, and the top
+    span_u = np.concatenate([u[f2] if seen2 else u[:0], tu])
+    span_v = np.concatenate([v[f1] if seen1 else v[:0], tv])
+    nu, fu, snu, sfu, _ = axis_extent(seen1, u[f1] if seen1 else u, span_u)
+    nv, fv, snv, sfv, _ = axis_extent(seen2, v[f2] if seen2 else v, span_v)
+    a, b = fu - nu, fv - nv
+    centre = e1 * 0.5 * (nu + fu) + e2 * 0.5 * (nv + fv)
+
+    # yaw sigma from the line fits: σ_perp² / Σ(spread along the faces)²
+    spread = 0.0
+    if seen1:
+        spread += float(((v[f1] - v[f1].mean()) ** 2).sum())
+    if seen2:
+        spread += float(((u[f2] - u[f2].mean()) ** 2).sum())
+    sigma_yaw = s_perp / math.sqrt(spread) if spread > 0 else UNKNOWN_YAW_SIGMA / 2.0
+    lever = 0.5 * max(a, b) * min(sigma_yaw, 1.0)
+    sig_u = math.hypot(0.5 * math.hypot(snu, sfu), lever)
+    sig_v = math.hypot(0.5 * math.hypot(snv, sfv), lever)
+    sigma_xy = max(sig_u, sig_v)
+
+    # face 1 (normal e1) is b long, face 2 is a long
+    seen_len = (a if seen2 else 0.0) + (b if seen1 else 0.0)
+    yaw = math.atan2(e1[1], e1[0])
+    # canonical: a box is unchanged by a half turn, and a quarter turn swaps (a, b)
+    yaw = _wrap(yaw)
+    k = round(yaw / (0.5 * math.pi))
+    yaw_c = yaw - k * 0.5 * math.pi
+    if yaw_c <= -0.25 * math.pi:
+        yaw_c += 0.5 * math.pi
+        k -= 1
+    if k % 2:
+        a, b = b, a
+    yaw_c = _wrap(yaw_c)
+
+    resid_d = _box_distance(*_to_local(p, centre, yaw_c), 0.5 * a, 0.5 * b, 0.0, h, bottom=False)
+    residual = _trimmed_rms(resid_d, residual_trim)
+    visible = min(seen_len / (2.0 * (a + b)), 1.0) if a + b > 0 else 0.0
+    return ShapeFit("box", float(centre[0]), float(centre[1]), yaw_c, (float(a), float(b), float(h)), None, None,
+                    residual, visible, float(sigma_xy), float(sigma_yaw))
+
+
+def _to_local(p: np.ndarray, centre: np.ndarray, yaw: float):
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = p[:, 0] - centre[0], p[:, 1] - centre[1]
+    return c * dx + s * dy, -s * dx + c * dy, p[:, 2]
+
+
+# --------------------------------------------------------------------------- choice
+
+def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
+                     inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
+                     prior_depth: float, prior_depth_sigma: float, residual_trim: float,
+                     handle_margin: float, handle_min_points: int, handle_max_halfangle: float,
+                     unseen_handle_sigma_yaw: float, max_radius: float, min_arc: float,
+                     round_residual_ratio: float) -> ShapeFit:
+    """Box, cylinder or cup, whichever explains the points best.
+
+    Rule: the round fit (a cup when the cylinder leaves a compact cluster of points outside
+    its wall, else a cylinder) is a candidate only if its radius is at most `max_radius` and
+    its points cover at least `min_arc` radians of the wall: a flat face is a circle of huge
+    radius seen over a tiny arc, and would otherwise tie with the box. A candidate wins when
+    its residual is at most `round_residual_ratio` × the box's; otherwise the box is returned.
+
+    Parameters: the union of fit_box's and fit_cup's, plus max_radius (m), min_arc (rad) and
+    round_residual_ratio (≤ 1 favours boxes on a tie).
+    """
+    box = fit_box(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
+                  top_band=top_band, inlier_tol=inlier_tol, edge_quantile=edge_quantile,
+                  min_face_points=min_face_points, min_top_points=min_top_points, prior_depth=prior_depth,
+                  prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim)
+    try:
+        rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
+                        top_band=top_band, inlier_tol=inlier_tol)
+    except ValueError:
+        return box
+    if not (rd.radius <= max_radius and rd.arc >= min_arc):
+        return box
+    idx = _find_handle(rd, handle_margin, handle_min_points, handle_max_halfangle)
+    if idx is not None:
+        rnd = _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
+                              unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)
+    else:
+        rnd = _cylinder_from_round(rd, residual_trim)
+    return rnd if rnd.residual <= round_residual_ratio * box.residual else box

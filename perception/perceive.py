@@ -1,0 +1,86 @@
+"""One RGB-D frame to a scene file: cloud, instances, shape fits, target, valid layout.
+
+The reachable directions are not computed here: they follow from the fitted shapes and the
+gripper stroke through the graspability model, exactly as for any other scene file.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from shelfpick.config import Config
+from shelfpick.perception.cloud import shelf_cloud
+from shelfpick.perception.fit_shapes import ShapeFit, classify_and_fit
+from shelfpick.perception.frame import Frame
+from shelfpick.perception.scene_build import PerceptionError, build_scene, choose_target, make_valid
+from shelfpick.perception.segment import Instance, instances
+from shelfpick.scene import PoseSigma, Scene, SceneObject, Workspace
+
+
+@dataclass
+class Detection:
+    instance: Instance
+    fit: ShapeFit
+    object_id: str = ""
+
+
+@dataclass
+class Perceived:
+    scene: Scene
+    detections: list[Detection]
+    rejected: list[str]          # instances dropped, with why (too small, fit failed)
+    time_s: float
+
+
+def _to_object(fit: ShapeFit, color: np.ndarray) -> SceneObject:
+    sigma = PoseSigma(float(fit.sigma_xy), float(fit.sigma_xy), float(fit.sigma_yaw))
+    col = tuple(float(c) for c in np.clip(color, 0.0, 1.0))
+    if fit.shape == "box":
+        return SceneObject("?", "box", fit.x, fit.y, fit.yaw, size=tuple(float(v) for v in fit.size),
+                           color=col, pose_sigma=sigma)
+    return SceneObject("?", fit.shape, fit.x, fit.y, fit.yaw if fit.shape == "cup" else 0.0,
+                       radius=float(fit.radius), height=float(fit.height), color=col, pose_sigma=sigma)
+
+
+def perceive(frame: Frame, config: Config) -> Perceived:
+    t0 = time.perf_counter()
+    p = config.perception
+    ws = Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
+    cloud = shelf_cloud(frame, ws.x, ws.y, p.shelf.z_max, p.cloud.surface_clearance, p.cloud.crop_margin,
+                        p.cloud.plane_band, p.cloud.plane_distance, p.cloud.median_px, p.cloud.seed)
+    parts = instances(cloud.points, frame.rgb, cloud.objects, **p.segment.model_dump())
+    camera_xyz = frame.world_from_camera[:3, 3]
+    detections, rejected = [], []
+    for inst in parts:
+        pts = inst.points.copy()
+        pts[:, 2] -= cloud.board_z
+        try:
+            fit = classify_and_fit(pts, camera_xyz, **p.fit.model_dump())
+        except ValueError as exc:
+            rejected.append(f"instance of {len(pts)} points: {exc}")
+            continue
+        detections.append(Detection(inst, fit))
+    if not detections:
+        raise PerceptionError("no objects were detected in the shelf volume")
+    objects = [_to_object(d.fit, d.instance.color) for d in detections]
+    t = p.target
+    target = choose_target(objects, [d.instance.color for d in detections], t.rule, t.color,
+                           t.max_color_distance, t.position)
+    objects = make_valid(objects, ws, p.layout.step, p.layout.max_iterations, config.model.geometry_eps)
+    scene = build_scene(objects, target, ws, tuple(p.shelf.robot_base), t.id)
+    # same order as build_scene's ids
+    order = sorted(range(len(objects)), key=lambda i: (round(objects[i].x, 3), round(objects[i].y, 3)))
+    for obj, i in zip(scene.objects, order):
+        detections[i].object_id = obj.id
+    return Perceived(scene, detections, rejected, time.perf_counter() - t0)
+
+
+def yaw_error(shape: str, a: float, b: float) -> float:
+    """Yaw difference in degrees modulo the shape's symmetry (boxes 180°, square boxes 90°)."""
+    period = math.pi if shape == "box" else 2 * math.pi
+    d = (a - b) % period
+    return math.degrees(min(d, period - d))

@@ -1,0 +1,102 @@
+"""Object pixels to instances, even where objects touch.
+
+Euclidean clustering alone merges neighbours that stand a few millimetres apart, so instances
+are cut in the image first: between neighbouring pixels whose world points jump apart (one
+object in front of another, or the gap between them) and between pixels whose chromaticity
+differs (two objects of different colour; shading changes brightness, not chromaticity).
+Parts of one object split by an occluder in front are joined again when they share a colour
+and lie close together in the shelf plane.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Instance:
+    pixels: np.ndarray     # (M, 2) row, col
+    points: np.ndarray     # (M, 3) world
+    color: np.ndarray      # mean RGB in 0..1
+
+
+def chromaticity(rgb: np.ndarray) -> np.ndarray:
+    f = rgb.astype(np.float32)
+    return f / np.maximum(f.sum(axis=-1, keepdims=True), 1.0)
+
+
+def edges(points: np.ndarray, rgb: np.ndarray, depth_jump: float, depth_jump_per_m: float,
+          color_jump: float) -> np.ndarray:
+    """Pixels on a boundary: a 3-D jump or a chromaticity change to the right or below neighbour."""
+    chroma = chromaticity(rgb)
+    rng = np.linalg.norm(points, axis=2)
+    cut = np.zeros(points.shape[:2], dtype=bool)
+    for axis in (0, 1):
+        a = [slice(None)] * 2
+        b = [slice(None)] * 2
+        a[axis], b[axis] = slice(None, -1), slice(1, None)
+        a, b = tuple(a), tuple(b)
+        with np.errstate(invalid="ignore"):
+            gap = np.linalg.norm(points[a] - points[b], axis=2)
+            limit = depth_jump + depth_jump_per_m * np.fmin(rng[a], rng[b])
+            jump = ~(gap <= limit)      # NaN (no depth on one side) cuts too
+        hue = np.abs(chroma[a] - chroma[b]).sum(axis=2) > color_jump
+        c = jump | hue
+        cut[a] |= c
+        cut[b] |= c
+    return cut
+
+
+def _join_split_parts(parts: list[Instance], color_tol: float, join_gap: float) -> list[Instance]:
+    """Union parts of one colour whose xy point sets come within join_gap of each other."""
+    n = len(parts)
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    chroma = [p.color / max(float(p.color.sum()), 1e-6) for p in parts]
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.abs(chroma[i] - chroma[j]).sum() > color_tol:
+                continue
+            a, b = parts[i].points[:, :2], parts[j].points[:, :2]
+            # cheap bound first: bounding boxes farther apart than the gap cannot join
+            if (np.maximum(a.min(0), b.min(0)) - np.minimum(a.max(0), b.max(0)) > join_gap).any():
+                continue
+            sa, sb = a[:: max(1, len(a) // 400)], b[:: max(1, len(b) // 400)]
+            d = np.sqrt(((sa[:, None, :] - sb[None, :, :]) ** 2).sum(axis=2)).min()
+            if d < join_gap:
+                parent[find(i)] = find(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    out = []
+    for members in groups.values():
+        pix = np.concatenate([parts[m].pixels for m in members])
+        pts = np.concatenate([parts[m].points for m in members])
+        w = np.array([len(parts[m].points) for m in members], dtype=float)
+        col = (np.stack([parts[m].color for m in members]) * w[:, None]).sum(0) / w.sum()
+        out.append(Instance(pix, pts, col))
+    return out
+
+
+def instances(points: np.ndarray, rgb: np.ndarray, mask: np.ndarray, *, depth_jump: float,
+              depth_jump_per_m: float, color_jump: float, min_pixels: int, color_tol: float,
+              join_gap: float) -> list[Instance]:
+    cut = edges(points, rgb, depth_jump, depth_jump_per_m, color_jump)
+    keep = (mask & ~cut).astype(np.uint8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(keep, connectivity=4)
+    parts = []
+    for lab in range(1, count):
+        if stats[lab, cv2.CC_STAT_AREA] < min_pixels:
+            continue
+        rr, cc = np.nonzero(labels == lab)
+        parts.append(Instance(np.stack([rr, cc], 1), points[rr, cc], rgb[rr, cc].astype(float).mean(0) / 255.0))
+    return _join_split_parts(parts, color_tol, join_gap)

@@ -1,0 +1,175 @@
+"""`shelfpick bench perception`: generated scenes recorded to a bag, perceived, and compared
+with the ground truth.
+
+Detections are matched to true objects by the simulator's segmentation: the object most of a
+detection's pixels show is the one it claims to be, and it counts as found when its centre is
+also within `bench.perception.match_distance`. Recall is over objects the camera sees at least
+`min_visible` of (a fully hidden object cannot be perceived by anything); precision is over all
+detections. The plan made on the perceived scene is checked on the true scene with the same
+model, after mapping ids through the matching.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from shelfpick.bench.planners import scene_seed
+from shelfpick.bench.plots import plot_vs_n, write_results
+from shelfpick.bench.stats import fmt, markdown_table, quantile
+from shelfpick.config import Config
+from shelfpick.perception.perceive import yaw_error
+
+
+def _size_error(true, seen, yaw_gap_deg: float) -> list[float]:
+    if true.shape == "box" and seen.shape == "box":
+        a, b, h = seen.size
+        if 45.0 < yaw_gap_deg % 180.0 < 135.0:     # the fit's local axes are the truth's turned 90°
+            a, b = b, a
+        return [abs(a - true.size[0]), abs(b - true.size[1]), abs(h - true.size[2])]
+    if true.shape != "box" and seen.shape != "box":
+        return [abs(seen.radius - true.radius), abs(seen.height - true.height)]
+    return []
+
+
+def _evaluate(args) -> dict:
+    n, instance, seed, config, fmt_bag = args
+    from shelfpick.datasets.generator import generate_scene
+    from shelfpick.datasets.rosbag_io import read_bag, write_bag
+    from shelfpick.execution.recording import record_scene
+    from shelfpick.perception.perceive import perceive
+    from shelfpick.perception.scene_build import PerceptionError
+    from shelfpick.planning.model import GraspModel
+    from shelfpick.planning.runner import plan_scene
+
+    bc = config.bench.perception
+    truth = generate_scene(n, seed, config)
+    shot = record_scene(truth, config, bc.camera, seed, visibility=True)
+    tmp = Path(tempfile.mkdtemp(prefix="shelfpick-bench-"))
+    try:
+        bag = tmp / ("scene.bag" if fmt_bag == "ros1" else "scene")
+        write_bag(bag, shot.recording, fmt_bag, config.perception.topics, config.camera.frame_ids)
+        frame = read_bag(bag, config.perception.topics, config.camera.frame_ids).frames[0]
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    visible = {oid: f for oid, f in shot.visible.items()}
+    seen_ids = {oid for oid, f in visible.items() if f >= bc.min_visible}
+    row = {"n": n, "instance": instance, "scene_seed": seed, "visible_objects": len(seen_ids),
+           "target_visible": truth.target in seen_ids}
+    try:
+        result = perceive(frame, config)
+    except PerceptionError as exc:
+        row.update({"error": str(exc), "detections": 0, "true_positives": 0, "found": 0, "target_identified": False,
+                    "center_errors_mm": [], "box_yaw_errors_deg": [], "size_errors_mm": [], "plan_valid": False,
+                    "same_k": False, "time_s": None})
+        return row
+    body_to_id = {b: oid for oid, b in shot.bodies.items()}
+    matches: dict[str, str] = {}          # perceived id -> true id
+    tp, center, yaw_box, size = 0, [], [], []
+    for det in result.detections:
+        ids, counts = np.unique(shot.seg[det.instance.pixels[:, 0], det.instance.pixels[:, 1]], return_counts=True)
+        owner = body_to_id.get(int(ids[np.argmax(counts)]))
+        if owner is None or owner in matches.values():
+            continue
+        t, s = truth.get(owner), result.scene.get(det.object_id)
+        err = math.hypot(s.x - t.x, s.y - t.y)
+        if err > bc.match_distance:
+            continue
+        matches[det.object_id] = owner
+        tp += 1
+        center.append(err * 1e3)
+        gap = yaw_error("box", s.yaw, t.yaw) if s.shape == "box" and t.shape == "box" else None
+        if gap is not None:
+            # a box's yaw is defined modulo 90° once the sides are allowed to swap
+            yaw_box.append(min(gap, abs(90.0 - gap)))
+        size += [e * 1e3 for e in _size_error(t, s, math.degrees((s.yaw - t.yaw) % math.pi))]
+    found = len([o for o in matches.values() if o in seen_ids])
+    target_ok = matches.get(result.scene.target) == truth.target
+    # the plan on what was perceived, judged on what is there
+    plan = plan_scene(result.scene, "optimal", config, reference=False)
+    true_plan = plan_scene(truth, "optimal", config, reference=False)
+    valid = False
+    if plan.valid and target_ok and all(p in matches for p in plan.sequence):
+        model = GraspModel(truth, config)
+        seq = [truth.index(matches[p]) for p in plan.sequence]
+        valid = model.check_plan(seq) is None
+    row.update({"detections": len(result.detections), "true_positives": tp, "found": found,
+                "target_identified": target_ok, "center_errors_mm": center, "box_yaw_errors_deg": yaw_box,
+                "size_errors_mm": size, "plan_valid": valid,
+                "same_k": valid and len(plan.sequence) == len(true_plan.sequence), "k_perceived": plan.removed if plan.valid else None,
+                "k_true": true_plan.removed if true_plan.valid else None, "time_s": result.time_s, "error": None})
+    return row
+
+
+@dataclass
+class PerceptionBench:
+    rows: list[dict]
+    summary: list[dict]
+    settings: dict
+
+
+def run(ns: list[int], instances: int, seed: int, config: Config, workers: int, fmt_bag: str = "ros2",
+        progress: bool = True) -> PerceptionBench:
+    jobs = [(n, i, scene_seed(seed, n, i), config, fmt_bag) for n in ns for i in range(instances)]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        rows = list(tqdm(pool.map(_evaluate, jobs), total=len(jobs), desc="bench perception", unit="scene",
+                         disable=not progress))
+    summary = []
+    for n in ns:
+        sel = [r for r in rows if r["n"] == n]
+        vis = sum(r["visible_objects"] for r in sel)
+        det = sum(r["detections"] for r in sel)
+        centers = [e for r in sel for e in r["center_errors_mm"]]
+        yaws = [e for r in sel for e in r["box_yaw_errors_deg"]]
+        sizes = [e for r in sel for e in r["size_errors_mm"]]
+        tv = [r for r in sel if r["target_visible"]]
+        times = [r["time_s"] for r in sel if r["time_s"] is not None]
+        summary.append({
+            "n": n, "scenes": len(sel), "recall": sum(r["found"] for r in sel) / vis if vis else None,
+            "precision": sum(r["true_positives"] for r in sel) / det if det else None,
+            "target_identified": sum(r["target_identified"] for r in tv) / len(tv) if tv else None,
+            "center_median_mm": quantile(centers, 0.5), "center_p95_mm": quantile(centers, 0.95),
+            "box_yaw_median_deg": quantile(yaws, 0.5), "size_median_mm": quantile(sizes, 0.5),
+            "plan_valid": sum(r["plan_valid"] for r in sel) / len(sel) if sel else None,
+            "same_k": sum(r["same_k"] for r in sel) / len(sel) if sel else None,
+            "time_median_s": quantile(times, 0.5), "time_p95_s": quantile(times, 0.95),
+            "errors": [r["error"] for r in sel if r.get("error")],
+        })
+    settings = {"n": ns, "instances": instances, "seed": seed, "workers": workers, "format": fmt_bag,
+                "camera": config.bench.perception.camera, "wall_s": time.perf_counter() - t0}
+    return PerceptionBench(rows, summary, settings)
+
+
+def table(b: PerceptionBench) -> str:
+    header = ["N", "recall", "precision", "target identified", "centre error median / p95", "box yaw median",
+              "size error median", "plan valid on truth", "same K", "time per frame median / p95"]
+    rows = [[str(s["n"]), fmt(s["recall"], 1, 100, "%"), fmt(s["precision"], 1, 100, "%"),
+             fmt(s["target_identified"], 0, 100, "%"),
+             f"{fmt(s['center_median_mm'], 1, 1, ' mm')} / {fmt(s['center_p95_mm'], 1, 1, ' mm')}",
+             fmt(s["box_yaw_median_deg"], 1, 1, "°"), fmt(s["size_median_mm"], 1, 1, " mm"),
+             fmt(s["plan_valid"], 0, 100, "%"), fmt(s["same_k"], 0, 100, "%"),
+             f"{fmt(s['time_median_s'], 0, 1e3, ' ms')} / {fmt(s['time_p95_s'], 0, 1e3, ' ms')}"] for s in b.summary]
+    return markdown_table(header, rows)
+
+
+def write(b: PerceptionBench, out: Path) -> list[Path]:
+    paths = write_results(out, b.settings, b.summary, b.rows, table(b))
+    extra = [out / "detection_vs_n.png", out / "center_error_vs_n.png", out / "time_vs_n.png"]
+    summary = [dict(s, algorithm=key) for s in b.summary for key in ("recall", "precision", "plan_valid")]
+    for s in summary:
+        s["value"] = s[s["algorithm"]]
+    plot_vs_n(summary, ["recall", "precision", "plan_valid"], "value", "rate [%]", extra[0], scale=100)
+    rows = [dict(s, algorithm=k, value=s[k]) for s in b.summary for k in ("center_median_mm", "center_p95_mm")]
+    plot_vs_n(rows, ["center_median_mm", "center_p95_mm"], "value", "centre error [mm]", extra[1])
+    rows = [dict(s, algorithm="perception", value=s["time_median_s"]) for s in b.summary]
+    plot_vs_n(rows, ["perception"], "value", "median time per frame [s]", extra[2])
+    return paths + extra

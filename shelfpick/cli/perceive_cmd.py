@@ -1,0 +1,58 @@
+"""`shelfpick perceive BAG --out SCENE.json`: one recorded frame to a scene file."""
+
+from __future__ import annotations
+
+import json
+
+import click
+
+from shelfpick.cli.common import config_option, get_config, reports_errors
+from shelfpick.errors import InputError
+
+
+def pick_frame(frames, index: int | None, time_s: float | None):
+    """By index (negative counts from the end) or nearest to T seconds after the first frame."""
+    if index is not None and time_s is not None:
+        raise InputError("give --frame or --time, not both")
+    if time_s is not None:
+        t0 = frames[0].stamp_ns
+        return min(frames, key=lambda f: abs((f.stamp_ns - t0) / 1e9 - time_s))
+    index = 0 if index is None else index
+    if not -len(frames) <= index < len(frames):
+        raise InputError(f"--frame {index}: the bag has {len(frames)} frame(s) (0..{len(frames) - 1})")
+    return frames[index]
+
+
+@click.command("perceive")
+@click.argument("bag_path", type=click.Path())
+@click.option("--frame", "index", type=int, default=None, help="Frame index (default 0; -1 is the last).")
+@click.option("--time", "time_s", type=float, default=None, help="Seconds after the first frame (nearest frame).")
+@click.option("--out", "out", required=True, type=click.Path(dir_okay=False), help="Scene file to write.")
+@click.option("--viz", type=click.Path(dir_okay=False), default=None, help="PNG: detections on the image and a top view.")
+@click.option("--json", "as_json", is_flag=True, help="Print a summary as JSON.")
+@config_option
+@reports_errors
+def perceive(bag_path, index, time_s, out, viz, as_json, config_path) -> None:
+    """Detect and fit the objects in one frame of BAG and write a valid shelfpick.scene/1 file."""
+    from shelfpick.datasets.rosbag_io import BagError, read_bag
+    from shelfpick.perception.perceive import perceive as run
+    from shelfpick.scene_io import save_scene
+
+    config = get_config(config_path)
+    try:
+        recording = read_bag(bag_path, config.perception.topics, config.camera.frame_ids)
+    except BagError as exc:
+        raise InputError(str(exc), bag_path) from None
+    frame = pick_frame(recording.frames, index, time_s)
+    result = run(frame, config)
+    save_scene(result.scene, out)
+    if viz:
+        from shelfpick.viz.perception_plot import draw_perception
+
+        draw_perception(frame, result.scene, viz, title=f"{bag_path}: {len(result.scene)} objects")
+    summary = {"bag": bag_path, "stamp_ns": frame.stamp_ns, "objects": len(result.scene),
+               "target": result.scene.target, "time_s": result.time_s, "out": out, "rejected": result.rejected}
+    if as_json:
+        click.echo(json.dumps(summary))
+    else:
+        click.echo(f"{bag_path}: {len(result.scene)} objects ({result.time_s * 1e3:.0f} ms) -> {out}")

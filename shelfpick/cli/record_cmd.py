@@ -1,0 +1,39 @@
+"""`shelfpick record SCENE --out BAG`: render a scene with the simulated D435i into a ROS bag."""
+
+from __future__ import annotations
+
+import click
+
+from shelfpick.cli.common import config_option, get_config, read_scene, reports_errors
+from shelfpick.errors import InputError
+
+FORMATS = ("ros2", "ros2-mcap", "ros1")
+
+
+@click.command("record")
+@click.argument("scene_path", type=click.Path(dir_okay=False))
+@click.option("--out", "out", required=True, type=click.Path(), help="Bag to write (a directory for ROS2, a .bag for ROS1).")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="ros2", show_default=True,
+              help="ROS2 (sqlite3 or mcap storage) or ROS1.")
+@click.option("--camera", type=click.Choice(["fixed", "wrist"]), default="fixed", show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seeds the depth noise.")
+@config_option
+@reports_errors
+def record(scene_path, out, fmt, camera, seed, config_path) -> None:
+    """Headless render of SCENE at rest, written with realsense-ros topics and types; the scene
+    itself goes on the ground-truth topic for evaluation (perception never reads it)."""
+    from pathlib import Path
+
+    from shelfpick.datasets.rosbag_io import BagError, write_bag
+    from shelfpick.execution.recording import RecordingError, record_scene
+
+    config = get_config(config_path)
+    scene = read_scene(scene_path, config)
+    if Path(out).exists():
+        raise InputError(f"{out}: already exists; refusing to overwrite a recording")
+    try:
+        recording = record_scene(scene, config, camera, seed).recording
+        write_bag(out, recording, fmt, config.perception.topics, config.camera.frame_ids)
+    except (BagError, RecordingError) as exc:
+        raise InputError(str(exc), out) from None
+    click.echo(f"wrote {out} ({fmt}, {camera} camera, {len(recording.frames)} frame)")

@@ -35,3 +35,22 @@ target:
 layout:
   step: 0.001                     # m: overlapping detections are pushed apart this much per round
   max_iterations: 200
+max_fit_points: 3000              # an instance's points are thinned to at most this many for fitting
+fit:                              # perception/fit_shapes.py: one instance's points to a shape
+  min_points: 30                  # fewer points than this is no object
+  height_percentile: 98.0         # the top is this percentile of the points' heights (noise-robust max)
+  top_band: 0.005                 # m below the top still counted as the top face
+  min_top_points: 30              # a top face with fewer points is not used for the footprint
+  inlier_tol: 0.006               # m from a fitted face or wall that counts as on it
+  residual_trim: 0.05             # worst fraction of points left out of the residual
+  edge_quantile: 0.02             # extents from these quantiles, not min/max (mixed pixels at edges)
+  min_face_points: 30             # a box face needs this many points to give the yaw
+  prior_depth: 0.06               # m: a box's unseen depth when neither its top nor a second face is seen
+  prior_depth_sigma: 0.02
+  max_radius: 0.08                # a round fit larger than this is a flat face
+  handle_margin: 0.005            # m outside the wall where cup handle points start
+  handle_min_points: 15
+  handle_max_halfangle: 0.436     # rad (25°): a handle is compact around its direction
+  unseen_handle_sigma_yaw: 1.047  # rad (60°): yaw uncertainty of a cup whose handle is hidden
+  min_arc: 1.571                  # rad (90°) of wall a round fit must cover to be believed
+  round_residual_ratio: 0.9       # a round fit wins over the box when its residual is at most this x the box's

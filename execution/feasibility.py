@@ -95,3 +95,13 @@ class MotionFeasibility:
         self.motion_time_s += time.perf_counter() - start
         self.cache[key] = answer
         return answer
+
+
+def target_alone_refusal(scene, config: Config, seed: int) -> str | None:
+    """Why the arm cannot take the target even from an otherwise empty shelf, or None.
+
+    Benchmarks use it to tell a scene no planner could solve (the arm cannot reach its target
+    at all) from a planning or execution failure."""
+    model = GraspModel(scene, config)
+    with SimWorld(scene, config) as world:
+        return MotionFeasibility(world, config, seed)(model, 1 << model.target, model.target)

@@ -20,8 +20,11 @@ from shelfpick.perception.frame import Frame
 @dataclass(frozen=True)
 class Cloud:
     """World points per pixel (H×W×3, NaN where there is no depth) and which pixels may belong
-    to an object (inside the shelf volume, off its surfaces)."""
+    to an object (inside the shelf volume, off its surfaces). `points` come from the filtered
+    depth, for finding boundaries; `raw` from the depth as read, for fitting: the filter
+    rounds off an object's edges and would shrink every fit by a pixel or two."""
     points: np.ndarray
+    raw: np.ndarray
     valid: np.ndarray
     objects: np.ndarray
     board_z: float
@@ -61,6 +64,7 @@ def shelf_cloud(frame: Frame, x: tuple[float, float], y: tuple[float, float], z_
                 surface_clearance: float, crop_margin: float, plane_band: float, plane_distance: float,
                 median_px: int, seed: int) -> Cloud:
     pts, valid = world_points(frame, median_px)
+    raw, _ = world_points(frame, 1)
     flat = pts[valid]
     z0 = board_height(flat, plane_band, plane_distance, seed)
     with np.errstate(invalid="ignore"):
@@ -68,4 +72,4 @@ def shelf_cloud(frame: Frame, x: tuple[float, float], y: tuple[float, float], z_
                   & (pts[..., 0] >= x[0] - crop_margin) & (pts[..., 0] <= x[1] + crop_margin)
                   & (pts[..., 1] >= y[0] - crop_margin) & (pts[..., 1] <= y[1] + crop_margin)
                   & (pts[..., 2] > z0 + surface_clearance) & (pts[..., 2] < z_max))
-    return Cloud(pts, valid, inside, z0)
+    return Cloud(pts, raw, valid, inside, z0)

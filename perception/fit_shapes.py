@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 __all__ = ["ShapeFit", "fit_circle", "fit_box", "fit_cylinder", "fit_cup", "classify_and_fit"]
 
@@ -37,6 +38,16 @@ _COARSE_MAX_POINTS = 400
 _L_ITERATIONS = 6
 _ROBUST_ITERATIONS = 12
 _MAD_TO_SIGMA = 1.4826
+# Internal fits stop when a step moves nothing by more than this (m): far below any noise.
+_FIT_XTOL = 1e-8
+# A point of a sampled surface has this many close neighbours; a stray depth point has none.
+_HANDLE_NEIGHBOURS = 3
+_RANSAC_SEED = 0
+_RANSAC_SAMPLES = 128
+_RANSAC_SCORE_POINTS = 300
+# Numerical guard of the along-ray circle refinement: rays closer to tangent than this (cosine
+# of the incidence, ≈ 84°) are linearised there. The sensor gives no depth that grazing anyway.
+_RAY_COS_FLOOR = 0.1
 
 
 @dataclass(frozen=True)
@@ -92,15 +103,18 @@ def _prepare(points, camera_xyz, min_points: int) -> tuple[np.ndarray, np.ndarra
     return p, cam
 
 
-def _top_height(z: np.ndarray, height_percentile: float, top_band: float) -> float:
+def _top_height(z: np.ndarray, on_top: np.ndarray, h0: float, min_top_points: int) -> float:
     """Height of the top surface.
 
-    The maximum is set by the noisiest point; a high percentile lands inside the top's noise
-    cluster, and the median of that cluster is then unbiased by where the percentile fell.
+    The maximum is set by the noisiest point; a high percentile (h0) lands inside the top's
+    noise cluster, and the median of that cluster is unbiased by where the percentile fell.
+    `on_top` must hold only points inside the outline (the walls' upper rim would pull the
+    median down). When the top is not seen (camera level with it, or too grazing), the
+    percentile of the walls is all there is; it is low by about (1 - percentile) of the height.
     """
-    h0 = float(np.percentile(z, height_percentile))
-    near = np.abs(z - h0) <= top_band
-    return float(np.median(z[near])) if near.any() else h0
+    if on_top.sum() >= max(min_top_points, 1):
+        return float(np.median(z[on_top]))
+    return h0
 
 
 def _trimmed_rms(d: np.ndarray, trim: float) -> float:
@@ -172,55 +186,59 @@ def _kasa(xy: np.ndarray) -> tuple[np.ndarray, float]:
     return m + s * np.array([cx, cy]), s * math.sqrt(r2)
 
 
-def _circle_gn(xy: np.ndarray, c0: np.ndarray, r0: float, max_iter: int = 50):
-    """Geometric (orthogonal-distance) circle by damped Gauss-Newton (Levenberg-Marquardt).
-
-    Returns centre, radius, residuals and JᵀJ at the solution (for the covariance).
-    """
-    m = xy.mean(axis=0)
-    q = xy - m
-    p = np.array([c0[0] - m[0], c0[1] - m[1], r0], dtype=float)
-
-    def residuals(par):
-        return np.hypot(q[:, 0] - par[0], q[:, 1] - par[1]) - par[2]
-
-    res = residuals(p)
+def _lm(model, p0: np.ndarray, *, max_iter: int, xtol: float):
+    """Levenberg-Marquardt on `model(p) -> (residuals, jacobian thunk)`: Gauss-Newton steps,
+    damped only when a step fails to lower the cost. The Jacobian is formed only at accepted
+    points. Returns parameters, residuals and JᵀJ there."""
+    p = np.asarray(p0, dtype=float)
+    res, jac = model(p)
+    J = jac()
     cost = float(res @ res)
-    lam = 1e-3
-    JtJ = None
+    lam = 1e-6
     for _ in range(max_iter):
-        dx = q[:, 0] - p[0]
-        dy = q[:, 1] - p[1]
-        rho = np.maximum(np.hypot(dx, dy), 1e-300)
-        J = np.column_stack([-dx / rho, -dy / rho, -np.ones(len(q))])
         JtJ = J.T @ J
         g = J.T @ res
-        diag = np.diag(np.diag(JtJ))
-        improved = False
-        step = np.zeros(3)
-        while lam < 1e10:
+        dg = np.diag(np.diag(JtJ))
+        while True:
             try:
-                step = np.linalg.solve(JtJ + lam * diag, -g)
+                step = np.linalg.solve(JtJ + lam * dg, -g)
             except np.linalg.LinAlgError:
-                lam *= 10.0
-                continue
-            trial = p + step
-            res_t = residuals(trial)
-            cost_t = float(res_t @ res_t)
-            if cost_t <= cost:
-                p, res, cost = trial, res_t, cost_t
-                lam = max(lam / 10.0, 1e-12)
-                improved = True
-                break
+                step = None
+            if step is not None and np.all(np.isfinite(step)):
+                trial = p + step
+                res_t, jac_t = model(trial)
+                cost_t = float(res_t @ res_t)
+                if cost_t <= cost:
+                    p, res, cost = trial, res_t, cost_t
+                    J = jac_t()
+                    lam = max(lam * 0.1, 1e-12)
+                    break
             lam *= 10.0
-        if not improved or np.abs(step).max() <= 1e-13 * (1.0 + abs(p[2])):
+            if lam > 1e10:
+                return p, res, J.T @ J
+        if np.abs(step).max() <= xtol:
             break
-    if JtJ is None:
-        dx = q[:, 0] - p[0]
-        dy = q[:, 1] - p[1]
-        rho = np.maximum(np.hypot(dx, dy), 1e-300)
-        J = np.column_stack([-dx / rho, -dy / rho, -np.ones(len(q))])
-        JtJ = J.T @ J
+    return p, res, J.T @ J
+
+
+def _circle_gn(xy: np.ndarray, c0: np.ndarray, r0: float, max_iter: int = 50, xtol: float = 1e-13):
+    """Geometric (orthogonal-distance) circle. Returns centre, radius, residuals and JᵀJ at the
+    solution (for the covariance). Works in coordinates centred on the points."""
+    m = xy.mean(axis=0)
+    q = xy - m
+
+    def model(par):
+        dx = q[:, 0] - par[0]
+        dy = q[:, 1] - par[1]
+        rho = np.hypot(dx, dy)
+
+        def jac():
+            rr = np.maximum(rho, 1e-300)
+            return np.column_stack([-dx / rr, -dy / rr, -np.ones(len(q))])
+        return rho - par[2], jac
+
+    p0 = np.array([c0[0] - m[0], c0[1] - m[1], r0], dtype=float)
+    p, res, JtJ = _lm(model, p0, max_iter=max_iter, xtol=xtol * (1.0 + abs(r0)))
     return m + p[:2], float(abs(p[2])), res, JtJ
 
 
@@ -242,26 +260,103 @@ def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float]:
     return c, r, float(math.sqrt(float(res @ res) / len(res)))
 
 
-def _robust_circle(xy: np.ndarray, inlier_tol: float):
-    """Circle with outliers (a cup's handle, stray depth pixels) iteratively trimmed.
+def _ransac_circle(xy: np.ndarray, cam_xy: np.ndarray, tol: float, max_radius: float) -> tuple[np.ndarray, float]:
+    """Start for the robust circle: among circumcircles of point triples whose centre lies
+    behind the arc as the camera sees it and whose radius is at most `max_radius`, the one
+    with the least truncated squared error (MSAC, truncated at `tol`).
 
-    The band is 3 robust sigmas of the current residuals (MAD, which ignores up to half the
-    points being off), never narrower than `inlier_tol` so that noise alone cannot shrink it
-    onto a sub-arc.
+    A cup's handle can be a quarter of the wall points and sticks out by a radius; a
+    least-squares start then lands on a huge circle through body and handle and trimming
+    cannot recover. Counting inliers is not enough either: a ±tol band along a flat curve
+    covers most of a small body's front plus the handle, so the score must reward tightness.
+    The sampling uses a fixed seed, so the fit stays a pure function.
     """
-    c, r = _kasa(xy)
-    c, r, _, JtJ = _circle_gn(xy, c, r, max_iter=30)
-    mask = np.ones(len(xy), dtype=bool)
+    rng = np.random.default_rng(_RANSAC_SEED)
+    sub = xy[:: max(1, len(xy) // _RANSAC_SCORE_POINTS)]
+    n = len(sub)
+    idx = rng.integers(0, n, size=(_RANSAC_SAMPLES, 3))
+    a, b, c = sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]]
+    # circumcentre of each triple, relative to a
+    ba, ca = b - a, c - a
+    den = 2.0 * (ba[:, 0] * ca[:, 1] - ba[:, 1] * ca[:, 0])
+    ok = np.abs(den) > 1e-12
+    den = np.where(ok, den, 1.0)
+    nb, nc = (ba * ba).sum(axis=1), (ca * ca).sum(axis=1)
+    ux = (ca[:, 1] * nb - ba[:, 1] * nc) / den
+    uy = (ba[:, 0] * nc - ca[:, 0] * nb) / den
+    centres = a + np.column_stack([ux, uy])
+    radii = np.hypot(ux, uy)
+    # the camera sees the near side of a round wall: the centre is farther away than the points
+    far = np.linalg.norm(centres - cam_xy, axis=1) > np.median(np.linalg.norm(sub - cam_xy, axis=1))
+    ok &= far & np.isfinite(radii) & (radii <= max_radius)
+    if not ok.any():
+        return _kasa(xy)
+    centres, radii = centres[ok], radii[ok]
+    d = np.hypot(sub[None, :, 0] - centres[:, None, 0], sub[None, :, 1] - centres[:, None, 1]) - radii[:, None]
+    cost = np.minimum(d * d, tol * tol).sum(axis=1)
+    best = int(np.argmin(cost))
+    return centres[best], float(radii[best])
+
+
+def _robust_circle(xy: np.ndarray, cam_xy: np.ndarray, inlier_tol: float, max_radius: float, init=None):
+    """Circle with outliers (a cup's handle, stray depth pixels) trimmed.
+
+    From the RANSAC start, the inliers are refitted and re-selected until stable; the band is
+    3 robust sigmas of the inliers' residuals (MAD), never narrower than `inlier_tol` so that
+    noise alone cannot shrink it onto a sub-arc.
+    """
+    c, r = _ransac_circle(xy, cam_xy, inlier_tol, max_radius) if init is None else init
+    mask = np.zeros(len(xy), dtype=bool)
+    band = inlier_tol
+    JtJ = None
     for _ in range(_ROBUST_ITERATIONS):
         d = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
-        mad = _MAD_TO_SIGMA * float(np.median(np.abs(d - np.median(d))))
-        new = np.abs(d) <= max(3.0 * mad, inlier_tol)
-        if new.sum() < _ABSOLUTE_MIN_POINTS or np.array_equal(new, mask):
+        new = np.abs(d) <= band
+        if new.sum() < _ABSOLUTE_MIN_POINTS:
+            new = np.ones(len(xy), dtype=bool)
+        if np.array_equal(new, mask):
             break
         mask = new
-        c, r, _, JtJ = _circle_gn(xy[mask], c, r, max_iter=20)
+        c, r, res, JtJ = _circle_gn(xy[mask], c, r, max_iter=20, xtol=_FIT_XTOL)
+        band = max(3.0 * _MAD_TO_SIGMA * float(np.median(np.abs(res - np.median(res)))), inlier_tol)
     d = np.hypot(xy[mask, 0] - c[0], xy[mask, 1] - c[1]) - r
     return c, r, mask, d, JtJ
+
+
+def _circle_along_rays(xy: np.ndarray, cam_xy: np.ndarray, c0: np.ndarray, r0: float, max_iter: int = 15):
+    """Refine a circle by the depth error along each point's viewing ray (the sensor's noise
+    direction), in the shelf plane.
+
+    An orthogonal-distance fit is biased under such noise: near the silhouettes the noise is
+    tangential and, through the curvature, moves both residual and radial direction together,
+    which pulls the centre towards the camera and shrinks the radius by several σ²/r (about
+    2 mm at 3.5 mm noise for r = 3 cm). Measuring the residual along the ray removes that term.
+    Returns centre, radius, residuals and JᵀJ.
+    """
+    w_all = xy - cam_xy
+    s_meas = np.hypot(w_all[:, 0], w_all[:, 1])
+    d = w_all / np.maximum(s_meas, 1e-300)[:, None]
+
+    def model(par):
+        c = par[:2]
+        r = par[2]
+        w = cam_xy - c                      # centre to camera
+        bb = d @ w
+        disc = bb * bb - (w @ w - r * r)
+        # rays that (just) miss the current circle are linearised at the grazing floor
+        root = np.sqrt(np.maximum(disc, (_RAY_COS_FLOOR * r) ** 2))
+        res = s_meas + bb + root            # measured minus predicted range, -b - root
+
+        def jac():
+            # ∂s_hit/∂c = d - (w - b d)/root, ∂s_hit/∂r = -r/root; res = s - s_hit
+            J = np.empty((len(xy), 3))
+            J[:, :2] = -(d - (w[None, :] - bb[:, None] * d) / root[:, None])
+            J[:, 2] = r / root
+            return J
+        return res, jac
+
+    p, res, JtJ = _lm(model, np.array([c0[0], c0[1], r0], dtype=float), max_iter=max_iter, xtol=_FIT_XTOL)
+    return p[:2].copy(), float(abs(p[2])), res, JtJ
 
 
 @dataclass(frozen=True)
@@ -269,24 +364,23 @@ class _Round:
     """What the cylinder fit knows, kept so the cup fit and the classifier need not refit."""
     p: np.ndarray
     cam: np.ndarray
+    h0: float                   # the height percentile, before the top is confirmed
     centre: np.ndarray
     radius: float
     height: float
-    side_idx: np.ndarray        # indices into p of the side-wall points
+    side_idx: np.ndarray        # indices into p of the side-wall points used
     inliers: np.ndarray         # mask over side_idx
     rms: float
     sigma_xy: float
     arc: float                  # radians covered by the inliers
 
 
-def _fit_round(points, camera_xyz, *, min_points, height_percentile, top_band, inlier_tol) -> _Round:
-    p, cam = _prepare(points, camera_xyz, min_points)
-    h = _top_height(p[:, 2], height_percentile, top_band)
-    side_idx = np.flatnonzero(p[:, 2] < h - top_band)
+def _round_from(p, cam, h0, side_idx, *, top_band, min_top_points, inlier_tol, max_radius, init=None) -> _Round:
     if len(side_idx) < _ABSOLUTE_MIN_POINTS:
         raise ValueError(f"too few side-wall points to fit a round shape: got {len(side_idx)}")
     xy = p[side_idx, :2]
-    c, r, mask, d, JtJ = _robust_circle(xy, inlier_tol)
+    c, r, mask, _, _ = _robust_circle(xy, cam[:2], inlier_tol, max_radius, init)
+    c, r, d, JtJ = _circle_along_rays(xy[mask], cam[:2], c, r)
     n = int(mask.sum())
     rms = float(math.sqrt(float(d @ d) / max(n - 3, 1)))
     try:
@@ -295,7 +389,19 @@ def _fit_round(points, camera_xyz, *, min_points, height_percentile, top_band, i
     except np.linalg.LinAlgError:
         sigma_xy = math.inf
     arc = _arc_coverage(xy[mask], c)
-    return _Round(p, cam, c, r, h, side_idx, mask, rms, sigma_xy, arc)
+    top_idx = np.flatnonzero(p[:, 2] >= h0 - top_band)
+    inside = np.hypot(p[top_idx, 0] - c[0], p[top_idx, 1] - c[1]) < r - max(inlier_tol, 3.0 * rms)
+    h = _top_height(p[top_idx, 2], inside, h0, min_top_points)
+    return _Round(p, cam, h0, c, r, h, side_idx, mask, rms, sigma_xy, arc)
+
+
+def _fit_round(points, camera_xyz, *, min_points, height_percentile, top_band, min_top_points,
+               inlier_tol, max_radius) -> _Round:
+    p, cam = _prepare(points, camera_xyz, min_points)
+    h0 = float(np.percentile(p[:, 2], height_percentile))
+    side_idx = np.flatnonzero(p[:, 2] < h0 - top_band)
+    return _round_from(p, cam, h0, side_idx, top_band=top_band, min_top_points=min_top_points,
+                       inlier_tol=inlier_tol, max_radius=max_radius)
 
 
 def _cylinder_from_round(rd: _Round, residual_trim: float) -> ShapeFit:
@@ -305,7 +411,7 @@ def _cylinder_from_round(rd: _Round, residual_trim: float) -> ShapeFit:
 
 
 def fit_cylinder(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
-                 inlier_tol: float, residual_trim: float) -> ShapeFit:
+                 min_top_points: int, inlier_tol: float, max_radius: float, residual_trim: float) -> ShapeFit:
     """Upright cylinder: a robust circle through the side-wall points, the top from the z cluster.
 
     The top disc is left out of the circle because at a grazing view it fills the inside of
@@ -314,11 +420,13 @@ def fit_cylinder(points, camera_xyz, *, min_points: int, height_percentile: floa
 
     min_points: fewer finite points raise ValueError. height_percentile: percentile of z that
     lands in the top's noise cluster. top_band: m; points within this of the top are the top.
-    inlier_tol: m; the narrowest half-band of the side-wall inliers (≈ 3 σ of the depth
+    min_top_points: fewer top points inside the outline and the top counts as unseen (the
+    height is then the percentile itself). inlier_tol: m; the narrowest half-band of the side-wall inliers (≈ 3 σ of the depth
     noise). residual_trim: fraction of worst points left out of `residual`.
     """
     rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
-                    top_band=top_band, inlier_tol=inlier_tol)
+                    top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+                    max_radius=max_radius)
     return _cylinder_from_round(rd, residual_trim)
 
 
@@ -327,13 +435,20 @@ def fit_cylinder(points, camera_xyz, *, min_points: int, height_percentile: floa
 def _find_handle(rd: _Round, handle_margin: float, handle_min_points: int, handle_max_halfangle: float):
     """Indices (into rd.p) of a compact cluster of points standing out of the wall, or None.
 
-    Stray depth points also stand out, but scattered in angle; the handle is the one direction
-    where many of them bunch up, so the densest angular window is taken.
+    Stray depth points stand out too, but they are isolated (a handle is a sampled surface,
+    so each of its points has close neighbours) and scattered in angle; so isolated points are
+    dropped first and the handle is the densest angular window of what remains.
     """
     xy = rd.p[rd.side_idx, :2]
     rho = np.hypot(xy[:, 0] - rd.centre[0], xy[:, 1] - rd.centre[1])
     cand = np.flatnonzero(rho - rd.radius > handle_margin)
-    if len(cand) < max(handle_min_points, 1):
+    need = max(handle_min_points, _HANDLE_NEIGHBOURS + 1)
+    if len(cand) < need:
+        return None
+    pts = rd.p[rd.side_idx[cand]]
+    nn = cKDTree(pts).query(pts, k=_HANDLE_NEIGHBOURS + 1)[0][:, -1]
+    cand = cand[nn <= handle_margin]
+    if len(cand) < need:
         return None
     phi = np.arctan2(xy[cand, 1] - rd.centre[1], xy[cand, 0] - rd.centre[0])
     probe = phi[:: max(1, len(phi) // 300)]
@@ -346,6 +461,37 @@ def _find_handle(rd: _Round, handle_margin: float, handle_min_points: int, handl
     if members.sum() < handle_min_points:
         return None
     return rd.side_idx[cand[members]]
+
+
+def _round_with_handle(rd: _Round, *, top_band, min_top_points, inlier_tol, max_radius, handle_margin,
+                       handle_min_points, handle_max_halfangle):
+    """The body refitted without the wall next to the handle, and the handle found again.
+
+    The handle's side faces meet the wall, so their points nearest to it pass as wall inliers
+    and pull the circle towards the handle (several mm for a handle seen side-on); leaving out
+    the wall in the handle's angular window and height range removes them.
+    """
+    idx = _find_handle(rd, handle_margin, handle_min_points, handle_max_halfangle)
+    if idx is None:
+        return rd, None
+    c = rd.centre
+    hp = rd.p[idx]
+    dirn = math.atan2(float((hp[:, 1] - c[1]).mean()), float((hp[:, 0] - c[0]).mean()))
+    side = rd.p[rd.side_idx]
+    phi = np.arctan2(side[:, 1] - c[1], side[:, 0] - c[0])
+    in_window = ((np.abs(_wrap_arr(phi - dirn)) <= handle_max_halfangle)
+                 & (side[:, 2] >= hp[:, 2].min() - top_band) & (side[:, 2] <= hp[:, 2].max() + top_band))
+    keep = rd.side_idx[~in_window]
+    try:
+        body = _round_from(rd.p, rd.cam, rd.h0, keep, top_band=top_band, min_top_points=min_top_points,
+                           inlier_tol=inlier_tol, max_radius=max_radius, init=(c, rd.radius))
+    except ValueError:
+        return rd, idx
+    # the handle is looked for among all wall points again, around the refitted body
+    full = _Round(body.p, body.cam, body.h0, body.centre, body.radius, body.height, rd.side_idx,
+                  np.ones(len(rd.side_idx), dtype=bool), body.rms, body.sigma_xy, body.arc)
+    idx2 = _find_handle(full, handle_margin, handle_min_points, handle_max_halfangle)
+    return body, (idx2 if idx2 is not None else idx)
 
 
 def _cup_from_round(rd: _Round, handle_idx, *, edge_quantile: float, residual_trim: float,
@@ -389,7 +535,7 @@ def _cup_from_round(rd: _Round, handle_idx, *, edge_quantile: float, residual_tr
 
 
 def fit_cup(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
-            inlier_tol: float, edge_quantile: float, residual_trim: float, handle_margin: float,
+            min_top_points: int, inlier_tol: float, max_radius: float, edge_quantile: float, residual_trim: float, handle_margin: float,
             handle_min_points: int, handle_max_halfangle: float, unseen_handle_sigma_yaw: float) -> ShapeFit:
     """Cup: the body is the robust cylinder (the handle is trimmed from it as outliers); the
     handle is the compact cluster of points standing out of the wall, and the yaw is the
@@ -403,8 +549,11 @@ def fit_cup(points, camera_xyz, *, min_points: int, height_percentile: float, to
     unseen_handle_sigma_yaw: rad; sigma_yaw when no handle is seen.
     """
     rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
-                    top_band=top_band, inlier_tol=inlier_tol)
-    idx = _find_handle(rd, handle_margin, handle_min_points, handle_max_halfangle)
+                    top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+                    max_radius=max_radius)
+    rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+                                 max_radius=max_radius, handle_margin=handle_margin,
+                                 handle_min_points=handle_min_points, handle_max_halfangle=handle_max_halfangle)
     return _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
                            unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)
 
@@ -416,18 +565,24 @@ def _coarse_yaw(xy: np.ndarray, d0: float, q: float) -> float:
 
     Points on the visible faces sit on the edges of their bounding rectangle only when the
     rectangle is aligned with the box; unlike the minimum-area rectangle, this does not tie
-    between the two legs and the hypotenuse of an L.
+    between the two legs and the hypotenuse of an L. The bounds are quantiles, not extremes,
+    so a few stray points cannot move them.
     """
     sub = xy[:: max(1, len(xy) // _COARSE_MAX_POINTS)]
     sub = sub - sub.mean(axis=0)
+    n = len(sub)
     th = np.arange(_COARSE_YAW_STEPS) * (0.5 * np.pi / _COARSE_YAW_STEPS)
     c, s = np.cos(th)[:, None], np.sin(th)[:, None]
     u = c * sub[:, 0] + s * sub[:, 1]
     v = -s * sub[:, 0] + c * sub[:, 1]
-    ulo, uhi = np.quantile(u, [q, 1.0 - q], axis=1)
-    vlo, vhi = np.quantile(v, [q, 1.0 - q], axis=1)
-    du = np.minimum(np.abs(u - ulo[:, None]), np.abs(uhi[:, None] - u))
-    dv = np.minimum(np.abs(v - vlo[:, None]), np.abs(vhi[:, None] - v))
+    k = min(int(q * (n - 1)), (n - 1) // 2)
+    kk = [k, n - 1 - k]
+    us = np.partition(u, kk, axis=1)
+    vs = np.partition(v, kk, axis=1)
+    ulo, uhi = us[:, k:k + 1], us[:, n - 1 - k:n - k]
+    vlo, vhi = vs[:, k:k + 1], vs[:, n - 1 - k:n - k]
+    du = np.minimum(np.abs(u - ulo), np.abs(uhi - u))
+    dv = np.minimum(np.abs(v - vlo), np.abs(vhi - v))
     score = (1.0 / np.maximum(np.minimum(du, dv), d0)).sum(axis=1)
     return float(th[int(np.argmax(score))])
 
@@ -451,43 +606,51 @@ def _fit_l(side: np.ndarray, cam_xy: np.ndarray, theta: float, *, tol: float, q:
     With face normals n and R·n, minimising the squared offsets of both faces is the smallest
     eigenvector of S1 + Rᵀ S2 R (S = scatter matrices), so no iteration on the angle itself is
     needed; the loop only re-assigns points to faces. Points near the corner are left out of
-    both faces so that the end of one face is not mistaken for a sliver of the other.
+    both faces so that the end of one face is not mistaken for a sliver of the other. The
+    band a face's points must lie in is `tol`, widened to 3 robust sigmas when the faces turn
+    out noisier (range grows the depth noise quadratically).
+    Returns (theta, e1, e2, f1, f2, b1, b2, o1, o2, band): f = face points used for the fit,
+    b = all points in the face's band including the corner, o = the near faces' offsets.
     """
     ref = np.median(side, axis=0)
-    o1 = o2 = None
     f1 = f2 = np.zeros(len(side), dtype=bool)
+    band = tol
     for _ in range(_L_ITERATIONS):
         e1, e2 = _axes_facing(theta, cam_xy, ref)
         u, v = side @ e1, side @ e2
         o1 = float(np.median(u[f1])) if f1.sum() >= min_face_points else float(np.quantile(u, q))
         o2 = float(np.median(v[f2])) if f2.sum() >= min_face_points else float(np.quantile(v, q))
         du, dv = u - o1, v - o2
-        f1 = (np.abs(du) <= tol) & (np.abs(du) < np.abs(dv)) & (dv > tol)
-        f2 = (np.abs(dv) <= tol) & (np.abs(dv) <= np.abs(du)) & (du > tol)
+        f1 = (np.abs(du) <= band) & (np.abs(du) < np.abs(dv)) & (dv > band)
+        f2 = (np.abs(dv) <= band) & (np.abs(dv) <= np.abs(du)) & (du > band)
         use1, use2 = f1.sum() >= min_face_points, f2.sum() >= min_face_points
         if not (use1 or use2):
             break
         M = np.zeros((2, 2))
+        offs = []
         if use1:
             a = side[f1] - side[f1].mean(axis=0)
             M += a.T @ a
+            offs.append(du[f1] - np.median(du[f1]))
         if use2:
             b = side[f2] - side[f2].mean(axis=0)
             S2 = b.T @ b
             M += np.array([[S2[1, 1], -S2[0, 1]], [-S2[0, 1], S2[0, 0]]])  # Rᵀ S2 R, R = rot(90°)
-        w, V = np.linalg.eigh(M)
+            offs.append(dv[f2] - np.median(dv[f2]))
+        new_band = max(tol, 3.0 * _MAD_TO_SIGMA * float(np.median(np.abs(np.concatenate(offs)))))
+        _, V = np.linalg.eigh(M)
         new = math.atan2(V[1, 0], V[0, 0])
-        done = abs(_wrap(4.0 * (new - theta))) < 1e-9
-        theta = new
+        done = abs(_wrap(4.0 * (new - theta))) < 1e-9 and new_band == band
+        theta, band = new, new_band
         if done:
             break
     e1, e2 = _axes_facing(theta, cam_xy, ref)
     u, v = side @ e1, side @ e2
-    if f1.sum() >= min_face_points:
-        o1 = float(np.median(u[f1]))
-    if f2.sum() >= min_face_points:
-        o2 = float(np.median(v[f2]))
-    return theta, e1, e2, f1, f2
+    o1 = float(np.median(u[f1])) if f1.sum() >= min_face_points else float(np.quantile(u, q))
+    o2 = float(np.median(v[f2])) if f2.sum() >= min_face_points else float(np.quantile(v, q))
+    b1 = np.abs(u - o1) <= band
+    b2 = np.abs(v - o2) <= band
+    return theta, e1, e2, f1, f2, b1, b2, o1, o2, band
 
 
 def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
@@ -510,22 +673,29 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     m; depth assumed for an axis whose far face nothing reveals, and its 1-σ uncertainty.
     """
     p, cam = _prepare(points, camera_xyz, min_points)
-    h = _top_height(p[:, 2], height_percentile, top_band)
-    is_top = p[:, 2] >= h - top_band
+    h0 = float(np.percentile(p[:, 2], height_percentile))
+    is_top = p[:, 2] >= h0 - top_band
     xy = p[:, :2]
     side = xy[~is_top]
     top = xy[is_top]
-    top_seen = len(top) >= min_top_points
     if len(side) < max(min_face_points, _ABSOLUTE_MIN_POINTS):
         side = xy  # seen from above only: the top's outline has to stand in for the walls
     q = edge_quantile
     cam_xy = cam[:2]
-    theta = _coarse_yaw(side, inlier_tol, q)
-    theta, e1, e2, f1, f2 = _fit_l(side, cam_xy, theta, tol=inlier_tol, q=q, min_face_points=min_face_points)
+    # the closeness floor is the noise σ, which inlier_tol is 3 of
+    theta = _coarse_yaw(side, inlier_tol / 3.0, q)
+    theta, e1, e2, f1, f2, b1, b2, o1, o2, band = _fit_l(side, cam_xy, theta, tol=inlier_tol, q=q,
+                                                        min_face_points=min_face_points)
     seen1, seen2 = f1.sum() >= min_face_points, f2.sum() >= min_face_points
 
     u, v = side @ e1, side @ e2
-    tu, tv = (top @ e1, top @ e2) if top_seen else (np.empty(0), np.empty(0))
+    tu, tv = top @ e1, top @ e2
+    # the top proper lies behind both near faces; the walls' upper rim does not
+    behind = (tu - o1 > band) & (tv - o2 > band)
+    top_seen = behind.sum() >= min_top_points
+    h = _top_height(p[is_top, 2], behind, h0, min_top_points)
+    if not top_seen:
+        tu, tv = tu[:0], tv[:0]
 
     # noise scale of the faces (perpendicular offsets), for the sigmas
     offs = []
@@ -553,8 +723,8 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
         return near, near + prior_depth, sig_near, prior_depth_sigma, True
 
     # what spans an axis end to end: the perpendicular vertical face, when seen, and the top
-    span_u = np.concatenate([u[f2] if seen2 else u[:0], tu])
-    span_v = np.concatenate([v[f1] if seen1 else v[:0], tv])
+    span_u = np.concatenate([u[b2] if seen2 else u[:0], tu])
+    span_v = np.concatenate([v[b1] if seen1 else v[:0], tv])
     nu, fu, snu, sfu, _ = axis_extent(seen1, u[f1] if seen1 else u, span_u)
     nv, fv, snv, sfv, _ = axis_extent(seen2, v[f2] if seen2 else v, span_v)
     a, b = fu - nu, fv - nv
@@ -624,12 +794,15 @@ def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: 
                   prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim)
     try:
         rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
-                        top_band=top_band, inlier_tol=inlier_tol)
+                        top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+                    max_radius=max_radius)
     except ValueError:
         return box
     if not (rd.radius <= max_radius and rd.arc >= min_arc):
         return box
-    idx = _find_handle(rd, handle_margin, handle_min_points, handle_max_halfangle)
+    rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+                                 max_radius=max_radius, handle_margin=handle_margin,
+                                 handle_min_points=handle_min_points, handle_max_halfangle=handle_max_halfangle)
     if idx is not None:
         rnd = _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
                               unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)

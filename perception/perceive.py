@@ -52,11 +52,13 @@ def perceive(frame: Frame, config: Config) -> Perceived:
     ws = Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
     cloud = shelf_cloud(frame, ws.x, ws.y, p.shelf.z_max, p.cloud.surface_clearance, p.cloud.crop_margin,
                         p.cloud.plane_band, p.cloud.plane_distance, p.cloud.median_px, p.cloud.seed)
-    parts = instances(cloud.points, frame.rgb, cloud.objects, **p.segment.model_dump())
+    parts = instances(cloud.points, frame.rgb, cloud.objects, fit_points=cloud.raw, **p.segment.model_dump())
     camera_xyz = frame.world_from_camera[:3, 3]
     detections, rejected = [], []
     for inst in parts:
-        pts = inst.points.copy()
+        # a few thousand points pin a shape down as well as twenty thousand, at a fraction of the time
+        stride = max(1, -(-len(inst.points) // p.max_fit_points))
+        pts = inst.points[::stride].astype(np.float64)
         pts[:, 2] -= cloud.board_z
         try:
             fit = classify_and_fit(pts, camera_xyz, **p.fit.model_dump())

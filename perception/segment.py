@@ -89,7 +89,9 @@ def _join_split_parts(parts: list[Instance], color_tol: float, join_gap: float) 
 
 def instances(points: np.ndarray, rgb: np.ndarray, mask: np.ndarray, *, depth_jump: float,
               depth_jump_per_m: float, color_jump: float, min_pixels: int, color_tol: float,
-              join_gap: float) -> list[Instance]:
+              join_gap: float, fit_points: np.ndarray | None = None) -> list[Instance]:
+    """Instances cut on `points`; each carries `fit_points` (default: the same) of its pixels."""
+    fit_points = points if fit_points is None else fit_points
     cut = edges(points, rgb, depth_jump, depth_jump_per_m, color_jump)
     keep = (mask & ~cut).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(keep, connectivity=4)
@@ -98,5 +100,5 @@ def instances(points: np.ndarray, rgb: np.ndarray, mask: np.ndarray, *, depth_ju
         if stats[lab, cv2.CC_STAT_AREA] < min_pixels:
             continue
         rr, cc = np.nonzero(labels == lab)
-        parts.append(Instance(np.stack([rr, cc], 1), points[rr, cc], rgb[rr, cc].astype(float).mean(0) / 255.0))
+        parts.append(Instance(np.stack([rr, cc], 1), fit_points[rr, cc], rgb[rr, cc].astype(float).mean(0) / 255.0))
     return _join_split_parts(parts, color_tol, join_gap)

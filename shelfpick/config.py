@@ -388,6 +388,26 @@ class TargetRule(_Strict):
         return self
 
 
+class FitConfig(_Strict):
+    min_points: int = Field(ge=3)
+    height_percentile: float = Field(gt=50, le=100)
+    top_band: float = Field(ge=0)
+    min_top_points: int = Field(ge=1)
+    inlier_tol: float = Field(gt=0)
+    residual_trim: float = Field(ge=0, lt=1)
+    edge_quantile: float = Field(ge=0, lt=0.5)
+    min_face_points: int = Field(ge=1)
+    prior_depth: float = Field(gt=0)
+    prior_depth_sigma: float = Field(ge=0)
+    max_radius: float = Field(gt=0)
+    handle_margin: float = Field(ge=0)
+    handle_min_points: int = Field(ge=1)
+    handle_max_halfangle: float = Field(gt=0, le=math.pi)
+    unseen_handle_sigma_yaw: float = Field(ge=0)
+    min_arc: float = Field(gt=0, le=2 * math.pi)
+    round_residual_ratio: float = Field(gt=0)
+
+
 class LayoutConfig(_Strict):
     step: float = Field(gt=0)
     max_iterations: int = Field(gt=0)
@@ -399,6 +419,8 @@ class PerceptionConfig(_Strict):
     cloud: CloudConfig
     segment: SegmentConfig
     target: TargetRule
+    max_fit_points: int = Field(ge=10)
+    fit: FitConfig
     layout: LayoutConfig
 
 

@@ -32,13 +32,14 @@ CAMERA = np.array([0.0, -0.42, 0.36])
 PIXEL_RAD = 2.0 / 610.0
 GRAZING_DEG = 78.0
 
-COMMON = dict(min_points=10, height_percentile=98.0, top_band=0.005, inlier_tol=0.006, residual_trim=0.05)
-BOX = dict(COMMON, edge_quantile=0.02, min_face_points=30, min_top_points=30, prior_depth=0.06,
+COMMON = dict(min_points=10, height_percentile=98.0, top_band=0.005, min_top_points=30, inlier_tol=0.006,
+              residual_trim=0.05)
+BOX = dict(COMMON, edge_quantile=0.02, min_face_points=30, prior_depth=0.06,
            prior_depth_sigma=0.02)
-CYL = dict(COMMON)
-CUP = dict(COMMON, edge_quantile=0.02, handle_margin=0.005, handle_min_points=15,
+CYL = dict(COMMON, max_radius=0.08)
+CUP = dict(CYL, edge_quantile=0.02, handle_margin=0.005, handle_min_points=15,
            handle_max_halfangle=math.radians(25.0), unseen_handle_sigma_yaw=math.radians(60.0))
-ALL = dict(BOX, **CUP, max_radius=0.08, min_arc=math.radians(90.0), round_residual_ratio=0.9)
+ALL = dict(BOX, **CUP, min_arc=math.radians(90.0), round_residual_ratio=0.9)
 
 
 # --------------------------------------------------------------------------- synthetic views

@@ -22,18 +22,21 @@ def _episode(args) -> dict:
     n, instance, seed, algo, config = args
     from shelfpick.datasets.generator import generate_scene
     from shelfpick.execution.episode import run_episode
+    from shelfpick.execution.feasibility import target_alone_refusal
     from shelfpick.execution.motion import seed_ompl
 
     seed_ompl(seed)
     scene = generate_scene(n, seed, config)
     r = run_episode(scene, algo, config, seed=seed)
+    # after the episode, so that it does not draw from the episode's generators
+    unreachable = None if r.success else target_alone_refusal(scene, config, seed)
     grasps = [s.motion_time_s for s in r.steps]
     grasp_plans = [s.grasp_planning_s for s in r.steps if s.grasp_planning_s > 0]
     return {"n": n, "instance": instance, "scene_seed": seed, "algorithm": algo, "success": r.success,
             "cause": r.cause, "removed": r.k, "planning_time_s": r.planning_time_s, "motion_time_s": r.motion_time_s,
             "motion_per_grasp_s": float(np.mean(grasps)) if grasps else None,
             "grasp_planning_s": grasp_plans, "sim_time_s": r.sim_time_s,
-            "wall_time_s": r.wall_time_s}
+            "wall_time_s": r.wall_time_s, "arm_solvable": unreachable is None}
 
 
 @dataclass
@@ -64,8 +67,11 @@ def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config:
                 if not r["success"]:
                     kind = (r["cause"] or "?").split(":")[-1].strip()[:60]
                     causes[kind] = causes.get(kind, 0) + 1
+            solvable = [r for r in sel if r["arm_solvable"]]
             summary.append({
                 "algorithm": a, "n": n, "episodes": len(sel), "success_rate": len(ok) / len(sel) if sel else None,
+                "arm_solvable": len(solvable),
+                "success_rate_solvable": len(ok) / len(solvable) if solvable else None,
                 "k_mean": k_mean, "k_std": k_std,
                 "planning_median_s": quantile([r["planning_time_s"] for r in sel], 0.5),
                 "motion_per_grasp_median_s": quantile([r["motion_per_grasp_s"] for r in sel
@@ -80,9 +86,11 @@ def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config:
 
 
 def table(b: SimBench) -> str:
-    header = ["algorithm", "N", "success", "K mean (std)", "planning (median)", "grasp motion plan (median)",
+    header = ["algorithm", "N", "success", "success where the arm can reach the target", "K mean (std)", "planning (median)", "grasp motion plan (median)",
               "all motion per removal (median)", "episode wall (median / max)"]
-    rows = [[s["algorithm"], str(s["n"]), fmt(s["success_rate"], 0, 100, "%"), f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})",
+    rows = [[s["algorithm"], str(s["n"]), fmt(s["success_rate"], 0, 100, "%"),
+             f"{fmt(s['success_rate_solvable'], 0, 100, '%')} of {s['arm_solvable']}",
+             f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})",
              fmt(s["planning_median_s"], 1, 1e3, " ms"), fmt(s["grasp_planning_median_s"], 2, 1, " s"),
              fmt(s["motion_per_grasp_median_s"], 2, 1, " s"),
              f"{fmt(s['wall_median_s'], 1, 1, ' s')} / {fmt(s['wall_max_s'], 1, 1, ' s')}"] for s in b.summary]

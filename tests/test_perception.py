@@ -1,0 +1,205 @@
+"""The simulated D435i, the point cloud and segmentation, scene assembly, and the whole
+record → bag → perceive round trip through the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from shelfpick.cli.main import cli
+from shelfpick.execution import camera as cam
+from shelfpick.perception.cloud import world_points
+from shelfpick.perception.frame import Frame, Intrinsics
+from shelfpick.perception.scene_build import PerceptionError, choose_target, make_valid
+from shelfpick.perception.segment import instances
+from shelfpick.scene import Workspace
+from shelfpick.scene_io import load_scene, save_scene
+
+from conftest import box, cyl, make_scene
+
+K = Intrinsics(64, 48, 61.0, 61.0, 32.0, 24.0)
+
+
+def run(*args):
+    return CliRunner().invoke(cli, list(map(str, args)), catch_exceptions=False)
+
+
+# -- camera geometry -------------------------------------------------------------------------
+
+def test_look_at_builds_an_optical_frame_looking_at_the_target():
+    t = cam.look_at([0, -1, 0.5], [0, 0, 0.5])
+    assert np.allclose(t[:3, 2], [0, 1, 0])     # z ahead
+    assert np.allclose(t[:3, 0], [1, 0, 0])     # x right
+    assert np.allclose(t[:3, 1], [0, 0, -1])    # y down
+    with pytest.raises(ValueError, match="up direction"):
+        cam.look_at([0, 0, 1], [0, 0, 0])
+
+
+def test_projection_maps_optical_points_to_their_pinhole_pixels():
+    p = cam.projection_matrix(K, 0.1, 10.0)
+    x, y, z = 0.2, -0.1, 1.5                     # optical frame
+    clip = p @ np.array([x, -y, -z, 1.0])        # OpenGL: y up, looking down -z
+    ndc = clip[:3] / clip[3]
+    u = (ndc[0] + 1) / 2 * K.width
+    v = (1 - ndc[1]) / 2 * K.height
+    assert u == pytest.approx(K.cx + K.fx * x / z)
+    assert v == pytest.approx(K.cy + K.fy * y / z)
+
+
+def test_world_points_back_project_a_flat_wall():
+    # camera at (0, -1, 0.5) looking along +y at a wall 1 m ahead: every point lands on y = 0
+    pose = cam.look_at([0, -1, 0.5], [0, 0, 0.5])
+    depth = np.full((K.height, K.width), 1000, np.uint16)
+    frame = Frame(np.zeros((K.height, K.width, 3), np.uint8), depth, K, pose, 0)
+    pts, valid = world_points(frame, 1)
+    assert valid.all()
+    assert np.allclose(pts[..., 1], 0.0, atol=1e-6)
+    assert np.allclose(pts[24, 32], [0.0, 0.0, 0.5], atol=1e-6)      # the principal point
+    # one pixel to the right is fx pixels per metre of x at 1 m
+    assert pts[24, 33, 0] - pts[24, 32, 0] == pytest.approx(1 / K.fx, rel=1e-5)
+    assert pts[0, 32, 2] > 0.5                                         # image row 0 is up
+
+
+def test_depth_noise_grows_with_range_squared_and_nothing_is_read_too_close(config):
+    c = config.camera
+    rng = np.random.default_rng(0)
+    stds = {}
+    for z in (0.5, 1.0, 2.0):
+        mm = cam.degrade(np.full((K.height, K.width), z), K, c, rng)
+        # the flat frontal image has no grazing pixels and no jumps
+        assert (mm > 0).all()
+        stds[z] = float(np.std(mm / 1000.0))
+    assert stds[2.0] == pytest.approx(c.noise_per_m2 * 4.0, rel=0.1)       # 2 % at 2 m
+    assert stds[1.0] == pytest.approx(c.noise_per_m2 * 1.0, rel=0.1)
+    near = cam.degrade(np.full((K.height, K.width), c.min_range * 0.9), K, c, rng)
+    assert (near == 0).all()
+
+
+def test_depth_is_dropped_beside_a_jump_and_at_grazing_angles(config):
+    c = config.camera
+    z = np.full((K.height, K.width), 0.6)
+    z[:, 40:] = 1.2                               # a step 0.6 m deep
+    mm = cam.degrade(z, K, c, np.random.default_rng(0))
+    assert (mm[:, 40] == 0).all() and (mm[:, 20] > 0).all()
+    # a floor seen almost edge-on: depth grows fast from row to row
+    v = np.arange(K.height, dtype=float)[:, None]
+    slant = np.repeat(0.5 + 0.05 * v, K.width, axis=1)
+    assert (cam.degrade(slant, K, c, np.random.default_rng(0))[5:-5, 5:-5] == 0).all()
+
+
+def test_render_sees_a_box_where_it_stands(config):
+    from shelfpick.execution.world import SimWorld
+
+    scene = make_scene([box("t", 0.0, 0.2, 0.08, 0.05, h=0.15)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    with SimWorld(scene, config) as w:
+        pose = cam.look_at([0.0, -0.35, 0.075], [0.0, 0.2, 0.075])     # level with the box's middle
+        frame, seg = cam.render(w.client, pose, config.camera, np.random.default_rng(0), 0, "fixed")
+        body = w.bodies["t"]
+    k = frame.intrinsics
+    u, v = int(round(k.cx)), int(round(k.cy))
+    assert seg[v, u] == body
+    # the front face is 0.2 - 0.025 = 0.175 m past the shelf front, the camera 0.35 before it
+    assert frame.depth_mm[v, u] / 1000 == pytest.approx(0.525, abs=0.01)
+
+
+# -- segmentation and scene assembly ---------------------------------------------------------
+
+def test_touching_objects_of_different_colour_are_two_instances():
+    h, w = 40, 60
+    pts = np.zeros((h, w, 3), np.float32)
+    v, u = np.mgrid[0:h, 0:w]
+    pts[..., 0], pts[..., 1], pts[..., 2] = u * 0.001, 0.3, (h - v) * 0.001
+    rgb = np.zeros((h, w, 3), np.uint8)
+    rgb[:, :30] = (200, 60, 20)
+    rgb[:, 30:] = (40, 90, 200)
+    parts = instances(pts, rgb, np.ones((h, w), bool), depth_jump=0.008, depth_jump_per_m=0.01, color_jump=0.06,
+                      min_pixels=20, color_tol=0.05, join_gap=0.03)
+    assert len(parts) == 2
+    assert sorted(len(p.points) for p in parts) == [29 * 40, 29 * 40]   # the boundary columns are cut
+
+
+def test_one_object_split_by_an_occluder_is_joined_again():
+    h, w = 40, 60
+    pts = np.zeros((h, w, 3), np.float32)
+    v, u = np.mgrid[0:h, 0:w]
+    pts[..., 0], pts[..., 1], pts[..., 2] = u * 0.001, 0.3, (h - v) * 0.001
+    pts[:, 25:35, 1] = 0.1                                    # a thin pole in front
+    rgb = np.full((h, w, 3), (40, 90, 200), np.uint8)
+    rgb[:, 25:35] = (60, 180, 60)
+    parts = instances(pts, rgb, np.ones((h, w), bool), depth_jump=0.008, depth_jump_per_m=0.01, color_jump=0.06,
+                      min_pixels=20, color_tol=0.05, join_gap=0.03)
+    assert len(parts) == 2                                    # the pole, and both halves behind it as one
+
+
+def test_overlapping_detections_are_pushed_apart_and_kept_inside(config):
+    ws = Workspace((-0.3, 0.3), (0.0, 0.4))
+    objs = [cyl("a", 0.0, 0.2, r=0.03), cyl("b", 0.05, 0.2, r=0.03), cyl("c", 0.29, 0.1, r=0.03)]
+    out = make_valid(objs, ws, 0.001, 200, config.model.geometry_eps)
+    a, b, c = out
+    assert math.hypot(a.x - b.x, a.y - b.y) >= 0.06 - 1e-9
+    assert c.x <= 0.27 + 1e-9
+    # nothing moved more than needed
+    assert abs((b.x - a.x) - 0.06) < 0.002
+
+
+def test_target_by_colour_or_position_and_a_clear_error_without_a_match():
+    objs = [cyl("a", 0.0, 0.1), cyl("b", 0.1, 0.2)]
+    colors = [np.array([0.3, 0.5, 0.8]), np.array([0.68, 0.32, 0.07])]
+    assert choose_target(objs, colors, "color", (0.95, 0.45, 0.1), 0.08, None) == 1
+    assert choose_target(objs, colors, "nearest", (0.95, 0.45, 0.1), 0.08, (0.01, 0.1)) == 0
+    with pytest.raises(PerceptionError, match="target colour"):
+        choose_target(objs, colors[:1] * 2, "color", (0.95, 0.45, 0.1), 0.08, None)
+
+
+# -- the whole round trip ----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def three_objects(tmp_path_factory):
+    scene = make_scene([box("target", -0.05, 0.28, 0.08, 0.05, h=0.14), cyl("o1", 0.1, 0.12, r=0.03, h=0.12),
+                        box("o2", -0.15, 0.1, 0.06, 0.05, yaw=0.5, h=0.16)], target="target",
+                       x=(-0.3, 0.3), y=(0.0, 0.4))
+    path = tmp_path_factory.mktemp("scene") / "three.json"
+    save_scene(scene, path)
+    return scene, path
+
+
+@pytest.mark.parametrize("fmt", ["ros2", "ros1"])
+def test_record_then_perceive_recovers_the_scene(tmp_path, three_objects, fmt):
+    truth, path = three_objects
+    bag = tmp_path / ("rec.bag" if fmt == "ros1" else "rec")
+    r = run("record", path, "--out", bag, "--format", fmt)
+    assert r.exit_code == 0, r.output
+    out, viz = tmp_path / "seen.json", tmp_path / "seen.png"
+    r = run("perceive", bag, "--out", out, "--viz", viz, "--json")
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.output)
+    assert summary["objects"] == 3
+    seen = load_scene(out)
+    assert viz.stat().st_size > 10_000
+    t, s = truth.get("target"), seen.get(seen.target)
+    assert math.hypot(t.x - s.x, t.y - s.y) < 0.01
+    assert s.shape == "box"
+    for o in truth.objects:
+        nearest = min(seen.objects, key=lambda q: math.hypot(q.x - o.x, q.y - o.y))
+        assert math.hypot(nearest.x - o.x, nearest.y - o.y) < 0.01
+        assert nearest.shape == o.shape
+        assert nearest.pose_sigma is not None
+
+
+def test_record_refuses_to_overwrite_and_perceive_rejects_bad_input(tmp_path, three_objects):
+    _, path = three_objects
+    bag = tmp_path / "rec"
+    assert run("record", path, "--out", bag).exit_code == 0
+    r = run("record", path, "--out", bag)
+    assert r.exit_code == 2 and "already exists" in r.output
+    r = run("perceive", bag, "--frame", 3, "--out", tmp_path / "x.json")
+    assert r.exit_code == 2 and "has 1 frame" in r.output
+    r = run("perceive", bag, "--frame", 0, "--time", 0.0, "--out", tmp_path / "x.json")
+    assert r.exit_code == 2 and "not both" in r.output
+    r = run("perceive", tmp_path / "missing", "--out", tmp_path / "x.json")
+    assert r.exit_code == 2 and "missing" in r.output
+    assert not (tmp_path / "x.json").exists()

@@ -45,6 +45,7 @@ fit:                              # perception/fit_shapes.py: one instance's poi
   residual_trim: 0.05             # worst fraction of points left out of the residual
   edge_quantile: 0.02             # extents from these quantiles, not min/max (mixed pixels at edges)
   min_face_points: 30             # a box face needs this many points to give the yaw
+  trusted_incidence: 1.29         # rad (74°, the sensor's 78° less 4°): a top seen more obliquely only bounds the depth
   prior_depth: 0.06               # m: a box's unseen depth when neither its top nor a second face is seen
   prior_depth_sigma: 0.02
   max_radius: 0.08                # a round fit larger than this is a flat face
@@ -53,4 +54,4 @@ fit:                              # perception/fit_shapes.py: one instance's poi
   handle_max_halfangle: 0.436     # rad (25°): a handle is compact around its direction
   unseen_handle_sigma_yaw: 1.047  # rad (60°): yaw uncertainty of a cup whose handle is hidden
   min_arc: 1.571                  # rad (90°) of wall a round fit must cover to be believed
-  round_residual_ratio: 0.9       # a round fit wins over the box when its residual is at most this x the box's
+  round_residual_ratio: 1.0       # a round fit wins over the box when its along-ray residual is at most this x the box's

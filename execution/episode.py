@@ -255,8 +255,25 @@ def _judge(world: SimWorld, chosen: set[str], config: Config) -> str | None:
     return None
 
 
+class EpisodeCamera:
+    """Frames for `sim --record`: one before each removal and one after the last, from its own
+    generator so that recording does not change what the episode draws."""
+
+    def __init__(self, mount: str, config: Config, seed: int):
+        self.mount, self.config = mount, config
+        self.rng = np.random.default_rng([seed, 0x5EC0])
+        self.frames = []
+
+    def shoot(self, world: SimWorld) -> None:
+        from shelfpick.execution.recording import capture
+
+        frame, _ = capture(world, self.mount, self.config, self.rng)
+        self.frames.append(frame)
+
+
 def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui: bool = False,
-                gif: str | None = None, scene_path: str | None = None, progress=None) -> EpisodeResult:
+                gif: str | None = None, scene_path: str | None = None, progress=None,
+                camera: EpisodeCamera | None = None) -> EpisodeResult:
     if algorithm not in ONLINE | UP_FRONT:
         raise ValueError(f"sim runs {', '.join(sorted(ONLINE | UP_FRONT))}, not {algorithm!r}")
     seed_ompl(seed)
@@ -282,6 +299,8 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
                     raise EpisodeFailure(f"no plan: {plan.reason}")
                 queue = list(plan.sequence)
             while True:
+                if camera is not None:
+                    camera.shoot(world)
                 step_wall, step_sim = time.perf_counter(), world.sim_time
                 hook_before = hook.motion_time_s
                 if queue is not None:
@@ -330,6 +349,8 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
             result.success, result.cause = cause is None, cause
         except EpisodeFailure as exc:
             result.cause = str(exc)
+        if camera is not None:
+            camera.shoot(world)
         result.sim_time_s = world.sim_time
         result.final_positions = {oid: [float(v) for v in world.pose(oid)[0]] for oid in world.bodies}
         result.tub_inner = [float(v) for v in world.tub_inner]

@@ -7,6 +7,10 @@ that is fully visible spans the whole object along its length; the top spans it 
 and says how much it had to guess through `visible_fraction` and the sigmas, so that the
 planner can leave a margin where perception was unsure.
 
+Depth noise runs along the viewing rays (σ ≈ 0.01·range²), so near the silhouettes of a
+round wall it is tangential; fits and the box/round choice measure errors along the rays
+where an orthogonal distance would be biased.
+
 Everything here is a pure function of the points, the camera position and explicit
 thresholds: the caller owns the configuration, so none of the thresholds has a default.
 """
@@ -15,11 +19,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["ShapeFit", "fit_circle", "fit_box", "fit_cylinder", "fit_cup", "classify_and_fit"]
+__all__ = ["ShapeFit", "classify_and_fit", "fit_box", "fit_circle", "fit_cup", "fit_cylinder"]
 
 # A yaw about which nothing is known is uniform on a full turn; this is its standard deviation.
 # Cylinders carry it because their yaw has no meaning.
@@ -30,18 +35,30 @@ UNKNOWN_YAW_SIGMA = math.pi / math.sqrt(3.0)
 _ABSOLUTE_MIN_POINTS = 5
 
 # The coarse yaw search only has to land within the basin of the L-shape refinement, which
-# converges from a few degrees away; a 1° grid over the 90° period is ample.
-_COARSE_YAW_STEPS = 90
+# converges from a degree or two away: a 3° grid over the 90° period, then 0.5° around the best.
+_COARSE_YAW_STEPS = 30
+_FINE_YAW_STEPS = 13
 # The coarse search is scored on a subsample: the score is a sum over points, so a few
 # hundred evenly spread points rank angles as well as thousands do.
-_COARSE_MAX_POINTS = 400
+_COARSE_MAX_POINTS = 300
+# The L-shape refinement iterates on at most this many side points (evenly strided); the
+# final face assignment and the extents use all of them.
+_L_MAX_POINTS = 1000
 _L_ITERATIONS = 6
-_ROBUST_ITERATIONS = 12
+_ROBUST_ITERATIONS = 10
+_SETTLED_FRACTION = 0.002
+_COVERAGE_QUANTILE = 0.01
 _MAD_TO_SIGMA = 1.4826
+_OUTLIER_SIGMAS = 3.0
 # Internal fits stop when a step moves nothing by more than this (m): far below any noise.
 _FIT_XTOL = 1e-8
 # A point of a sampled surface has this many close neighbours; a stray depth point has none.
 _HANDLE_NEIGHBOURS = 3
+# The first, handle-finding pass of a round fit needs about a millimetre: a strided subsample.
+_FIRST_PASS_POINTS = 600
+_FINAL_PASS_POINTS = 1200
+# RANSAC start of the round fits: a fixed seed keeps the fit a pure function; 128 triples
+# find an all-inlier one with certainty even when a handle is 30 % of the points.
 _RANSAC_SEED = 0
 _RANSAC_SAMPLES = 128
 _RANSAC_SCORE_POINTS = 300
@@ -117,10 +134,18 @@ def _top_height(z: np.ndarray, on_top: np.ndarray, h0: float, min_top_points: in
     return h0
 
 
+def _span_ends(vals: np.ndarray, q: float) -> tuple[float, float]:
+    """Ends of a span from its q and 1-q quantiles (robust to a few stray points), corrected
+    for the q·length by which those quantiles of a uniformly covered span sit inside it."""
+    lo, hi = np.quantile(vals, [q, 1.0 - q])
+    pad = q * (hi - lo) / (1.0 - 2.0 * q)
+    return float(lo - pad), float(hi + pad)
+
+
 def _trimmed_rms(d: np.ndarray, trim: float) -> float:
     """RMS of all but the worst `trim` fraction: a few stray points must not decide a shape."""
     d2 = d * d
-    k = max(1, int(math.ceil((1.0 - trim) * len(d2))))
+    k = max(1, math.ceil((1.0 - trim) * len(d2)))
     if k < len(d2):
         d2 = np.partition(d2, k - 1)[:k]
     return float(math.sqrt(d2.mean()))
@@ -153,13 +178,19 @@ def _cylinder_distance(p: np.ndarray, c: np.ndarray, r: float, h: float) -> np.n
     return np.where((orho > 0) | (oz > 0), out, np.minimum(-orho, -oz))
 
 
-def _arc_coverage(xy: np.ndarray, c: np.ndarray) -> float:
-    """Angular coverage in radians: a full turn minus the largest empty gap between points."""
+def _arc_coverage(xy: np.ndarray, c: np.ndarray, cam_xy: np.ndarray) -> float:
+    """Angular coverage of a round wall in radians.
+
+    A wall is seen as one arc facing the camera, so the coverage is the span between the
+    1 % and 99 % quantiles of the points' angles about the axis, measured from the direction
+    to the camera; a few stray points that pass as wall behind it do not count.
+    """
     if len(xy) < 2:
         return 0.0
-    phi = np.sort(np.arctan2(xy[:, 1] - c[1], xy[:, 0] - c[0]))
-    gaps = np.diff(np.concatenate([phi, phi[:1] + 2.0 * np.pi]))
-    return float(2.0 * np.pi - gaps.max())
+    to_cam = math.atan2(cam_xy[1] - c[1], cam_xy[0] - c[0])
+    phi = _wrap_arr(np.arctan2(xy[:, 1] - c[1], xy[:, 0] - c[0]) - to_cam)
+    lo, hi = np.quantile(phi, [_COVERAGE_QUANTILE, 1.0 - _COVERAGE_QUANTILE])
+    return float(hi - lo)
 
 
 # --------------------------------------------------------------------------- circles
@@ -260,6 +291,19 @@ def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float]:
     return c, r, float(math.sqrt(float(res @ res) / len(res)))
 
 
+def _radius_cap(xy: np.ndarray, cam_xy: np.ndarray, tol: float, max_radius: float) -> float:
+    """Largest radius the points allow: a round wall is seen out to nearly its silhouettes, so
+    its radius is at most the half-width of the points across the line of sight. Without
+    this, a circle twice the size through a cup's front and its handle fits about as well
+    under strong noise."""
+    rel = xy - cam_xy
+    ang = np.arctan2(rel[:, 1], rel[:, 0])
+    mid = math.atan2(float(np.sin(ang).mean()), float(np.cos(ang).mean()))
+    lo, hi = np.quantile(_wrap_arr(ang - mid), [0.01, 0.99])
+    dist = float(np.median(np.hypot(rel[:, 0], rel[:, 1])))
+    return min(max_radius, dist * math.sin(0.5 * (hi - lo)) + tol)
+
+
 def _ransac_circle(xy: np.ndarray, cam_xy: np.ndarray, tol: float, max_radius: float) -> tuple[np.ndarray, float]:
     """Start for the robust circle: among circumcircles of point triples whose centre lies
     behind the arc as the camera sees it and whose radius is at most `max_radius`, the one
@@ -298,29 +342,50 @@ def _ransac_circle(xy: np.ndarray, cam_xy: np.ndarray, tol: float, max_radius: f
     return centres[best], float(radii[best])
 
 
-def _robust_circle(xy: np.ndarray, cam_xy: np.ndarray, inlier_tol: float, max_radius: float, init=None):
+def _robust_circle(xy: np.ndarray, cam_xy: np.ndarray, inlier_tol: float, max_radius: float, init=None,
+                   adaptive: bool = False):
     """Circle with outliers (a cup's handle, stray depth pixels) trimmed.
 
-    From the RANSAC start, the inliers are refitted and re-selected until stable; the band is
-    3 robust sigmas of the inliers' residuals (MAD), never narrower than `inlier_tol` so that
-    noise alone cannot shrink it onto a sub-arc.
+    From the RANSAC start (or `init`), the points within the band are refitted and
+    re-selected until stable. The band is `inlier_tol`; with `adaptive` it widens to 3 noise
+    sigmas when the wall is noisier. A first pass must not widen: at 6 mm noise a 3-σ band
+    takes in most of a 2.5 cm handle, the circle moves towards it, the band widens further and
+    the fit runs away. A band narrower than the noise only costs efficiency (it is symmetric
+    about the wall), so the narrow pass finds the handle and the wide one, with the handle
+    left out, gets the precision back.
+    The noise sigma is estimated from the points inside the wall only (median |d| of d < 0):
+    what stands out of a wall is all outside, and a scale over both sides would grow with it.
+    Returns centre, radius, inlier mask, inlier residuals, JᵀJ, that sigma and the band.
     """
-    c, r = _ransac_circle(xy, cam_xy, inlier_tol, max_radius) if init is None else init
+    r_cap = _radius_cap(xy, cam_xy, inlier_tol, max_radius)
+    c, r = _ransac_circle(xy, cam_xy, inlier_tol, r_cap) if init is None else init
     mask = np.zeros(len(xy), dtype=bool)
-    band = inlier_tol
     JtJ = None
+    band = inlier_tol
     for _ in range(_ROBUST_ITERATIONS):
         d = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
+        if adaptive:
+            inner = d[d < 0.0]
+            if len(inner):
+                band = max(inlier_tol, _OUTLIER_SIGMAS * _MAD_TO_SIGMA * float(np.median(-inner)))
         new = np.abs(d) <= band
         if new.sum() < _ABSOLUTE_MIN_POINTS:
             new = np.ones(len(xy), dtype=bool)
-        if np.array_equal(new, mask):
+        # settled when hardly a point changes side (a wall that is not round never settles
+        # exactly, and the loop must not spin on it)
+        if JtJ is not None and np.count_nonzero(new != mask) <= _SETTLED_FRACTION * len(xy):
             break
         mask = new
-        c, r, res, JtJ = _circle_gn(xy[mask], c, r, max_iter=20, xtol=_FIT_XTOL)
-        band = max(3.0 * _MAD_TO_SIGMA * float(np.median(np.abs(res - np.median(res)))), inlier_tol)
-    d = np.hypot(xy[mask, 0] - c[0], xy[mask, 1] - c[1]) - r
-    return c, r, mask, d, JtJ
+        # a few Gauss-Newton steps per re-selection: the start is close, and the along-ray
+        # refinement converges the final inlier set fully anyway
+        c_new, r_new, _, JtJ_new = _circle_gn(xy[mask], c, r, max_iter=3, xtol=_FIT_XTOL)
+        if r_new > r_cap and JtJ is not None:
+            break  # running away (towards a flat wall or a handle): keep the last sound circle
+        c, r, JtJ = c_new, r_new, JtJ_new
+    d_all = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
+    inner = d_all[d_all < 0.0]
+    sigma = _MAD_TO_SIGMA * float(np.median(-inner)) if len(inner) else inlier_tol / 3.0
+    return c, r, mask, d_all[mask], JtJ, sigma, band
 
 
 def _circle_along_rays(xy: np.ndarray, cam_xy: np.ndarray, c0: np.ndarray, r0: float, max_iter: int = 15):
@@ -373,35 +438,64 @@ class _Round:
     rms: float
     sigma_xy: float
     arc: float                  # radians covered by the inliers
+    tol: float                  # the caller's inlier band floor (m)
+    noise: float                # the wall's noise sigma, from the points inside it (m)
 
 
-def _round_from(p, cam, h0, side_idx, *, top_band, min_top_points, inlier_tol, max_radius, init=None) -> _Round:
+def _round_from(p, cam, h0, side_idx, *, top_band, min_top_points, tol, max_radius, init=None,
+                refine=True) -> _Round:
+    """Round wall through the given side points. With `refine`, the final fit: a widening
+    band, then the along-ray refinement. Without, the first pass: a fixed band, good enough
+    (≈ 1 mm) to look for a handle, which a refit then leaves out."""
     if len(side_idx) < _ABSOLUTE_MIN_POINTS:
         raise ValueError(f"too few side-wall points to fit a round shape: got {len(side_idx)}")
     xy = p[side_idx, :2]
-    c, r, mask, _, _ = _robust_circle(xy, cam[:2], inlier_tol, max_radius, init)
-    c, r, d, JtJ = _circle_along_rays(xy[mask], cam[:2], c, r)
+    # the narrow first pass only has to be good to a millimetre: an even subsample does
+    sub = xy[:: max(1, len(xy) // _FIRST_PASS_POINTS)]
+    if refine:
+        if init is None:
+            init = _robust_circle(sub, cam[:2], tol, max_radius)[:2]
+        # the inlier selection converges as well on a larger subsample; the final refinement
+        # then uses every inlier
+        sub = xy[:: max(1, len(xy) // _FINAL_PASS_POINTS)]
+        c, r, _, _, _, noise, band = _robust_circle(sub, cam[:2], tol, max_radius, init, adaptive=True)
+        mask = np.abs(np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r) <= band
+        if mask.sum() < _ABSOLUTE_MIN_POINTS:
+            mask = np.ones(len(xy), dtype=bool)
+        c, r, d, JtJ = _circle_gn(xy[mask], c, r, max_iter=3, xtol=_FIT_XTOL)
+        c_ray, r_ray, d_ray, JtJ_ray = _circle_along_rays(xy[mask], cam[:2], c, r)
+        # the correction is a bias of a few σ²/r (6 mm at 6 mm noise on r = 2.5 cm); a move
+        # by a good part of the radius means the rays were degenerate
+        if math.hypot(*(c_ray - c)) <= 0.5 * r and abs(r_ray - r) <= 0.5 * r:
+            c, r, d, JtJ = c_ray, r_ray, d_ray, JtJ_ray
+    else:
+        c, r, _, _, JtJ, noise, _ = _robust_circle(sub, cam[:2], tol, max_radius, init)
+        d = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
+        mask = np.abs(d) <= tol
+        d = d[mask]
     n = int(mask.sum())
-    rms = float(math.sqrt(float(d @ d) / max(n - 3, 1)))
+    # the inliers' rms understates noise wider than the band; the inner-side scale does not
+    rms = max(float(math.sqrt(float(d @ d) / max(n - 3, 1))), noise)
     try:
         cov = rms * rms * np.linalg.inv(JtJ)
         sigma_xy = float(math.sqrt(max(np.linalg.eigvalsh(cov[:2, :2])[-1], 0.0)))
     except np.linalg.LinAlgError:
         sigma_xy = math.inf
-    arc = _arc_coverage(xy[mask], c)
+    arc = _arc_coverage(xy[mask], c, cam[:2])
     top_idx = np.flatnonzero(p[:, 2] >= h0 - top_band)
-    inside = np.hypot(p[top_idx, 0] - c[0], p[top_idx, 1] - c[1]) < r - max(inlier_tol, 3.0 * rms)
+    inside = np.hypot(p[top_idx, 0] - c[0], p[top_idx, 1] - c[1]) < r - max(tol, 3.0 * rms)
     h = _top_height(p[top_idx, 2], inside, h0, min_top_points)
-    return _Round(p, cam, h0, c, r, h, side_idx, mask, rms, sigma_xy, arc)
+    return _Round(p, cam, h0, c, r, h, side_idx, mask, rms, sigma_xy, arc, tol, noise)
 
 
 def _fit_round(points, camera_xyz, *, min_points, height_percentile, top_band, min_top_points,
-               inlier_tol, max_radius) -> _Round:
+               inlier_tol, max_radius, refine=True) -> _Round:
     p, cam = _prepare(points, camera_xyz, min_points)
+    tol = float(inlier_tol)
     h0 = float(np.percentile(p[:, 2], height_percentile))
     side_idx = np.flatnonzero(p[:, 2] < h0 - top_band)
     return _round_from(p, cam, h0, side_idx, top_band=top_band, min_top_points=min_top_points,
-                       inlier_tol=inlier_tol, max_radius=max_radius)
+                       tol=tol, max_radius=max_radius, refine=refine)
 
 
 def _cylinder_from_round(rd: _Round, residual_trim: float) -> ShapeFit:
@@ -421,8 +515,10 @@ def fit_cylinder(points, camera_xyz, *, min_points: int, height_percentile: floa
     min_points: fewer finite points raise ValueError. height_percentile: percentile of z that
     lands in the top's noise cluster. top_band: m; points within this of the top are the top.
     min_top_points: fewer top points inside the outline and the top counts as unseen (the
-    height is then the percentile itself). inlier_tol: m; the narrowest half-band of the side-wall inliers (≈ 3 σ of the depth
-    noise). residual_trim: fraction of worst points left out of `residual`.
+    height is then the percentile itself). inlier_tol: m; half-width of the wall's inlier band
+    (≈ 3 σ of the depth noise; the final pass widens it on noisier walls). max_radius: m; no
+    larger circle is considered (the biggest round object). residual_trim: fraction of worst
+    points left out of `residual`.
     """
     rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
                     top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
@@ -441,6 +537,8 @@ def _find_handle(rd: _Round, handle_margin: float, handle_min_points: int, handl
     """
     xy = rd.p[rd.side_idx, :2]
     rho = np.hypot(xy[:, 0] - rd.centre[0], xy[:, 1] - rd.centre[1])
+    # outside the wall's noise too: on a noisy wall a fixed margin passes whole patches of it
+    handle_margin = max(handle_margin, _OUTLIER_SIGMAS * rd.noise)
     cand = np.flatnonzero(rho - rd.radius > handle_margin)
     need = max(handle_min_points, _HANDLE_NEIGHBOURS + 1)
     if len(cand) < need:
@@ -451,9 +549,12 @@ def _find_handle(rd: _Round, handle_margin: float, handle_min_points: int, handl
     if len(cand) < need:
         return None
     phi = np.arctan2(xy[cand, 1] - rd.centre[1], xy[cand, 0] - rd.centre[0])
-    probe = phi[:: max(1, len(phi) // 300)]
-    counts = (np.abs(_wrap_arr(probe[:, None] - phi[None, :])) <= handle_max_halfangle).sum(axis=1)
-    best = float(probe[int(np.argmax(counts))])
+    # densest window: a circular running sum over a fine angular histogram
+    nbins = 360
+    hist = np.bincount(((phi + np.pi) / (2.0 * np.pi) * nbins).astype(int) % nbins, minlength=nbins)
+    half = max(1, round(handle_max_halfangle / (2.0 * np.pi) * nbins))
+    window = np.convolve(np.concatenate([hist[-half:], hist, hist[:half]]), np.ones(2 * half + 1), "valid")
+    best = (int(np.argmax(window)) + 0.5) / nbins * 2.0 * np.pi - np.pi
     for _ in range(2):  # re-centre the window on its members
         members = np.abs(_wrap_arr(phi - best)) <= handle_max_halfangle
         best = math.atan2(float(np.sin(phi[members]).mean()), float(np.cos(phi[members]).mean()))
@@ -463,7 +564,7 @@ def _find_handle(rd: _Round, handle_margin: float, handle_min_points: int, handl
     return rd.side_idx[cand[members]]
 
 
-def _round_with_handle(rd: _Round, *, top_band, min_top_points, inlier_tol, max_radius, handle_margin,
+def _round_with_handle(rd: _Round, *, top_band, min_top_points, max_radius, handle_margin,
                        handle_min_points, handle_max_halfangle):
     """The body refitted without the wall next to the handle, and the handle found again.
 
@@ -473,7 +574,8 @@ def _round_with_handle(rd: _Round, *, top_band, min_top_points, inlier_tol, max_
     """
     idx = _find_handle(rd, handle_margin, handle_min_points, handle_max_halfangle)
     if idx is None:
-        return rd, None
+        return _round_from(rd.p, rd.cam, rd.h0, rd.side_idx, top_band=top_band, min_top_points=min_top_points,
+                           tol=rd.tol, max_radius=max_radius, init=(rd.centre, rd.radius)), None
     c = rd.centre
     hp = rd.p[idx]
     dirn = math.atan2(float((hp[:, 1] - c[1]).mean()), float((hp[:, 0] - c[0]).mean()))
@@ -484,18 +586,44 @@ def _round_with_handle(rd: _Round, *, top_band, min_top_points, inlier_tol, max_
     keep = rd.side_idx[~in_window]
     try:
         body = _round_from(rd.p, rd.cam, rd.h0, keep, top_band=top_band, min_top_points=min_top_points,
-                           inlier_tol=inlier_tol, max_radius=max_radius, init=(c, rd.radius))
+                           tol=rd.tol, max_radius=max_radius, init=(c, rd.radius))
     except ValueError:
-        return rd, idx
+        return _round_from(rd.p, rd.cam, rd.h0, rd.side_idx, top_band=top_band, min_top_points=min_top_points,
+                           tol=rd.tol, max_radius=max_radius, init=(rd.centre, rd.radius)), idx
     # the handle is looked for among all wall points again, around the refitted body
     full = _Round(body.p, body.cam, body.h0, body.centre, body.radius, body.height, rd.side_idx,
-                  np.ones(len(rd.side_idx), dtype=bool), body.rms, body.sigma_xy, body.arc)
+                  np.ones(len(rd.side_idx), dtype=bool), body.rms, body.sigma_xy, body.arc, body.tol, body.noise)
     idx2 = _find_handle(full, handle_margin, handle_min_points, handle_max_halfangle)
     return body, (idx2 if idx2 is not None else idx)
 
 
+def _handle_direction(off: np.ndarray, view_yaw: float, max_offset: float) -> float:
+    """Handle yaw from its points (offsets from the cup axis in the shelf plane).
+
+    The centroid direction is unbiased when the handle is seen end-on, but seen side-on only
+    the near side face shows and the centroid is off by atan(half width / reach), about 6° for
+    a 1 cm handle. The side face is elongated along the handle, so then the principal axis of
+    the points is the better estimate (it is parallel to the handle whatever the offset); end-on
+    it is meaningless. The axis is blended in with weight sin⁴ of the angle between handle and
+    line of sight (lower powers trust it too early), and only if it lies within `max_offset`
+    of the centroid direction: under strong noise along the rays the points of a side face
+    seen broadside spread across the handle, and the axis turns by up to 90°. On synthetic
+    views (2 mm noise) this cuts the median error from 4.7° (centroid) to 1.3°, max 7.8° to 6°.
+    """
+    cen = off.mean(axis=0)
+    yaw_c = math.atan2(cen[1], cen[0])
+    if len(off) < 3:
+        return yaw_c
+    _, vec = np.linalg.eigh(np.cov(off.T))
+    delta = math.remainder(math.atan2(vec[1, 1], vec[0, 1]) - yaw_c, math.pi)  # the axis has no sign
+    if abs(delta) > max_offset:
+        return yaw_c
+    return _wrap(yaw_c + math.sin(yaw_c - view_yaw) ** 4 * delta)
+
+
 def _cup_from_round(rd: _Round, handle_idx, *, edge_quantile: float, residual_trim: float,
-                    unseen_handle_sigma_yaw: float) -> ShapeFit:
+                    handle_max_halfangle: float, unseen_handle_sigma_yaw: float):
+    """(ShapeFit, handle solid as (cx, cy, yaw, half length, half width, z low, z high) or None)."""
     c, r, h = rd.centre, rd.radius, rd.height
     body = _cylinder_distance(rd.p, c, r, h)
     coverage = min(rd.arc / (2.0 * math.pi), 1.0)
@@ -505,73 +633,76 @@ def _cup_from_round(rd: _Round, handle_idx, *, edge_quantile: float, residual_tr
         yaw = math.atan2(c[1] - rd.cam[1], c[0] - rd.cam[0])
         return ShapeFit("cup", float(c[0]), float(c[1]), _wrap(yaw), None, r, h,
                         _trimmed_rms(body, residual_trim), coverage, rd.sigma_xy,
-                        float(unseen_handle_sigma_yaw), handle_seen=False)
+                        float(unseen_handle_sigma_yaw), handle_seen=False), None
     hp = rd.p[handle_idx]
     off = hp[:, :2] - c
     cen = off.mean(axis=0)
-    yaw = math.atan2(cen[1], cen[0])
+    yaw = _handle_direction(off, math.atan2(c[1] - rd.cam[1], c[0] - rd.cam[0]), handle_max_halfangle)
     ex = np.array([math.cos(yaw), math.sin(yaw)])
     radial = off @ ex
     lateral = off @ np.array([-ex[1], ex[0]])
     q = edge_quantile
-    reach = float(np.quantile(radial, 1.0 - q))
-    length = max(reach - r, 0.0)
+    # the (1 - q) quantile of the radial reach sits beyond the handle's end by the noise along
+    # the handle times the normal quantile; seen end-on that is ~2 σ (8 mm at 4 mm noise)
+    view = math.atan2(c[1] - rd.cam[1], c[0] - rd.cam[0])
+    along = abs(math.cos(yaw - view)) * rd.noise * NormalDist().inv_cdf(1.0 - q)
+    reach = max(float(np.quantile(radial, 1.0 - q)) - along, r)
+    length = reach - r
     lat_lo, lat_hi = np.quantile(lateral, [q, 1.0 - q])
     width = float(lat_hi - lat_lo)
     zlo, zhi = np.quantile(hp[:, 2], [q, 1.0 - q])
     # handle solid: radially from 0.5 r (it is rooted in the wall) to the reach
     start = 0.5 * r
-    d = rd.p[:, :2] - c
-    u = d @ ex - 0.5 * (start + reach)
-    v = d @ np.array([-ex[1], ex[0]]) - 0.5 * (lat_lo + lat_hi)
-    handle = _box_distance(u, v, rd.p[:, 2], 0.5 * (reach - start), 0.5 * width, zlo, zhi, bottom=True)
+    ey = np.array([-ex[1], ex[0]])
+    mid = c + ex * 0.5 * (start + reach) + ey * 0.5 * (lat_lo + lat_hi)
+    box = (float(mid[0]), float(mid[1]), yaw, 0.5 * (reach - start), 0.5 * width, float(zlo), float(zhi))
+    d = rd.p[:, :2] - mid
+    handle = _box_distance(d @ ex, d @ ey, rd.p[:, 2], box[3], box[4], box[5], box[6], bottom=True)
     resid = _trimmed_rms(np.minimum(body, handle), residual_trim)
     rho_h = max(float(np.linalg.norm(cen)), r)
-    # Centroid direction: its error is the centre's error over the lever arm plus the part of
-    # the handle's width that may be unseen (one side face only), bounded by the lateral spread.
+    # the centre's error over the lever arm, plus the handle points' spread across it, which
+    # bounds how far an unseen side face can have moved the direction
     sigma_yaw = math.hypot(rd.sigma_xy, float(lateral.std())) / rho_h
     return ShapeFit("cup", float(c[0]), float(c[1]), _wrap(yaw), None, r, h, resid, coverage,
-                    rd.sigma_xy, sigma_yaw, handle_seen=True, handle_length=length, handle_width=width)
+                    rd.sigma_xy, sigma_yaw, handle_seen=True, handle_length=length, handle_width=width), box
 
 
 def fit_cup(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
-            min_top_points: int, inlier_tol: float, max_radius: float, edge_quantile: float, residual_trim: float, handle_margin: float,
-            handle_min_points: int, handle_max_halfangle: float, unseen_handle_sigma_yaw: float) -> ShapeFit:
-    """Cup: the body is the robust cylinder (the handle is trimmed from it as outliers); the
-    handle is the compact cluster of points standing out of the wall, and the yaw is the
-    direction of its centroid from the axis. Without a visible handle `handle_seen` is False,
-    the yaw points away from the camera and sigma_yaw is `unseen_handle_sigma_yaw`.
+            min_top_points: int, inlier_tol: float, max_radius: float, edge_quantile: float,
+            residual_trim: float, handle_margin: float, handle_min_points: int, handle_max_halfangle: float,
+            unseen_handle_sigma_yaw: float) -> ShapeFit:
+    """Cup: the body is the robust cylinder (the handle is trimmed from it as outliers, then the
+    wall beside the handle is left out of a refit); the handle is the compact cluster of points
+    standing out of the wall, and the yaw is the direction of its centroid from the axis,
+    corrected towards the handle points' principal axis when the handle is seen side-on.
+    Without a visible handle `handle_seen` is False, the yaw points away from the camera (where
+    a hidden handle most likely is) and sigma_yaw is `unseen_handle_sigma_yaw`.
 
     Parameters as fit_cylinder, plus: edge_quantile: quantile taken as the handle's ends (robust
     max). handle_margin: m outside the wall a point must be to belong to the handle (above the
-    noise, ≈ 2-3 σ). handle_min_points: fewer such points in one direction is no handle.
-    handle_max_halfangle: rad; half-width of the angular window the handle must fit in.
-    unseen_handle_sigma_yaw: rad; sigma_yaw when no handle is seen.
+    noise, ≈ 2-3 σ; never less than 3 σ of the wall's measured noise, and also the radius
+    within which a handle point must have close neighbours). handle_min_points: fewer such
+    points in one direction is no handle. handle_max_halfangle: rad; half-width of the angular
+    window (about the axis) the handle must fit in; also the most the handle points' principal
+    axis may differ from their centroid direction to be used. unseen_handle_sigma_yaw: rad;
+    sigma_yaw when no handle is seen.
     """
     rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
                     top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
-                    max_radius=max_radius)
-    rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+                    max_radius=max_radius, refine=False)
+    rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points,
                                  max_radius=max_radius, handle_margin=handle_margin,
                                  handle_min_points=handle_min_points, handle_max_halfangle=handle_max_halfangle)
     return _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
-                           unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)
+                           handle_max_halfangle=handle_max_halfangle,
+                           unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)[0]
 
 
 # --------------------------------------------------------------------------- boxes
 
-def _coarse_yaw(xy: np.ndarray, d0: float, q: float) -> float:
-    """Yaw (mod 90°) maximising the L-shape closeness criterion (Zhang et al., 2017).
-
-    Points on the visible faces sit on the edges of their bounding rectangle only when the
-    rectangle is aligned with the box; unlike the minimum-area rectangle, this does not tie
-    between the two legs and the hypotenuse of an L. The bounds are quantiles, not extremes,
-    so a few stray points cannot move them.
-    """
-    sub = xy[:: max(1, len(xy) // _COARSE_MAX_POINTS)]
-    sub = sub - sub.mean(axis=0)
+def _closeness(sub: np.ndarray, th: np.ndarray, d0: float, q: float) -> np.ndarray:
+    """L-shape closeness score of centred points for each yaw in `th`."""
     n = len(sub)
-    th = np.arange(_COARSE_YAW_STEPS) * (0.5 * np.pi / _COARSE_YAW_STEPS)
     c, s = np.cos(th)[:, None], np.sin(th)[:, None]
     u = c * sub[:, 0] + s * sub[:, 1]
     v = -s * sub[:, 0] + c * sub[:, 1]
@@ -579,12 +710,26 @@ def _coarse_yaw(xy: np.ndarray, d0: float, q: float) -> float:
     kk = [k, n - 1 - k]
     us = np.partition(u, kk, axis=1)
     vs = np.partition(v, kk, axis=1)
-    ulo, uhi = us[:, k:k + 1], us[:, n - 1 - k:n - k]
-    vlo, vhi = vs[:, k:k + 1], vs[:, n - 1 - k:n - k]
-    du = np.minimum(np.abs(u - ulo), np.abs(uhi - u))
-    dv = np.minimum(np.abs(v - vlo), np.abs(vhi - v))
-    score = (1.0 / np.maximum(np.minimum(du, dv), d0)).sum(axis=1)
-    return float(th[int(np.argmax(score))])
+    du = np.minimum(np.abs(u - us[:, k:k + 1]), np.abs(us[:, n - 1 - k:n - k] - u))
+    dv = np.minimum(np.abs(v - vs[:, k:k + 1]), np.abs(vs[:, n - 1 - k:n - k] - v))
+    return (1.0 / np.maximum(np.minimum(du, dv), d0)).sum(axis=1)
+
+
+def _coarse_yaw(xy: np.ndarray, d0: float, q: float) -> float:
+    """Yaw (mod 90°) maximising the L-shape closeness criterion (Zhang et al., 2017).
+
+    Points on the visible faces sit on the edges of their bounding rectangle only when the
+    rectangle is aligned with the box; unlike the minimum-area rectangle, this does not tie
+    between the two legs and the hypotenuse of an L. The bounds are quantiles, not extremes,
+    so a few stray points cannot move them. Searched on a 3° grid, then 0.5° around the best.
+    """
+    sub = xy[:: max(1, len(xy) // _COARSE_MAX_POINTS)]
+    sub = sub - sub.mean(axis=0)
+    step = 0.5 * np.pi / _COARSE_YAW_STEPS
+    th = np.arange(_COARSE_YAW_STEPS) * step
+    best = float(th[int(np.argmax(_closeness(sub, th, d0, q)))])
+    fine = best + np.linspace(-step, step, _FINE_YAW_STEPS)
+    return float(fine[int(np.argmax(_closeness(sub, fine, d0, q)))])
 
 
 def _axes_facing(theta: float, cam_xy: np.ndarray, ref: np.ndarray):
@@ -608,32 +753,44 @@ def _fit_l(side: np.ndarray, cam_xy: np.ndarray, theta: float, *, tol: float, q:
     needed; the loop only re-assigns points to faces. Points near the corner are left out of
     both faces so that the end of one face is not mistaken for a sliver of the other. The
     band a face's points must lie in is `tol`, widened to 3 robust sigmas when the faces turn
-    out noisier (range grows the depth noise quadratically).
-    Returns (theta, e1, e2, f1, f2, b1, b2, o1, o2, band): f = face points used for the fit,
-    b = all points in the face's band including the corner, o = the near faces' offsets.
+    out noisier (range grows the depth noise quadratically). The loop runs on an even
+    subsample; the final assignment uses every point.
+    Returns (theta, e1, e2, f1, f2, b1, b2, o1, o2, band): f = a face's points (empty when the
+    face counts as unseen), b = all points in the face's band including the corner, o = the
+    near faces' offsets along e1 / e2.
     """
     ref = np.median(side, axis=0)
-    f1 = f2 = np.zeros(len(side), dtype=bool)
-    band = tol
-    for _ in range(_L_ITERATIONS):
-        e1, e2 = _axes_facing(theta, cam_xy, ref)
-        u, v = side @ e1, side @ e2
-        o1 = float(np.median(u[f1])) if f1.sum() >= min_face_points else float(np.quantile(u, q))
-        o2 = float(np.median(v[f2])) if f2.sum() >= min_face_points else float(np.quantile(v, q))
+
+    def assign(pts, th, o1, o2, band, need):
+        e1, e2 = _axes_facing(th, cam_xy, ref)
+        u, v = pts @ e1, pts @ e2
+        o1 = float(np.quantile(u, q)) if o1 is None else o1
+        o2 = float(np.quantile(v, q)) if o2 is None else o2
         du, dv = u - o1, v - o2
-        f1 = (np.abs(du) <= band) & (np.abs(du) < np.abs(dv)) & (dv > band)
-        f2 = (np.abs(dv) <= band) & (np.abs(dv) <= np.abs(du)) & (du > band)
-        use1, use2 = f1.sum() >= min_face_points, f2.sum() >= min_face_points
+        f1 = (np.abs(du) <= band) & (np.abs(du) < np.abs(dv)) & (dv > tol)
+        f2 = (np.abs(dv) <= band) & (np.abs(dv) <= np.abs(du)) & (du > tol)
+        # re-centre each seen face's offset on its points
+        o1 = float(np.median(u[f1])) if f1.sum() >= need else o1
+        o2 = float(np.median(v[f2])) if f2.sum() >= need else o2
+        return e1, e2, u, v, du, dv, f1, f2, o1, o2
+
+    sub = side[:: max(1, len(side) // _L_MAX_POINTS)]
+    need = max(3, math.ceil(min_face_points * len(sub) / len(side)))
+    band = tol
+    o1 = o2 = None
+    for _ in range(_L_ITERATIONS):
+        _, _, _, _, du, dv, f1, f2, o1n, o2n = assign(sub, theta, o1, o2, band, need)
+        use1, use2 = f1.sum() >= need, f2.sum() >= need
         if not (use1 or use2):
             break
         M = np.zeros((2, 2))
         offs = []
         if use1:
-            a = side[f1] - side[f1].mean(axis=0)
+            a = sub[f1] - sub[f1].mean(axis=0)
             M += a.T @ a
             offs.append(du[f1] - np.median(du[f1]))
         if use2:
-            b = side[f2] - side[f2].mean(axis=0)
+            b = sub[f2] - sub[f2].mean(axis=0)
             S2 = b.T @ b
             M += np.array([[S2[1, 1], -S2[0, 1]], [-S2[0, 1], S2[0, 0]]])  # Rᵀ S2 R, R = rot(90°)
             offs.append(dv[f2] - np.median(dv[f2]))
@@ -641,21 +798,28 @@ def _fit_l(side: np.ndarray, cam_xy: np.ndarray, theta: float, *, tol: float, q:
         _, V = np.linalg.eigh(M)
         new = math.atan2(V[1, 0], V[0, 0])
         done = abs(_wrap(4.0 * (new - theta))) < 1e-9 and new_band == band
+        # offsets carry over only while the axes keep their roles (a quarter turn swaps them)
+        same = abs(math.remainder(new - theta, math.pi)) < 0.25 * math.pi
         theta, band = new, new_band
+        o1, o2 = (o1n if use1 else None, o2n if use2 else None) if same else (None, None)
         if done:
             break
-    e1, e2 = _axes_facing(theta, cam_xy, ref)
-    u, v = side @ e1, side @ e2
-    o1 = float(np.median(u[f1])) if f1.sum() >= min_face_points else float(np.quantile(u, q))
-    o2 = float(np.median(v[f2])) if f2.sum() >= min_face_points else float(np.quantile(v, q))
-    b1 = np.abs(u - o1) <= band
-    b2 = np.abs(v - o2) <= band
-    return theta, e1, e2, f1, f2, b1, b2, o1, o2, band
+    e1, e2, u, v, du, dv, f1, f2, o1, o2 = assign(side, theta, o1, o2, band, min_face_points)
+    # second pass with the re-centred offsets
+    du, dv = u - o1, v - o2
+    f1 = (np.abs(du) <= band) & (np.abs(du) < np.abs(dv)) & (dv > band)
+    f2 = (np.abs(dv) <= band) & (np.abs(dv) <= np.abs(du)) & (du > band)
+    if f1.sum() < min_face_points:
+        f1 = np.zeros_like(f1)
+    if f2.sum() < min_face_points:
+        f2 = np.zeros_like(f2)
+    return theta, e1, e2, f1, f2, np.abs(du) <= band, np.abs(dv) <= band, o1, o2, band
 
 
 def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
             inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
-            prior_depth: float, prior_depth_sigma: float, residual_trim: float) -> ShapeFit:
+            trusted_incidence: float, prior_depth: float,
+            prior_depth_sigma: float, residual_trim: float) -> ShapeFit:
     """Amodal upright box from its visible faces.
 
     Yaw comes from the vertical faces (closeness search, then a joint fit of two perpendicular
@@ -669,10 +833,18 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     min_points, height_percentile, top_band, inlier_tol, residual_trim: as fit_cylinder
     (inlier_tol is the half-width of a face's point band). edge_quantile: quantile taken as a
     robust end of a span (≈ the stray-point fraction). min_face_points / min_top_points: fewer
-    points on a vertical face / the top and it counts as unseen. prior_depth, prior_depth_sigma:
-    m; depth assumed for an axis whose far face nothing reveals, and its 1-σ uncertainty.
+    points on a vertical face / the top and it counts as unseen. trusted_incidence: rad; a span
+    (face or top) whose far end is seen more obliquely than this may be cut short by the
+    sensor's grazing limit and only bounds the depth from below (set it a few degrees under the
+    sensor's limit). prior_depth, prior_depth_sigma: m; depth assumed for an axis whose far face
+    nothing reliable reveals, and its 1-σ uncertainty.
     """
     p, cam = _prepare(points, camera_xyz, min_points)
+    # work about a local origin: offsets along rotating axes must not swing with the lever arm
+    # to the world origin (0.3 m × 1° is 5 mm)
+    origin = np.append(np.median(p[:, :2], axis=0), 0.0)
+    p, cam = p - origin, cam - origin
+    tol = float(inlier_tol)
     h0 = float(np.percentile(p[:, 2], height_percentile))
     is_top = p[:, 2] >= h0 - top_band
     xy = p[:, :2]
@@ -683,8 +855,8 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     q = edge_quantile
     cam_xy = cam[:2]
     # the closeness floor is the noise σ, which inlier_tol is 3 of
-    theta = _coarse_yaw(side, inlier_tol / 3.0, q)
-    theta, e1, e2, f1, f2, b1, b2, o1, o2, band = _fit_l(side, cam_xy, theta, tol=inlier_tol, q=q,
+    theta = _coarse_yaw(side, tol / 3.0, q)
+    theta, e1, e2, f1, f2, b1, b2, o1, o2, band = _fit_l(side, cam_xy, theta, tol=tol, q=q,
                                                         min_face_points=min_face_points)
     seen1, seen2 = f1.sum() >= min_face_points, f2.sum() >= min_face_points
 
@@ -703,30 +875,54 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
         offs.append(u[f1] - np.median(u[f1]))
     if seen2:
         offs.append(v[f2] - np.median(v[f2]))
-    allv = np.concatenate(offs) if offs else np.array([inlier_tol / 3.0])
+    allv = np.concatenate(offs) if offs else np.array([tol / 3.0])
     s_perp = max(_MAD_TO_SIGMA * float(np.median(np.abs(allv))), 1e-6)
 
-    def axis_extent(near_seen: bool, near_vals: np.ndarray, span_vals: np.ndarray):
-        """(near, far, sigma_near, sigma_far, prior used) along one axis."""
-        n_span = len(span_vals)
+    def incidence(point: np.ndarray, normal: np.ndarray) -> float:
+        ray = cam - point
+        return math.acos(min(1.0, max(-1.0, float(ray @ normal) / max(float(np.linalg.norm(ray)), 1e-12))))
+
+    def axis_extent(ek, ej, near_seen, near_vals, face_vals, oj, top_vals, top_mid):
+        """(near, far, sigma_near, sigma_far) along axis ek.
+
+        What spans the axis end to end: the perpendicular vertical face (at offset oj along ej),
+        when seen, and the top. A span whose far end the camera sees more obliquely than
+        `trusted_incidence` may be cut short by the sensor's grazing limit, so it only bounds
+        the far edge from below.
+        """
+        span = np.concatenate([face_vals, top_vals])
         if near_seen:
             near = float(np.median(near_vals))
             sig_near = s_perp / math.sqrt(len(near_vals))
         else:
-            near = float(np.quantile(span_vals if n_span else near_vals, q))
+            near = _span_ends(span if len(span) else near_vals, q)[0]
             sig_near = s_perp
-        if n_span:
-            far = float(np.quantile(span_vals, 1.0 - q))
+        trusted, bounds = [], []
+        for vals, at, normal in ((face_vals, lambda f: ek * f + ej * oj, np.append(-ej, 0.0)),
+                                 (top_vals, lambda f: ek * f + ej * top_mid, np.array([0.0, 0.0, 1.0]))):
+            if not len(vals):
+                continue
+            end = _span_ends(vals, q)[1]
+            z = 0.5 * h if normal[2] == 0.0 else h
+            if incidence(np.append(at(end), z), normal) <= trusted_incidence:
+                trusted.append(vals)
+            else:
+                bounds.append(end)
+        if trusted:
+            vals = np.concatenate(trusted)
+            far = _span_ends(vals, q)[1]
             if far > near:
-                sig_far = math.hypot(s_perp, (far - near) * math.sqrt(q * (1.0 - q) / n_span))
-                return near, far, sig_near, sig_far, False
-        return near, near + prior_depth, sig_near, prior_depth_sigma, True
+                sig_far = math.hypot(s_perp, (far - near) * math.sqrt(q * (1.0 - q) / len(vals)))
+                return near, far, sig_near, sig_far
+        far = max([near + prior_depth] + bounds)
+        return near, far, sig_near, prior_depth_sigma
 
-    # what spans an axis end to end: the perpendicular vertical face, when seen, and the top
-    span_u = np.concatenate([u[b2] if seen2 else u[:0], tu])
-    span_v = np.concatenate([v[b1] if seen1 else v[:0], tv])
-    nu, fu, snu, sfu, _ = axis_extent(seen1, u[f1] if seen1 else u, span_u)
-    nv, fv, snv, sfv, _ = axis_extent(seen2, v[f2] if seen2 else v, span_v)
+    face_u = u[b2] if seen2 else u[:0]
+    face_v = v[b1] if seen1 else v[:0]
+    mid_u = float(np.median(tu)) if len(tu) else 0.0
+    mid_v = float(np.median(tv)) if len(tv) else 0.0
+    nu, fu, snu, sfu = axis_extent(e1, e2, seen1, u[f1] if seen1 else u, face_u, o2, tu, mid_v)
+    nv, fv, snv, sfv = axis_extent(e2, e1, seen2, v[f2] if seen2 else v, face_v, o1, tv, mid_u)
     a, b = fu - nu, fv - nv
     centre = e1 * 0.5 * (nu + fu) + e2 * 0.5 * (nv + fv)
 
@@ -759,8 +955,8 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     resid_d = _box_distance(*_to_local(p, centre, yaw_c), 0.5 * a, 0.5 * b, 0.0, h, bottom=False)
     residual = _trimmed_rms(resid_d, residual_trim)
     visible = min(seen_len / (2.0 * (a + b)), 1.0) if a + b > 0 else 0.0
-    return ShapeFit("box", float(centre[0]), float(centre[1]), yaw_c, (float(a), float(b), float(h)), None, None,
-                    residual, visible, float(sigma_xy), float(sigma_yaw))
+    return ShapeFit("box", float(centre[0] + origin[0]), float(centre[1] + origin[1]), yaw_c,
+                    (float(a), float(b), float(h)), None, None, residual, visible, float(sigma_xy), float(sigma_yaw))
 
 
 def _to_local(p: np.ndarray, centre: np.ndarray, yaw: float):
@@ -771,9 +967,69 @@ def _to_local(p: np.ndarray, centre: np.ndarray, yaw: float):
 
 # --------------------------------------------------------------------------- choice
 
+def _ray_hit_box(cam, d, cx, cy, yaw, hx, hy, zlo, zhi) -> np.ndarray:
+    """Range at which each unit ray from `cam` enters an upright box (inf on a miss)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    ox, oy = cam[0] - cx, cam[1] - cy
+    o = np.array([c * ox + s * oy, -s * ox + c * oy, cam[2]])
+    dl = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
+    lo, hi = np.array([-hx, -hy, zlo]), np.array([hx, hy, zhi])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        t1, t2 = (lo - o) / dl, (hi - o) / dl
+    tn = np.where(np.isnan(t1), -np.inf, np.minimum(t1, t2)).max(axis=1)
+    tf = np.where(np.isnan(t1), np.inf, np.maximum(t1, t2)).min(axis=1)
+    return np.where((tn <= tf) & (tn > 0.0), tn, np.inf)
+
+
+def _ray_hit_cylinder(cam, d, c, r, h) -> np.ndarray:
+    """Range at which each unit ray from `cam` enters an upright cylinder on the board."""
+    ox, oy = cam[0] - c[0], cam[1] - c[1]
+    A = d[:, 0] ** 2 + d[:, 1] ** 2
+    B = 2.0 * (ox * d[:, 0] + oy * d[:, 1])
+    disc = B * B - 4.0 * A * (ox * ox + oy * oy - r * r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ts = (-B - np.sqrt(disc)) / (2.0 * A)
+        tt = (h - cam[2]) / d[:, 2]
+    zs = cam[2] + ts * d[:, 2]
+    side = np.where((disc >= 0.0) & (ts > 0.0) & (zs >= 0.0) & (zs <= h), ts, np.inf)
+    xt, yt = ox + tt * d[:, 0], oy + tt * d[:, 1]
+    top = np.where((d[:, 2] < 0.0) & (tt > 0.0) & (xt * xt + yt * yt <= r * r), tt, np.inf)
+    return np.minimum(side, top)
+
+
+def _depth_residual(p: np.ndarray, cam: np.ndarray, fit: ShapeFit, residual_trim: float, handle_box=None) -> float:
+    """Trimmed RMS of the depth error, along each point's ray, that the fitted shape implies.
+
+    This is what the sensor gets wrong, so it is the fair score between shapes: an
+    orthogonal distance lets a box's corners catch the silhouette points of a noisy cylinder
+    (pushed out along their grazing rays) and favours the box. Rays that miss the shape, or
+    meet it too grazing, count as the orthogonal distance over the grazing floor's cosine.
+    """
+    ray = p - cam
+    rng = np.linalg.norm(ray, axis=1)
+    d = ray / np.maximum(rng, 1e-12)[:, None]
+    c = np.array([fit.x, fit.y])
+    if fit.shape == "box":
+        a, b, h = fit.size
+        hit = _ray_hit_box(cam, d, fit.x, fit.y, fit.yaw, 0.5 * a, 0.5 * b, 0.0, h)
+        orth = _box_distance(*_to_local(p, c, fit.yaw), 0.5 * a, 0.5 * b, 0.0, h, bottom=False)
+    else:
+        hit = _ray_hit_cylinder(cam, d, c, fit.radius, fit.height)
+        orth = _cylinder_distance(p, c, fit.radius, fit.height)
+        if handle_box is not None:
+            box = handle_box
+            hit = np.minimum(hit, _ray_hit_box(cam, d, *box))
+            ex, ey = math.cos(box[2]), math.sin(box[2])
+            u = (p[:, 0] - box[0]) * ex + (p[:, 1] - box[1]) * ey
+            v = -(p[:, 0] - box[0]) * ey + (p[:, 1] - box[1]) * ex
+            orth = np.minimum(orth, _box_distance(u, v, p[:, 2], box[3], box[4], box[5], box[6], bottom=True))
+    cap = np.abs(orth) / _RAY_COS_FLOOR
+    return _trimmed_rms(np.minimum(np.abs(rng - hit), cap), residual_trim)
+
+
 def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
                      inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
-                     prior_depth: float, prior_depth_sigma: float, residual_trim: float,
+                     trusted_incidence: float, prior_depth: float, prior_depth_sigma: float, residual_trim: float,
                      handle_margin: float, handle_min_points: int, handle_max_halfangle: float,
                      unseen_handle_sigma_yaw: float, max_radius: float, min_arc: float,
                      round_residual_ratio: float) -> ShapeFit:
@@ -783,29 +1039,42 @@ def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: 
     its wall, else a cylinder) is a candidate only if its radius is at most `max_radius` and
     its points cover at least `min_arc` radians of the wall: a flat face is a circle of huge
     radius seen over a tiny arc, and would otherwise tie with the box. A candidate wins when
-    its residual is at most `round_residual_ratio` × the box's; otherwise the box is returned.
+    its depth residual (trimmed RMS, along the rays, of the range error each shape implies) is
+    at most `round_residual_ratio` × the box's; otherwise the box is returned. The depth
+    residual, not `ShapeFit.residual`, is compared because depth is what the sensor gets
+    wrong: measured orthogonally, a box's corners catch the silhouette points of a noisy
+    cylinder and the two tie at 5 mm of noise.
 
-    Parameters: the union of fit_box's and fit_cup's, plus max_radius (m), min_arc (rad) and
-    round_residual_ratio (≤ 1 favours boxes on a tie).
+    Parameters: the union of fit_box's and fit_cup's, plus min_arc (rad) and
+    round_residual_ratio (≤ 1 favours boxes on a tie, which at a few mm of noise small boxes
+    seen face-on and thin cylinders can be).
     """
     box = fit_box(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
                   top_band=top_band, inlier_tol=inlier_tol, edge_quantile=edge_quantile,
-                  min_face_points=min_face_points, min_top_points=min_top_points, prior_depth=prior_depth,
+                  min_face_points=min_face_points, min_top_points=min_top_points,
+                  trusted_incidence=trusted_incidence, prior_depth=prior_depth,
                   prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim)
     try:
         rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
                         top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
-                    max_radius=max_radius)
+                        max_radius=max_radius, refine=False)
     except ValueError:
         return box
     if not (rd.radius <= max_radius and rd.arc >= min_arc):
         return box
-    rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+    rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points,
                                  max_radius=max_radius, handle_margin=handle_margin,
                                  handle_min_points=handle_min_points, handle_max_halfangle=handle_max_halfangle)
+    if not (rd.radius <= max_radius and rd.arc >= min_arc):
+        return box
+    handle_box = None
     if idx is not None:
-        rnd = _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
-                              unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)
+        rnd, handle_box = _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
+                                          handle_max_halfangle=handle_max_halfangle,
+                                          unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)
     else:
         rnd = _cylinder_from_round(rd, residual_trim)
-    return rnd if rnd.residual <= round_residual_ratio * box.residual else box
+    p, cam = _prepare(points, camera_xyz, min_points)
+    round_score = _depth_residual(p, cam, rnd, residual_trim, handle_box)
+    box_score = _depth_residual(p, cam, box, residual_trim)
+    return rnd if round_score <= round_residual_ratio * box_score else box

@@ -397,6 +397,7 @@ class FitConfig(_Strict):
     residual_trim: float = Field(ge=0, lt=1)
     edge_quantile: float = Field(ge=0, lt=0.5)
     min_face_points: int = Field(ge=1)
+    trusted_incidence: float = Field(gt=0, le=math.pi / 2)
     prior_depth: float = Field(gt=0)
     prior_depth_sigma: float = Field(ge=0)
     max_radius: float = Field(gt=0)

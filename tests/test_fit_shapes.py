@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from shelfpick.perception.fit_shapes import (
@@ -32,14 +32,18 @@ CAMERA = np.array([0.0, -0.42, 0.36])
 PIXEL_RAD = 2.0 / 610.0
 GRAZING_DEG = 78.0
 
-COMMON = dict(min_points=10, height_percentile=98.0, top_band=0.005, min_top_points=30, inlier_tol=0.006,
-              residual_trim=0.05)
-BOX = dict(COMMON, edge_quantile=0.02, min_face_points=30, prior_depth=0.06,
-           prior_depth_sigma=0.02)
+# what a config would hold; the tests use one set throughout
+COMMON = {"min_points": 10, "height_percentile": 98.0, "top_band": 0.005, "min_top_points": 30,
+          "inlier_tol": 0.006, "residual_trim": 0.05}
+BOX = dict(COMMON, edge_quantile=0.02, min_face_points=30, trusted_incidence=math.radians(GRAZING_DEG - 4.0),
+           prior_depth=0.06, prior_depth_sigma=0.02)
 CYL = dict(COMMON, max_radius=0.08)
 CUP = dict(CYL, edge_quantile=0.02, handle_margin=0.005, handle_min_points=15,
            handle_max_halfangle=math.radians(25.0), unseen_handle_sigma_yaw=math.radians(60.0))
-ALL = dict(BOX, **CUP, min_arc=math.radians(90.0), round_residual_ratio=0.9)
+ALL = dict(BOX, **CUP, min_arc=math.radians(90.0), round_residual_ratio=1.0)
+
+PROPERTY = settings(max_examples=50, deadline=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 
 # --------------------------------------------------------------------------- synthetic views
@@ -50,7 +54,7 @@ def _rays(cam, target, half_angle, step):
     right = np.cross(f, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     up = np.cross(right, f)
-    n = int(math.ceil(half_angle / step))
+    n = math.ceil(half_angle / step)
     a = np.tan(np.arange(-n, n + 1) * step)
     ax, ay = np.meshgrid(a, a)
     d = f + ax.reshape(-1, 1) * right + ay.reshape(-1, 1) * up
@@ -65,7 +69,7 @@ def _hit_box(o, d, cx, cy, yaw, hx, hy, zlo, zhi):
     dl = d @ rot
     lo = np.array([-hx, -hy, zlo])
     hi = np.array([hx, hy, zhi])
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t1 = (lo - ol) / dl
         t2 = (hi - ol) / dl
     tn = np.minimum(t1, t2)
@@ -148,7 +152,7 @@ def render(obj, rng, *, cam=CAMERA, sigma=None, outlier_frac=0.0, step=PIXEL_RAD
     t, d, part = t[keep], d[keep], part[keep]
     s = 0.01 * t * t if sigma is None else np.full(len(t), float(sigma))
     t = t + rng.normal(0.0, 1.0, len(t)) * s
-    k = int(round(outlier_frac * len(t)))
+    k = round(outlier_frac * len(t))
     if k:
         idx = rng.choice(len(t), k, replace=False)
         t[idx] += rng.uniform(-0.05, 0.05, k)
@@ -156,15 +160,15 @@ def render(obj, rng, *, cam=CAMERA, sigma=None, outlier_frac=0.0, step=PIXEL_RAD
 
 
 def box_obj(x, y, yaw, a, b, h):
-    return dict(shape="box", x=x, y=y, yaw=yaw, a=a, b=b, h=h)
+    return {"shape": "box", "x": x, "y": y, "yaw": yaw, "a": a, "b": b, "h": h}
 
 
 def cyl_obj(x, y, r, h):
-    return dict(shape="cylinder", x=x, y=y, yaw=0.0, r=r, h=h)
+    return {"shape": "cylinder", "x": x, "y": y, "yaw": 0.0, "r": r, "h": h}
 
 
 def cup_obj(x, y, yaw, r, h, hl=0.025, hw=0.01):
-    return dict(shape="cup", x=x, y=y, yaw=yaw, r=r, h=h, hl=hl, hw=hw)
+    return {"shape": "cup", "x": x, "y": y, "yaw": yaw, "r": r, "h": h, "hl": hl, "hw": hw}
 
 
 def yaw_err_mod90(yaw_fit, yaw_true):
@@ -175,3 +179,367 @@ def size_in_frame(fit_yaw, true_yaw, a, b):
     """(a, b) of the true box expressed along the fitted yaw's axes."""
     k = round((fit_yaw - true_yaw) / (math.pi / 2))
     return (b, a) if k % 2 else (a, b)
+
+
+def top_max_incidence(obj, cam) -> float:
+    """Largest incidence (rad) at which the camera sees a corner of a box's top."""
+    c, s = math.cos(obj["yaw"]), math.sin(obj["yaw"])
+    worst = 0.0
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            corner = np.array([obj["x"] + sx * obj["a"] / 2 * c - sy * obj["b"] / 2 * s,
+                               obj["y"] + sx * obj["a"] / 2 * s + sy * obj["b"] / 2 * c, obj["h"]])
+            ray = cam - corner
+            worst = max(worst, math.acos(ray[2] / np.linalg.norm(ray)))
+    return worst
+
+
+def centre_error(fit: ShapeFit, obj) -> float:
+    return math.hypot(fit.x - obj["x"], fit.y - obj["y"])
+
+
+def in_half_open_pi(yaw: float) -> bool:
+    return -math.pi < yaw <= math.pi
+
+
+# --------------------------------------------------------------------------- fit_circle
+
+@pytest.mark.parametrize("arc_deg", [60.0, 120.0, 180.0])
+def test_fit_circle_is_exact_on_an_exact_arc(arc_deg):
+    t = np.radians(np.linspace(10.0, 10.0 + arc_deg, 40))
+    xy = np.column_stack([0.12 + 0.031 * np.cos(t), -0.07 + 0.031 * np.sin(t)])
+    c, r, rms = fit_circle(xy)
+    assert np.allclose(c, [0.12, -0.07], atol=1e-9, rtol=0.0)
+    assert abs(r - 0.031) < 1e-9
+    assert rms < 1e-9
+
+
+def test_fit_circle_geometric_refinement_removes_the_short_arc_bias():
+    # on a 60° arc with noise the algebraic fit alone shrinks the radius; the geometric one is
+    # unbiased: the mean over many draws sits on the truth
+    rng = np.random.default_rng(1)
+    radii = []
+    for _ in range(200):
+        t = rng.uniform(0.0, math.radians(60.0), 200)
+        rr = 0.03 + rng.normal(0.0, 0.001, len(t))
+        radii.append(fit_circle(np.column_stack([rr * np.cos(t), rr * np.sin(t)]))[1])
+    assert abs(np.mean(radii) - 0.03) < 3e-4
+
+
+@pytest.mark.parametrize("xy, match", [
+    (np.zeros((2, 2)), "at least 3"),
+    (np.column_stack([np.linspace(0, 1, 10), 2 * np.linspace(0, 1, 10)]), "collinear"),
+    (np.zeros((5, 3)), "N×2"),
+])
+def test_fit_circle_rejects_what_has_no_circle(xy, match):
+    with pytest.raises(ValueError, match=match):
+        fit_circle(xy)
+
+
+# --------------------------------------------------------------------------- boxes, by hand
+
+def test_axis_aligned_box_seen_from_the_front():
+    # 0.10 × 0.06 × 0.15 at (0.05, 0.2): the camera (x = 0) sees the front face and, edge-on,
+    # not the left one; the depth must come from the top
+    obj = box_obj(0.05, 0.2, 0.0, 0.10, 0.06, 0.15)
+    pts, _ = render(obj, np.random.default_rng(0))
+    fit = fit_box(pts, CAMERA, **BOX)
+    assert fit.shape == "box"
+    assert yaw_err_mod90(fit.yaw, 0.0) < math.radians(1.0)
+    assert -math.pi / 4 < fit.yaw <= math.pi / 4
+    assert centre_error(fit, obj) < 0.003
+    a, b, h = fit.size
+    assert abs(a - 0.10) < 0.004 and abs(b - 0.06) < 0.004 and abs(h - 0.15) < 0.003
+    # only the front face (a long) of the perimeter 2 (a + b) is seen
+    assert fit.visible_fraction == pytest.approx(0.10 / 0.32, abs=0.02)
+    assert fit.sigma_xy < 0.003 and fit.sigma_yaw < math.radians(1.0)
+
+
+def test_box_at_yaw_30_degrees():
+    obj = box_obj(0.05, 0.2, math.radians(30.0), 0.10, 0.06, 0.15)
+    pts, _ = render(obj, np.random.default_rng(1))
+    fit = fit_box(pts, CAMERA, **BOX)
+    assert yaw_err_mod90(fit.yaw, obj["yaw"]) < math.radians(1.0)
+    assert centre_error(fit, obj) < 0.003
+    ta, tb = size_in_frame(fit.yaw, obj["yaw"], 0.10, 0.06)
+    assert abs(fit.size[0] - ta) < 0.004 and abs(fit.size[1] - tb) < 0.004
+    assert fit.visible_fraction == pytest.approx(0.5, abs=0.02)  # two faces: half the perimeter
+
+
+def test_box_yaw_is_canonical_and_its_size_follows():
+    # a box turned by 90° + 10° is the same box turned by 10° with a and b swapped
+    obj = box_obj(-0.05, 0.2, math.radians(100.0), 0.11, 0.05, 0.14)
+    fit = fit_box(render(obj, np.random.default_rng(2))[0], CAMERA, **BOX)
+    assert fit.yaw == pytest.approx(math.radians(10.0), abs=math.radians(1.0))
+    assert fit.size[0] == pytest.approx(0.05, abs=0.004)
+    assert fit.size[1] == pytest.approx(0.11, abs=0.004)
+
+
+def test_box_depth_falls_back_to_the_prior_when_nothing_shows_it():
+    # camera below the top and square on to the front face: no top, no side face
+    obj = box_obj(0.0, 0.2, 0.0, 0.08, 0.05, 0.15)
+    cam = np.array([0.0, -0.42, 0.10])
+    pts, _ = render(obj, np.random.default_rng(3), cam=cam)
+    fit = fit_box(pts, cam, **BOX)
+    assert fit.size[0] == pytest.approx(0.08, abs=0.004)
+    assert fit.size[1] == pytest.approx(BOX["prior_depth"], abs=1e-9)
+    front = obj["y"] - obj["b"] / 2
+    assert fit.y == pytest.approx(front + BOX["prior_depth"] / 2, abs=0.003)
+    assert abs(fit.x - obj["x"]) < 0.003
+    assert fit.sigma_xy >= BOX["prior_depth_sigma"] / 2
+    seen = fit_box(render(obj, np.random.default_rng(3))[0], CAMERA, **BOX)
+    assert seen.sigma_xy < fit.sigma_xy / 3
+
+
+def test_box_top_cut_short_by_the_grazing_limit_only_bounds_the_depth():
+    # the camera is only 10 cm above the top: beyond 0.47 m the top is too grazing for depth,
+    # so only its near 2 cm are seen. Taking that as the depth would put the box 3.5 cm short.
+    obj = box_obj(0.0, 0.07, 0.0, 0.08, 0.09, 0.20)
+    cam = np.array([0.0, -0.42, 0.30])
+    pts, _ = render(obj, np.random.default_rng(4), cam=cam)
+    fit = fit_box(pts, cam, **BOX)
+    naive = fit_box(pts, cam, **dict(BOX, trusted_incidence=math.pi / 2))
+    assert naive.size[1] < 0.04                    # what the top alone shows
+    assert fit.size[1] == pytest.approx(BOX["prior_depth"], abs=1e-9)
+    assert fit.sigma_xy >= BOX["prior_depth_sigma"] / 2
+    assert abs(fit.y - obj["y"]) < abs(naive.y - obj["y"])
+
+
+# --------------------------------------------------------------------------- round shapes, by hand
+
+def sample_cylinder_arc(x, y, r, h, arc_deg, rng, cam=CAMERA, n_side=1200, n_top=300):
+    """Wall points over `arc_deg` facing the camera plus the top disc, noise along the rays."""
+    phi0 = math.atan2(cam[1] - y, cam[0] - x)
+    phi = phi0 + np.radians(rng.uniform(-arc_deg / 2, arc_deg / 2, n_side))
+    side = np.column_stack([x + r * np.cos(phi), y + r * np.sin(phi), rng.uniform(0.0, h, n_side)])
+    rho = r * np.sqrt(rng.uniform(0.0, 1.0, n_top))
+    ang = rng.uniform(-np.pi, np.pi, n_top)
+    top = np.column_stack([x + rho * np.cos(ang), y + rho * np.sin(ang), np.full(n_top, h)])
+    p = np.vstack([side, top])
+    ray = p - cam
+    rng_ = np.linalg.norm(ray, axis=1, keepdims=True)
+    return p + (0.01 * rng_ ** 2) * rng.normal(0.0, 1.0, (len(p), 1)) * ray / rng_
+
+
+def test_cylinder_seen_over_150_degrees():
+    pts = sample_cylinder_arc(0.05, 0.2, 0.03, 0.12, 150.0, np.random.default_rng(5))
+    fit = fit_cylinder(pts, CAMERA, **CYL)
+    assert fit.shape == "cylinder"
+    assert abs(fit.radius - 0.03) < 0.002
+    assert math.hypot(fit.x - 0.05, fit.y - 0.2) < 0.003
+    assert abs(fit.height - 0.12) < 0.003
+    assert fit.visible_fraction == pytest.approx(150.0 / 360.0, abs=0.03)
+    assert fit.yaw == 0.0 and fit.sigma_yaw == UNKNOWN_YAW_SIGMA
+    assert fit.size is None
+
+
+def test_cylinder_from_a_ray_cast_view_with_stray_pixels():
+    obj = cyl_obj(-0.08, 0.25, 0.025, 0.17)
+    pts, _ = render(obj, np.random.default_rng(6), outlier_frac=0.04)
+    fit = fit_cylinder(pts, CAMERA, **CYL)
+    assert centre_error(fit, obj) < 0.003
+    assert abs(fit.radius - obj["r"]) < 0.002
+    assert abs(fit.height - obj["h"]) < 0.003
+    assert 0.0 < fit.sigma_xy < 0.002
+
+
+def test_cup_whose_handle_faces_the_camera():
+    x, y = 0.05, 0.2
+    yaw = math.atan2(CAMERA[1] - y, CAMERA[0] - x)
+    obj = cup_obj(x, y, yaw, 0.032, 0.11)
+    pts, part = render(obj, np.random.default_rng(7))
+    assert part.sum() > 50
+    fit = fit_cup(pts, CAMERA, **CUP)
+    assert fit.handle_seen
+    assert abs(math.remainder(fit.yaw - yaw, 2 * math.pi)) < math.radians(5.0)
+    assert centre_error(fit, obj) < 0.003
+    assert abs(fit.radius - 0.032) < 0.002
+    assert fit.handle_length == pytest.approx(obj["hl"], abs=0.005)
+    assert fit.sigma_yaw < math.radians(10.0)
+
+
+def test_cup_whose_handle_is_seen_side_on():
+    # only the near side face of the handle shows: its centroid is off by ~6°, the fit is not
+    x, y = -0.05, 0.2
+    yaw = math.atan2(CAMERA[1] - y, CAMERA[0] - x) + math.pi / 2
+    obj = cup_obj(x, y, yaw, 0.032, 0.11)
+    pts, _ = render(obj, np.random.default_rng(8), sigma=0.002)
+    fit = fit_cup(pts, CAMERA, **CUP)
+    assert fit.handle_seen
+    assert abs(math.remainder(fit.yaw - yaw, 2 * math.pi)) < math.radians(5.0)
+    assert centre_error(fit, obj) < 0.003
+
+
+def test_cup_whose_handle_is_hidden_says_so():
+    x, y = 0.0, 0.2
+    away = math.atan2(y - CAMERA[1], x - CAMERA[0])
+    obj = cup_obj(x, y, away, 0.033, 0.11)
+    pts, part = render(obj, np.random.default_rng(9))
+    assert part.sum() == 0
+    fit = fit_cup(pts, CAMERA, **CUP)
+    assert not fit.handle_seen
+    assert fit.sigma_yaw == CUP["unseen_handle_sigma_yaw"]
+    assert fit.handle_length is None
+    assert abs(math.remainder(fit.yaw - away, 2 * math.pi)) < math.radians(1.0)  # the best guess
+    assert centre_error(fit, obj) < 0.003
+    # and a plain cylinder fitted as a cup has no handle either
+    plain = fit_cup(render(cyl_obj(x, y, 0.03, 0.12), np.random.default_rng(10), outlier_frac=0.03)[0],
+                    CAMERA, **CUP)
+    assert not plain.handle_seen
+
+
+# --------------------------------------------------------------------------- classification, by hand
+
+@pytest.mark.parametrize("obj, shape", [
+    (box_obj(0.05, 0.2, 0.0, 0.10, 0.06, 0.15), "box"),
+    (box_obj(-0.1, 0.15, 0.7, 0.04, 0.035, 0.12), "box"),             # small, corner-on
+    (cyl_obj(0.1, 0.25, 0.02, 0.18), "cylinder"),                      # thin
+    (cyl_obj(-0.05, 0.2, 0.035, 0.11), "cylinder"),
+    (cup_obj(0.0, 0.2, -2.0, 0.033, 0.11), "cup"),
+])
+def test_classify_by_hand(obj, shape):
+    pts, _ = render(obj, np.random.default_rng(11), sigma=0.002, outlier_frac=0.02)
+    fit = classify_and_fit(pts, CAMERA, **ALL)
+    assert fit.shape == shape
+    assert centre_error(fit, obj) < 0.004
+
+
+# --------------------------------------------------------------------------- properties
+
+cams = st.tuples(st.floats(-0.08, 0.08), st.floats(-0.03, 0.03), st.floats(-0.03, 0.02))
+
+
+@PROPERTY
+@given(x=st.floats(-0.15, 0.15), y=st.floats(0.05, 0.25), yaw=st.floats(-math.pi, math.pi),
+       a=st.floats(0.04, 0.12), b=st.floats(0.03, 0.07), h=st.floats(0.10, 0.18), dcam=cams,
+       seed=st.integers(0, 2**32 - 1))
+def test_box_property(x, y, yaw, a, b, h, dcam, seed):
+    cam = CAMERA + np.array(dcam)
+    obj = box_obj(x, y, yaw, a, b, h)
+    # the top must be seen for the depth; the prior fallback has its own test
+    assume(top_max_incidence(obj, cam) < BOX["trusted_incidence"])
+    pts, _ = render(obj, np.random.default_rng(seed), cam=cam, sigma=0.002, outlier_frac=0.02)
+    fit = fit_box(pts, cam, **BOX)
+    assert centre_error(fit, obj) <= 0.005
+    assert yaw_err_mod90(fit.yaw, yaw) <= math.radians(3.0)
+    assert -math.pi / 4 < fit.yaw <= math.pi / 4
+    ta, tb = size_in_frame(fit.yaw, yaw, a, b)
+    assert abs(fit.size[0] - ta) <= 0.005 and abs(fit.size[1] - tb) <= 0.005
+    assert abs(fit.size[2] - h) <= 0.003
+    assert 0.0 < fit.visible_fraction <= 0.5 + 1e-9
+    assert classify_and_fit(pts, cam, **ALL).shape == "box"
+
+
+@PROPERTY
+@given(x=st.floats(-0.15, 0.15), y=st.floats(0.05, 0.3), r=st.floats(0.02, 0.035), h=st.floats(0.10, 0.20),
+       dcam=cams, seed=st.integers(0, 2**32 - 1))
+def test_cylinder_property(x, y, r, h, dcam, seed):
+    cam = CAMERA + np.array(dcam)
+    obj = cyl_obj(x, y, r, h)
+    pts, _ = render(obj, np.random.default_rng(seed), cam=cam, sigma=0.002, outlier_frac=0.02)
+    fit = fit_cylinder(pts, cam, **CYL)
+    assert centre_error(fit, obj) <= 0.005
+    assert abs(fit.radius - r) <= 0.003
+    assert 0.3 < fit.visible_fraction <= 0.5
+    assert classify_and_fit(pts, cam, **ALL).shape == "cylinder"
+
+
+@PROPERTY
+@given(x=st.floats(-0.15, 0.15), y=st.floats(0.05, 0.3), yaw=st.floats(-math.pi, math.pi),
+       r=st.floats(0.03, 0.036), h=st.floats(0.10, 0.12), hl=st.floats(0.02, 0.03), hw=st.floats(0.008, 0.012),
+       dcam=cams, seed=st.integers(0, 2**32 - 1))
+def test_cup_property(x, y, yaw, r, h, hl, hw, dcam, seed):
+    cam = CAMERA + np.array(dcam)
+    obj = cup_obj(x, y, yaw, r, h, hl, hw)
+    pts, part = render(obj, np.random.default_rng(seed), cam=cam, sigma=0.002, outlier_frac=0.02)
+    fit = fit_cup(pts, cam, **CUP)
+    assert centre_error(fit, obj) <= 0.005
+    assert abs(fit.radius - r) <= 0.003
+    assert in_half_open_pi(fit.yaw)
+    shape = classify_and_fit(pts, cam, **ALL).shape
+    if part.sum() >= 60:          # a handle in plain view must be found, and point the right way
+        assert fit.handle_seen and shape == "cup"
+        assert abs(math.remainder(fit.yaw - yaw, 2 * math.pi)) <= math.radians(8.0)
+    elif part.sum() == 0:
+        assert not fit.handle_seen and shape == "cylinder"
+    else:
+        assert shape in ("cup", "cylinder")
+
+
+# --------------------------------------------------------------------------- contract
+
+FITS = [(fit_box, BOX), (fit_cylinder, CYL), (fit_cup, CUP), (classify_and_fit, ALL)]
+
+
+@pytest.mark.parametrize("fn, kw", FITS)
+def test_too_few_points_is_a_clear_error(fn, kw):
+    pts = np.random.default_rng(0).uniform(0.0, 0.1, (9, 3))
+    with pytest.raises(ValueError, match="too few points.*at least 10.*got 9"):
+        fn(pts, CAMERA, **kw)
+    # non-finite rows do not count
+    pts = np.vstack([pts, np.full((20, 3), np.nan)])
+    with pytest.raises(ValueError, match="got 9"):
+        fn(pts, CAMERA, **kw)
+
+
+@pytest.mark.parametrize("fn, kw", FITS)
+def test_bad_shapes_are_rejected(fn, kw):
+    with pytest.raises(ValueError, match="N×3"):
+        fn(np.zeros((50, 2)), CAMERA, **kw)
+    with pytest.raises(ValueError, match="camera_xyz"):
+        fn(np.random.default_rng(0).uniform(0.0, 0.1, (50, 3)), [0.0, 1.0], **kw)
+
+
+@pytest.mark.parametrize("fn, kw", FITS)
+def test_thresholds_have_no_defaults(fn, kw):
+    pts, _ = render(box_obj(0.0, 0.2, 0.3, 0.08, 0.05, 0.12), np.random.default_rng(0))
+    some = dict(kw)
+    some.pop("inlier_tol")
+    with pytest.raises(TypeError):
+        fn(pts, CAMERA, **some)
+    with pytest.raises(TypeError):
+        fn(pts, CAMERA, *kw.values())  # keyword-only
+
+
+@pytest.mark.parametrize("fn, kw", FITS)
+def test_pure_deterministic_and_does_not_touch_its_input(fn, kw):
+    pts, _ = render(cup_obj(0.02, 0.22, 1.0, 0.032, 0.11), np.random.default_rng(12), outlier_frac=0.02)
+    before = pts.copy()
+    first, second = fn(pts, CAMERA, **kw), fn(pts, CAMERA, **kw)
+    assert first == second
+    assert np.array_equal(pts, before)
+    assert in_half_open_pi(first.yaw)
+    assert first.residual >= 0.0 and 0.0 <= first.visible_fraction <= 1.0
+    assert first.sigma_xy > 0.0 and first.sigma_yaw > 0.0
+
+
+def test_order_of_points_does_not_matter_much():
+    obj = box_obj(0.03, 0.18, 0.4, 0.09, 0.05, 0.14)
+    pts, _ = render(obj, np.random.default_rng(13), sigma=0.002)
+    a = fit_box(pts, CAMERA, **BOX)
+    b = fit_box(pts[np.random.default_rng(0).permutation(len(pts))], CAMERA, **BOX)
+    assert math.hypot(a.x - b.x, a.y - b.y) < 0.001
+    assert yaw_err_mod90(a.yaw, b.yaw) < math.radians(0.5)
+
+
+def _three_thousand(obj, seed):
+    pts, _ = render(obj, np.random.default_rng(seed), step=PIXEL_RAD / 2.0)
+    assert len(pts) >= 3000
+    return pts[np.random.default_rng(seed).choice(len(pts), 3000, replace=False)]
+
+
+@pytest.mark.parametrize("fn, kw, obj", [
+    (fit_box, BOX, box_obj(0.0, 0.18, 0.5, 0.10, 0.06, 0.16)),
+    (fit_cylinder, CYL, cyl_obj(0.0, 0.15, 0.035, 0.2)),
+    (fit_cup, CUP, cup_obj(0.0, 0.15, -1.0, 0.035, 0.12)),
+])
+def test_fast_enough(fn, kw, obj):
+    pts = _three_thousand(obj, 14)
+    fn(pts, CAMERA, **kw)
+    times = []
+    for _ in range(7):
+        t0 = time.perf_counter()
+        fn(pts, CAMERA, **kw)
+        times.append(time.perf_counter() - t0)
+    # ~3-4 ms on an idle core; the bound only guards against a regression on a busy machine
+    assert min(times) < 0.015

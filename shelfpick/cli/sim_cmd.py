@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from pathlib import Path
 
 import click
 
@@ -26,21 +27,42 @@ def _describe_step(step) -> str:
 @click.option("--json", "as_json", is_flag=True, help="Per-step and overall report as one JSON object.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seeds IK restarts and OMPL (once per process).")
+@click.option("--record", "record_path", type=click.Path(), default=None,
+              help="Write the episode as a bag: a frame before each removal and after the last.")
+@click.option("--camera", type=click.Choice(["fixed", "wrist"]), default="fixed", show_default=True,
+              help="Which camera --record uses.")
+@click.option("--format", "fmt", type=click.Choice(["ros2", "ros2-mcap", "ros1"]), default="ros2", show_default=True,
+              help="Bag format for --record.")
 @config_option
 @reports_errors
-def sim(scene_path, algo, gui, gif, as_json, seed, config_path) -> None:
+def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, config_path) -> None:
     """Retrieve the target in physics: remove the planned obstacles into the tub, then pull it out.
 
     Exit status 0 on success, 3 when the retrieval failed (the cause is reported), 2 on bad input.
     """
-    from shelfpick.execution.episode import run_episode
+    from shelfpick.execution.episode import EpisodeCamera, run_episode
 
     if gui and not os.environ.get("DISPLAY"):
         raise InputError("--gui needs a display, and DISPLAY is not set (run headless without --gui)")
     config = get_config(config_path)
     scene = read_scene(scene_path, config)
+    if record_path is not None and Path(record_path).exists():
+        raise InputError(f"{record_path}: already exists; refusing to overwrite a recording")
     progress = None if as_json else (lambda step: click.echo(_describe_step(step)))
-    result = run_episode(scene, algo, config, seed=seed, gui=gui, gif=gif, scene_path=scene_path, progress=progress)
+    cam = EpisodeCamera(camera, config, seed) if record_path else None
+    result = run_episode(scene, algo, config, seed=seed, gui=gui, gif=gif, scene_path=scene_path, progress=progress,
+                         camera=cam)
+    if cam is not None:
+        from shelfpick.datasets.rosbag_io import BagError, write_bag
+        from shelfpick.perception.frame import Recording
+        from shelfpick.scene_io import scene_to_dict
+
+        try:
+            write_bag(record_path, Recording(cam.frames, json.dumps(scene_to_dict(scene))), fmt,
+                      config.perception.topics, config.camera.frame_ids)
+        except BagError as exc:
+            raise InputError(str(exc), record_path) from None
+        click.echo(f"wrote {record_path} ({len(cam.frames)} frames)", err=True)
     if as_json:
         click.echo(json.dumps(result.to_json()))
     else:

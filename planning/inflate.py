@@ -1,0 +1,31 @@
+"""Footprints grown by their pose uncertainty, for planning that keeps a clearance margin.
+
+An object perceived at x ± σ may stand up to a few σ from where the scene says; planning on
+a scene whose obstacles are grown by k·σ makes a chosen approach direction stay free for any
+pose within that band. Growing may make neighbours overlap, which the planar model does not
+mind (it only asks whether a corridor meets a footprint), so the grown scene is never
+validated as a file: it exists only inside the planner.
+"""
+
+from __future__ import annotations
+
+from shelfpick.scene import Scene, SceneObject
+
+
+def inflated(obj: SceneObject, k: float, floor: float) -> SceneObject:
+    s = obj.pose_sigma
+    grow = k * max(s.x, s.y) if s is not None else 0.0
+    grow = max(grow, floor)
+    if grow <= 0:
+        return obj
+    if obj.shape == "box":
+        a, b, h = obj.size
+        return obj.moved(size=(a + 2 * grow, b + 2 * grow, h))
+    return obj.moved(radius=obj.radius + grow)
+
+
+def inflated_scene(scene: Scene, k: float, floor: float, keep: set[str] = frozenset()) -> Scene:
+    """Every object grown, except those in `keep` (the object being grasped keeps its true
+    size, or its grip width would grow past the stroke)."""
+    objs = tuple(o if o.id in keep else inflated(o, k, floor) for o in scene.objects)
+    return Scene(scene.workspace, scene.robot_base, scene.target, objs)

@@ -14,3 +14,9 @@ perception:             # shelfpick bench perception
   camera: fixed
   min_visible: 0.3      # recall counts objects the camera sees at least this much of (vs. seen alone)
   match_distance: 0.03  # m: a detection farther than this from its object's true centre is a miss
+eval:                   # shelfpick eval (closed loop)
+  n: [5, 8]
+  instances: 30
+  algorithms: [local, global, optimal, robust]
+  perception: noise
+  confidence: 0.95      # of the Wilson interval given with every success rate

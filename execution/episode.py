@@ -62,6 +62,7 @@ class EpisodeResult:
     wall_time_s: float = 0.0
     final_positions: dict[str, list[float]] = field(default_factory=dict)
     tub_inner: list[float] = field(default_factory=list)   # x0, x1, y0, y1 of the drop-off tub
+    perception_time_s: float = 0.0                          # closed loop only: time spent perceiving
 
     @property
     def k(self) -> int:
@@ -105,6 +106,17 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
             raise EpisodeFailure(f"{oid}: {exc}") from None
         finally:
             stats.grasp_s = time.perf_counter() - t0
+    execute_removal(world, grasp, oid, config, rng, stats, is_target)
+
+
+def execute_removal(world: SimWorld, grasp, oid: str, config: Config, rng, stats: PlanStats,
+                    is_target: bool, blind_pullout: bool = False) -> None:
+    """Carry out a planned grasp of `oid` in `world` and take the object out: to the tub, or
+    for the target out of the shelf. The grasp may have been planned in another world (what
+    the robot believes); everything after the pads close is planned here, where it happens.
+    With `blind_pullout` the pull-out ignores the other objects, as a robot that believed the
+    line free would: whatever it then brushes, physics and the judge deal with."""
+    sim = config.sim
     ctl.open_gripper(world, config, grasp.finger_travel)
     _drive_checked(world, grasp.to_pre, config, f"to the pre-grasp pose of {oid}")
     _drive_checked(world, grasp.approach, config, f"approaching {oid}")
@@ -116,7 +128,8 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     lifted = pinch + np.array([0.0, 0.0, sim.grasp.lift])
     out = grasp.pre_pos + np.array([0.0, 0.0, sim.grasp.lift])
     # pulling out, the object slides past neighbours that may stand just the generator's gap away
-    checker = CollisionChecker(world, sim.motion.collision_margin, held=held)
+    others = {b for o, b in world.bodies.items() if o != oid} if blind_pullout else set()
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, passable=others)
     with preserved(world):
         try:
             lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)

@@ -13,11 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from shelfpick.config import Config
+from shelfpick.perception.classify import classify_and_fit
 from shelfpick.perception.cloud import shelf_cloud
-from shelfpick.perception.fit_shapes import ShapeFit, classify_and_fit
 from shelfpick.perception.frame import Frame
 from shelfpick.perception.scene_build import PerceptionError, build_scene, choose_target, make_valid
 from shelfpick.perception.segment import Instance, instances
+from shelfpick.perception.shape_fit import ShapeFit
 from shelfpick.scene import PoseSigma, Scene, SceneObject, Workspace
 
 

@@ -66,7 +66,12 @@ def _minimal(masks: set[int]) -> list[int]:
 class GraspModel:
     """The planar model of one scene: bins, reachability, corridors and blocking sets."""
 
-    def __init__(self, scene: Scene, config: Config):
+    def __init__(self, scene: Scene, config: Config, obstacles: Scene | None = None):
+        """`obstacles`, when given, is the same scene with footprints grown (planning with a
+        clearance margin): corridors are tested against its footprints, while grip widths and
+        reachable directions still come from the objects' own sizes."""
+        if obstacles is not None and obstacles.ids != scene.ids:
+            raise ValueError("obstacles must list the scene's objects in the same order")
         self.scene = scene
         self.config = config
         gripper, model = config.gripper, config.model
@@ -88,7 +93,7 @@ class GraspModel:
         self.reach = reachable_table(objects, self.phi, gripper, model)   # (n, B)
         width = corridor_widths(objects, self.phi, model)
         self.half_width = width / 2 + gripper.finger + gripper.safety
-        self._prints = [footprint(o, model.footprint) for o in scene.objects]
+        self._prints = [footprint(o, model.footprint) for o in (obstacles or scene).objects]
         self.graspable_bins: list[list[int]] = [np.flatnonzero(self.reach[q]).tolist() for q in range(self.n)]
         # Planners only ever look at graspable bins, so only their corridors are built here;
         # the full matrix (for pictures and the histogram of every bin) is built on demand.

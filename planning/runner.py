@@ -32,13 +32,14 @@ def reference_optimum(model: GraspModel, config: Config) -> SearchOutcome:
 
 
 def plan_scene(scene: Scene, algorithm: str, config: Config, feasible: Feasibility | None = None,
-               reference: SearchOutcome | None | bool = True) -> PlanResult:
-    """Plan with `algorithm`; `reference` is a precomputed optimum, True to compute it, False to skip."""
+               reference: SearchOutcome | None | bool = True, obstacles: Scene | None = None) -> PlanResult:
+    """Plan with `algorithm`; `reference` is a precomputed optimum, True to compute it, False to
+    skip; `obstacles` grows the footprints that block corridors (GraspModel)."""
     check_algorithm(algorithm)
     feasible = feasible or ModelFeasibility()
     motion_before = feasible.motion_time_s
     start = time.perf_counter()
-    model = GraspModel(scene, config)
+    model = GraspModel(scene, config, obstacles)
     outcome = ALGORITHMS[algorithm](model, feasible, config.planner)
     elapsed = time.perf_counter() - start
 

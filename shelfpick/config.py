@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from shelfpick.errors import ConfigError
 
-SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim", "camera", "perception")
+SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim", "camera", "perception", "pipeline")
 
 
 class _Strict(BaseModel):
@@ -164,6 +164,20 @@ class PerceptionBenchConfig(_Strict):
     match_distance: float = Field(gt=0)
 
 
+class EvalConfig(_Strict):
+    n: list[int]
+    instances: int = Field(gt=0)
+    algorithms: list[Literal["local", "global", "optimal", "robust"]]
+    perception: Literal["truth", "noise", "sim-camera"]
+    confidence: float = Field(gt=0, lt=1)
+
+    @property
+    def z(self) -> float:
+        from statistics import NormalDist
+
+        return NormalDist().inv_cdf(0.5 + self.confidence / 2)
+
+
 class BenchConfig(_Strict):
     n: list[int]
     instances: int = Field(gt=0)
@@ -172,6 +186,7 @@ class BenchConfig(_Strict):
     time_quantile: float = Field(gt=0, lt=1)
     sim: SimBenchConfig
     perception: PerceptionBenchConfig
+    eval: EvalConfig
 
 
 class PhysicsConfig(_Strict):
@@ -425,6 +440,24 @@ class PerceptionConfig(_Strict):
     layout: LayoutConfig
 
 
+class NoiseConfig(_Strict):
+    xy: float = Field(ge=0)
+    yaw: float = Field(ge=0)
+    size: float = Field(ge=0)
+    min_size: float = Field(gt=0)
+
+
+class RobustConfig(_Strict):
+    sigma_k: float = Field(ge=0)
+    min_clearance: float = Field(ge=0)
+
+
+class PipelineConfig(_Strict):
+    camera: Literal["fixed", "wrist"]
+    noise: NoiseConfig
+    robust: RobustConfig
+
+
 class Config(_Strict):
     gripper: GripperConfig
     model: ModelConfig
@@ -434,6 +467,7 @@ class Config(_Strict):
     sim: SimConfig
     camera: CameraConfig
     perception: PerceptionConfig
+    pipeline: PipelineConfig
 
 
 def _default_dict() -> dict[str, Any]:

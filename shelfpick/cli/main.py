@@ -7,10 +7,12 @@ import click
 from shelfpick import __version__
 from shelfpick.cli.bench_cmd import bench
 from shelfpick.cli.demo_cmd import demo
+from shelfpick.cli.eval_cmd import evaluate
 from shelfpick.cli.perceive_cmd import perceive
 from shelfpick.cli.plan_cmd import plan
 from shelfpick.cli.record_cmd import record
 from shelfpick.cli.report_cmd import report
+from shelfpick.cli.retrieve_cmd import retrieve
 from shelfpick.cli.scene_cmd import scene
 from shelfpick.cli.sim_cmd import sim
 
@@ -21,7 +23,7 @@ def cli() -> None:
     """Get a side-grasping robot to a target buried in a cluttered shelf."""
 
 
-for command in (plan, scene, sim, record, perceive, bench, report, demo):
+for command in (plan, scene, sim, record, perceive, retrieve, evaluate, bench, report, demo):
     cli.add_command(command)
 
 

@@ -18,15 +18,10 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from shelfpick.perception.fit_shapes import (
-    UNKNOWN_YAW_SIGMA,
-    ShapeFit,
-    classify_and_fit,
-    fit_box,
-    fit_circle,
-    fit_cup,
-    fit_cylinder,
-)
+from shelfpick.perception.classify import classify_and_fit
+from shelfpick.perception.fit_box import fit_box
+from shelfpick.perception.fit_round import fit_circle, fit_cup, fit_cylinder
+from shelfpick.perception.shape_fit import UNKNOWN_YAW_SIGMA, ShapeFit
 
 CAMERA = np.array([0.0, -0.42, 0.36])
 PIXEL_RAD = 2.0 / 610.0

@@ -1,0 +1,10 @@
+# The closed loop (issue 5): retrieve, robust and eval.
+camera: fixed                     # the camera sim-camera perception renders: fixed | wrist
+noise:                            # the noise perception mode: Gaussian errors on the true scene
+  xy: 0.005                       # m, on x and on y
+  yaw: 0.05                       # rad (about 3°)
+  size: 0.003                     # m, on each box side and on height; half this on a radius
+  min_size: 0.01                  # m: no side shrinks below this
+robust:
+  sigma_k: 2.0                    # footprints grown by this many pose_sigma when planning
+  min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small

@@ -1,0 +1,207 @@
+"""Closed-loop retrieval: the world is the scene file (the truth), the robot acts on what it
+perceives.
+
+Two worlds run side by side. The truth world is the physics the robot acts in. The belief
+world is built from the perceived scene; planners, the feasibility hook and the grasp motion
+are planned there, so a wrong pose shows up as it would on a robot: the fingers close on air,
+or the approach hits an object that is not where it was believed to be. What happens after
+the pads close (lift, retreat, carry to the tub) is planned in the truth world: the held
+object is then known by touch. `local` and `robust` perceive again after every removal;
+`global` and `optimal` plan once from the first perception and act on those poses throughout,
+as in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from shelfpick.config import Config
+from shelfpick.execution.collision import preserved
+from shelfpick.execution.episode import (EpisodeFailure, EpisodeResult, StepReport, _judge, execute_removal)
+from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction, query_rng
+from shelfpick.execution.gif import GifRecorder
+from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
+from shelfpick.execution.world import SimWorld
+from shelfpick.perception.scene_build import PerceptionError
+from shelfpick.planning.algorithms.local import next_removal
+from shelfpick.planning.inflate import inflated_scene
+from shelfpick.planning.model import GraspModel
+from shelfpick.planning.runner import plan_scene
+from shelfpick.scene import Scene
+
+ALGORITHMS = ("local", "global", "optimal", "robust")
+PERCEPTION = ("truth", "noise", "sim-camera")
+ONLINE = {"local", "robust"}
+
+
+class Perceiver:
+    """What the robot believes is on the shelf now, by the chosen perception mode."""
+
+    def __init__(self, mode: str, config: Config, seed: int):
+        if mode not in PERCEPTION:
+            raise ValueError(f"perception must be one of {', '.join(PERCEPTION)}, not {mode!r}")
+        self.mode, self.config = mode, config
+        self.rng = np.random.default_rng([seed, 0xBE11EF])
+        self.time_s = 0.0
+
+    def __call__(self, truth: SimWorld, present: list[str]) -> Scene:
+        t0 = time.perf_counter()
+        try:
+            if self.mode == "truth":
+                return truth.current_scene(present)
+            if self.mode == "noise":
+                from shelfpick.perception.noise import noisy_scene
+
+                n, lay = self.config.pipeline.noise, self.config.perception.layout
+                return noisy_scene(truth.current_scene(present), self.rng, xy=n.xy, yaw=n.yaw, size=n.size,
+                                   min_size=n.min_size, layout_step=lay.step, layout_iterations=lay.max_iterations,
+                                   eps=self.config.model.geometry_eps)
+            from shelfpick.execution.recording import capture
+            from shelfpick.perception.perceive import perceive
+
+            frame, _ = capture(truth, self.config.pipeline.camera, self.config, self.rng)
+            return perceive(frame, self.config).scene
+        finally:
+            self.time_s += time.perf_counter() - t0
+
+
+def _intended_body(truth: SimWorld, present: list[str], x: float, y: float) -> str:
+    """The present truth object standing nearest the believed position: the one the fingers
+    will meet if the belief is close enough (the simulator's bookkeeping, not the robot's)."""
+    return min(present, key=lambda oid: float(np.hypot(*(truth.pose(oid)[0][:2] - (x, y)))))
+
+
+def _decide(belief: Scene, algorithm: str, config: Config, hook: MotionFeasibility, d_max) -> tuple[str | None, str]:
+    model = GraspModel(belief, config)
+    if algorithm == "local":
+        idx, _ = next_removal(model, model.all, d_max, hook, config.planner)
+        return (None, "local: the chain found no removable object") if idx is None else (model.ids[idx], "")
+    # robust: the exact optimum with footprints grown by their uncertainty, first step only
+    r = config.pipeline.robust
+    grown = inflated_scene(belief, r.sigma_k, r.min_clearance)
+    plan = plan_scene(belief, "optimal", config, feasible=hook, reference=False, obstacles=grown)
+    if not plan.valid:   # the margin may close every corridor: fall back to the plain optimum
+        plan = plan_scene(belief, "optimal", config, feasible=hook, reference=False)
+    if not plan.valid:
+        return None, f"robust: no plan ({plan.reason})"
+    return plan.sequence[0], ""
+
+
+def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed: int = 0,
+             gif: str | None = None, progress=None) -> EpisodeResult:
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"retrieve runs {', '.join(ALGORITHMS)}, not {algorithm!r}")
+    seed_ompl(seed)
+    wall0 = time.perf_counter()
+    result = EpisodeResult(None, algorithm, seed, False, None)
+    perceiver = Perceiver(perception, config, seed)
+    with SimWorld(scene, config) as truth:
+        recorder = GifRecorder(config.sim.render, config.sim.physics.time_step) if gif else None
+        if recorder:
+            recorder.grab(truth)
+            truth.frame_hook = recorder
+        present = list(scene.ids)
+        chosen: set[str] = set()
+        queue: list[str] | None = None
+        belief: Scene | None = None
+        d_max = None
+        try:
+            try:
+                belief = perceiver(truth, present)
+            except PerceptionError as exc:
+                raise EpisodeFailure(f"perception: {exc}") from None
+            if algorithm not in ONLINE:
+                with SimWorld(belief, config) as bw:
+                    hook = MotionFeasibility(bw, config, seed)
+                    t0 = time.perf_counter()
+                    plan = plan_scene(belief, algorithm, config, feasible=hook, reference=False)
+                    result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
+                    result.motion_time_s += plan.motion_time_s
+                if not plan.valid:
+                    raise EpisodeFailure(f"no plan: {plan.reason}")
+                queue = list(plan.sequence)
+            while True:
+                step_wall, step_sim = time.perf_counter(), truth.sim_time
+                stats, decide_s, hook_s = PlanStats(), 0.0, 0.0
+                if queue is None:
+                    try:
+                        belief = perceiver(truth, present)
+                    except PerceptionError as exc:
+                        raise EpisodeFailure(f"perception: {exc}") from None
+                with SimWorld(belief, config) as bw:
+                    bw.set_arm(truth.arm_q())
+                    hook = MotionFeasibility(bw, config, seed)
+                    if queue is None:
+                        t0 = time.perf_counter()
+                        if d_max is None:
+                            m0 = GraspModel(belief, config)
+                            d_max = m0.farthest(m0.target)
+                        bid, why = _decide(belief, algorithm, config, hook, d_max)
+                        decide_s = time.perf_counter() - t0 - hook.motion_time_s
+                        if bid is None:
+                            raise EpisodeFailure(why)
+                    else:
+                        bid = queue.pop(0)
+                    hook_s = hook.motion_time_s
+                    is_target = bid == belief.target
+                    model = GraspModel(belief, config)
+                    q = belief.index(bid)
+                    gone = [o for o in belief.ids if o != bid and o not in belief.ids]
+                    rng = query_rng(seed, bid, gone)
+                    t0 = time.perf_counter()
+                    try:
+                        with preserved(bw):
+                            grasp = plan_any_direction(bw, model, q, model.all, truth.arm_q(), config, rng, stats,
+                                                       config.sim.motion.max_directions)
+                    except MotionError as exc:
+                        raise EpisodeFailure(f"{bid}: {exc}") from None
+                    finally:
+                        stats.grasp_s = time.perf_counter() - t0
+                obj = belief.get(bid)
+                oid = _intended_body(truth, present, obj.x, obj.y)
+                chosen.add(oid)
+                report = StepReport(oid, "removed")
+                try:
+                    execute_removal(truth, grasp, oid, config, rng, stats, is_target, blind_pullout=perception != "truth")
+                    report.outcome = "retrieved" if is_target else "removed"
+                    if is_target and oid != scene.target:
+                        raise EpisodeFailure(f"took {oid} out believing it was the target")
+                except EpisodeFailure as exc:
+                    report.outcome = str(exc)
+                    raise
+                finally:
+                    report.planning_time_s = decide_s
+                    report.motion_time_s = hook_s + stats.time_s
+                    report.grasp_planning_s = stats.grasp_s
+                    report.sim_time_s = truth.sim_time - step_sim
+                    report.wall_time_s = time.perf_counter() - step_wall
+                    result.steps.append(report)
+                    result.planning_time_s += decide_s
+                    result.motion_time_s += report.motion_time_s
+                    if progress is not None:
+                        progress(report)
+                present.remove(oid)
+                if is_target:
+                    break
+                result.removed.append(oid)
+                if queue is not None:
+                    # planned once: the rest of the plan acts on the first perception's poses
+                    belief = belief.without([bid])
+                else:
+                    tp = np.asarray(truth.start_poses[scene.target][0][:2])
+                    d_max = float(math.dist(scene.get(oid).position, tp))
+            cause = _judge(truth, chosen, config)
+            result.success, result.cause = cause is None, cause
+        except EpisodeFailure as exc:
+            result.cause = str(exc)
+        result.sim_time_s = truth.sim_time
+        result.final_positions = {oid: [float(v) for v in truth.pose(oid)[0]] for oid in truth.bodies}
+        result.tub_inner = [float(v) for v in truth.tub_inner]
+        if recorder:
+            recorder.save(gif)
+    result.wall_time_s = time.perf_counter() - wall0
+    result.perception_time_s = perceiver.time_s
+    return result

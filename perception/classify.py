@@ -1,0 +1,145 @@
+"""The shape of one segmented shelf object: box, cylinder or cup, whichever explains its
+points best.
+
+The box fit and the round fits each explain any object somehow, so the choice between them
+needs its own fair score. Depth noise runs along the viewing rays (σ ≈ 0.01·range²), so the
+score is the depth error along each point's ray that a fitted shape implies: an orthogonal
+distance lets a box's corners catch the silhouette points of a noisy cylinder and favours the
+box.
+
+Everything here is a pure function of the points, the camera position and explicit
+thresholds: the caller owns the configuration, so none of the thresholds has a default.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shelfpick.perception.fit_box import fit_box
+from shelfpick.perception.fit_round import _cup_from_round, _cylinder_from_round, _fit_round, _round_with_handle
+from shelfpick.perception.shape_fit import (
+    _RAY_COS_FLOOR,
+    ShapeFit,
+    _box_distance,
+    _cylinder_distance,
+    _prepare,
+    _to_local,
+    _trimmed_rms,
+)
+
+__all__ = ["classify_and_fit"]
+
+
+def _ray_hit_box(cam, d, cx, cy, yaw, hx, hy, zlo, zhi) -> np.ndarray:
+    """Range at which each unit ray from `cam` enters an upright box (inf on a miss)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    ox, oy = cam[0] - cx, cam[1] - cy
+    o = np.array([c * ox + s * oy, -s * ox + c * oy, cam[2]])
+    dl = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
+    lo, hi = np.array([-hx, -hy, zlo]), np.array([hx, hy, zhi])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        t1, t2 = (lo - o) / dl, (hi - o) / dl
+    tn = np.where(np.isnan(t1), -np.inf, np.minimum(t1, t2)).max(axis=1)
+    tf = np.where(np.isnan(t1), np.inf, np.maximum(t1, t2)).min(axis=1)
+    return np.where((tn <= tf) & (tn > 0.0), tn, np.inf)
+
+
+def _ray_hit_cylinder(cam, d, c, r, h) -> np.ndarray:
+    """Range at which each unit ray from `cam` enters an upright cylinder on the board."""
+    ox, oy = cam[0] - c[0], cam[1] - c[1]
+    A = d[:, 0] ** 2 + d[:, 1] ** 2
+    B = 2.0 * (ox * d[:, 0] + oy * d[:, 1])
+    disc = B * B - 4.0 * A * (ox * ox + oy * oy - r * r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ts = (-B - np.sqrt(disc)) / (2.0 * A)
+        tt = (h - cam[2]) / d[:, 2]
+    zs = cam[2] + ts * d[:, 2]
+    side = np.where((disc >= 0.0) & (ts > 0.0) & (zs >= 0.0) & (zs <= h), ts, np.inf)
+    xt, yt = ox + tt * d[:, 0], oy + tt * d[:, 1]
+    top = np.where((d[:, 2] < 0.0) & (tt > 0.0) & (xt * xt + yt * yt <= r * r), tt, np.inf)
+    return np.minimum(side, top)
+
+
+def _depth_residual(p: np.ndarray, cam: np.ndarray, fit: ShapeFit, residual_trim: float, handle_box=None) -> float:
+    """Trimmed RMS of the depth error, along each point's ray, that the fitted shape implies.
+
+    This is what the sensor gets wrong, so it is the fair score between shapes: an
+    orthogonal distance lets a box's corners catch the silhouette points of a noisy cylinder
+    (pushed out along their grazing rays) and favours the box. Rays that miss the shape, or
+    meet it too grazing, count as the orthogonal distance over the grazing floor's cosine.
+    """
+    ray = p - cam
+    rng = np.linalg.norm(ray, axis=1)
+    d = ray / np.maximum(rng, 1e-12)[:, None]
+    c = np.array([fit.x, fit.y])
+    if fit.shape == "box":
+        a, b, h = fit.size
+        hit = _ray_hit_box(cam, d, fit.x, fit.y, fit.yaw, 0.5 * a, 0.5 * b, 0.0, h)
+        orth = _box_distance(*_to_local(p, c, fit.yaw), 0.5 * a, 0.5 * b, 0.0, h, bottom=False)
+    else:
+        hit = _ray_hit_cylinder(cam, d, c, fit.radius, fit.height)
+        orth = _cylinder_distance(p, c, fit.radius, fit.height)
+        if handle_box is not None:
+            box = handle_box
+            hit = np.minimum(hit, _ray_hit_box(cam, d, *box))
+            ex, ey = math.cos(box[2]), math.sin(box[2])
+            u = (p[:, 0] - box[0]) * ex + (p[:, 1] - box[1]) * ey
+            v = -(p[:, 0] - box[0]) * ey + (p[:, 1] - box[1]) * ex
+            orth = np.minimum(orth, _box_distance(u, v, p[:, 2], box[3], box[4], box[5], box[6], bottom=True))
+    cap = np.abs(orth) / _RAY_COS_FLOOR
+    return _trimmed_rms(np.minimum(np.abs(rng - hit), cap), residual_trim)
+
+
+def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
+                     inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
+                     trusted_incidence: float, prior_depth: float, prior_depth_sigma: float, residual_trim: float,
+                     handle_margin: float, handle_min_points: int, handle_max_halfangle: float,
+                     unseen_handle_sigma_yaw: float, max_radius: float, min_arc: float,
+                     round_residual_ratio: float) -> ShapeFit:
+    """Box, cylinder or cup, whichever explains the points best.
+
+    Rule: the round fit (a cup when the cylinder leaves a compact cluster of points outside
+    its wall, else a cylinder) is a candidate only if its radius is at most `max_radius` and
+    its points cover at least `min_arc` radians of the wall: a flat face is a circle of huge
+    radius seen over a tiny arc, and would otherwise tie with the box. A candidate wins when
+    its depth residual (trimmed RMS, along the rays, of the range error each shape implies) is
+    at most `round_residual_ratio` × the box's; otherwise the box is returned. The depth
+    residual, not `ShapeFit.residual`, is compared because depth is what the sensor gets
+    wrong: measured orthogonally, a box's corners catch the silhouette points of a noisy
+    cylinder and the two tie at 5 mm of noise.
+
+    Parameters: the union of fit_box's and fit_cup's, plus min_arc (rad) and
+    round_residual_ratio (≤ 1 favours boxes on a tie, which at a few mm of noise small boxes
+    seen face-on and thin cylinders can be).
+    """
+    box = fit_box(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
+                  top_band=top_band, inlier_tol=inlier_tol, edge_quantile=edge_quantile,
+                  min_face_points=min_face_points, min_top_points=min_top_points,
+                  trusted_incidence=trusted_incidence, prior_depth=prior_depth,
+                  prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim)
+    try:
+        rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
+                        top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
+                        max_radius=max_radius, refine=False)
+    except ValueError:
+        return box
+    if not (rd.radius <= max_radius and rd.arc >= min_arc):
+        return box
+    rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points,
+                                 max_radius=max_radius, handle_margin=handle_margin,
+                                 handle_min_points=handle_min_points, handle_max_halfangle=handle_max_halfangle)
+    if not (rd.radius <= max_radius and rd.arc >= min_arc):
+        return box
+    handle_box = None
+    if idx is not None:
+        rnd, handle_box = _cup_from_round(rd, idx, edge_quantile=edge_quantile, residual_trim=residual_trim,
+                                          handle_max_halfangle=handle_max_halfangle,
+                                          unseen_handle_sigma_yaw=unseen_handle_sigma_yaw)
+    else:
+        rnd = _cylinder_from_round(rd, residual_trim)
+    p, cam = _prepare(points, camera_xyz, min_points)
+    round_score = _depth_residual(p, cam, rnd, residual_trim, handle_box)
+    box_score = _depth_residual(p, cam, box, residual_trim)
+    return rnd if round_score <= round_residual_ratio * box_score else box

@@ -1,0 +1,46 @@
+"""`shelfpick eval`: closed-loop sweeps over generated scenes (the paper's Table 4)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import click
+
+from shelfpick.cli.common import ListOption, config_option, get_config, reports_errors
+
+
+@click.command("eval")
+@click.option("--n", "ns", type=click.IntRange(min=2), cls=ListOption, help="Scene sizes, e.g. --n 5 8.")
+@click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml eval.")
+@click.option("--seed", type=click.IntRange(min=0), default=None)
+@click.option("--algo", "algos", type=click.Choice(["local", "global", "optimal", "robust"]), cls=ListOption,
+              help="One or more algorithms, all on the same scenes and seeds.")
+@click.option("--perception", type=click.Choice(["sim-camera", "noise", "truth"]), default=None)
+@click.option("--noise-xy", type=click.FloatRange(min=0), default=None, help="σ of x and y [m] (noise mode).")
+@click.option("--noise-yaw", type=click.FloatRange(min=0), default=None, help="σ of yaw [rad] (noise mode).")
+@click.option("--noise-size", type=click.FloatRange(min=0), default=None, help="σ of sizes [m] (noise mode).")
+@click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)
+@click.option("--address", default=None, help="An existing Ray cluster (default: start a local one).")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Parallel episodes (default: every core).")
+@click.option("--out", type=click.Path(file_okay=False), default="out/eval", show_default=True)
+@click.option("--resume", is_flag=True, help="Continue the journal in --out, skipping finished episodes.")
+@config_option
+@reports_errors
+def evaluate(ns, instances, seed, algos, perception, noise_xy, noise_yaw, noise_size, executor, address, workers,
+             out, resume, config_path) -> None:
+    """Success rate (with confidence interval), K, failure causes and times per algorithm and N."""
+    from shelfpick.eval import sweep
+
+    config = get_config(config_path)
+    noise = {k: v for k, v in (("xy", noise_xy), ("yaw", noise_yaw), ("size", noise_size)) if v is not None}
+    if noise:
+        pipe = config.pipeline
+        config = config.model_copy(update={"pipeline": pipe.model_copy(update={"noise": pipe.noise.model_copy(update=noise)})})
+    e = config.bench.eval
+    result = sweep.run(list(ns) or e.n, instances or e.instances, config.bench.seed if seed is None else seed,
+                       list(algos) or list(e.algorithms), perception or e.perception, config, executor,
+                       workers or os.cpu_count() or 1, Path(out), resume, address)
+    paths = sweep.write(result, Path(out))
+    click.echo(sweep.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)

@@ -1,5 +1,6 @@
 # The closed loop (issue 5): retrieve, robust and eval.
 camera: fixed                     # the camera sim-camera perception renders: fixed | wrist
+grasp_sigma_k: 2.0                # the fingers open this many pose_sigma wider on each side of a perceived object
 noise:                            # the noise perception mode: Gaussian errors on the true scene
   xy: 0.005                       # m, on x and on y
   yaw: 0.05                       # rad (about 3°)
@@ -8,3 +9,4 @@ noise:                            # the noise perception mode: Gaussian errors o
 robust:
   sigma_k: 2.0                    # footprints grown by this many pose_sigma when planning
   min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small
+  max_looks: 3                    # perceptions tried before robust gives up on a step

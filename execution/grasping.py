@@ -88,9 +88,13 @@ def exit_position(world: SimWorld, pos: np.ndarray, config: Config) -> np.ndarra
 
 
 def preshape_travel(obj: SceneObject, phi: float, config: Config) -> float:
-    """Open only to the grip width plus the margin, as the graspability model's corridor assumes."""
+    """Open only to the grip width plus the margin, as the graspability model's corridor assumes;
+    an object whose pose is uncertain (pose_sigma) gets `pipeline.grasp_sigma_k` σ more on
+    each side, so that a pose off by that much still lands between the pads."""
     stroke = config.gripper.stroke
-    opening = min(stroke, float(grip_widths([obj], np.array([[phi]]))[0, 0]) + config.gripper.grip_margin)
+    s = obj.pose_sigma
+    extra = 2 * config.pipeline.grasp_sigma_k * max(s.x, s.y) if s is not None else 0.0
+    opening = min(stroke, float(grip_widths([obj], np.array([[phi]]))[0, 0]) + config.gripper.grip_margin + extra)
     return (stroke - opening) / 2
 
 

@@ -126,31 +126,40 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
             while True:
                 step_wall, step_sim = time.perf_counter(), truth.sim_time
                 stats, decide_s, hook_s = PlanStats(), 0.0, 0.0
-                if queue is None:
-                    try:
-                        belief = perceiver(truth, present)
-                    except PerceptionError as exc:
-                        raise EpisodeFailure(f"perception: {exc}") from None
-                with SimWorld(belief, config) as bw:
+                looks = config.pipeline.robust.max_looks if algorithm == "robust" else 1
+                for look in range(looks if queue is None else 1):
+                    if queue is None:
+                        try:
+                            belief = perceiver(truth, present)
+                        except PerceptionError as exc:
+                            if look + 1 < looks:
+                                continue
+                            raise EpisodeFailure(f"perception: {exc}") from None
+                    bw = SimWorld(belief, config)
                     bw.set_arm(truth.arm_q())
                     hook = MotionFeasibility(bw, config, seed)
-                    if queue is None:
-                        t0 = time.perf_counter()
-                        if d_max is None:
-                            m0 = GraspModel(belief, config)
-                            d_max = m0.farthest(m0.target)
-                        bid, why = _decide(belief, algorithm, config, hook, d_max)
-                        decide_s = time.perf_counter() - t0 - hook.motion_time_s
-                        if bid is None:
-                            raise EpisodeFailure(why)
-                    else:
+                    if queue is not None:
                         bid = queue.pop(0)
+                        break
+                    t0 = time.perf_counter()
+                    if d_max is None:
+                        m0 = GraspModel(belief, config)
+                        d_max = m0.farthest(m0.target)
+                    bid, why = _decide(belief, algorithm, config, hook, d_max)
+                    decide_s += time.perf_counter() - t0 - hook.motion_time_s
+                    if bid is not None:
+                        break
+                    # robust looks again: a fresh perception may see a way the last one did not
+                    bw.close()
+                    if look + 1 == looks:
+                        raise EpisodeFailure(why)
+                with bw:
                     hook_s = hook.motion_time_s
                     is_target = bid == belief.target
                     model = GraspModel(belief, config)
                     q = belief.index(bid)
-                    gone = [o for o in belief.ids if o != bid and o not in belief.ids]
-                    rng = query_rng(seed, bid, gone)
+                    # the belief holds only what is still there: its state is "nothing gone"
+                    rng = query_rng(seed, bid, [])
                     t0 = time.perf_counter()
                     try:
                         with preserved(bw):

@@ -71,8 +71,12 @@ def perceive(frame: Frame, config: Config) -> Perceived:
         raise PerceptionError("no objects were detected in the shelf volume")
     objects = [_to_object(d.fit, d.instance.color) for d in detections]
     t = p.target
-    target = choose_target(objects, [d.instance.color for d in detections], t.rule, t.color,
-                           t.max_color_distance, t.position)
+    try:
+        target = choose_target(objects, [d.instance.color for d in detections], t.rule, t.color,
+                               t.max_color_distance, t.position)
+    except PerceptionError as exc:
+        exc.detections = detections      # what was seen is still worth evaluating
+        raise
     objects = make_valid(objects, ws, p.layout.step, p.layout.max_iterations, config.model.geometry_eps)
     scene = build_scene(objects, target, ws, tuple(p.shelf.robot_base), t.id)
     # same order as build_scene's ids

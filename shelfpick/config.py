@@ -450,10 +450,12 @@ class NoiseConfig(_Strict):
 class RobustConfig(_Strict):
     sigma_k: float = Field(ge=0)
     min_clearance: float = Field(ge=0)
+    max_looks: int = Field(ge=1)
 
 
 class PipelineConfig(_Strict):
     camera: Literal["fixed", "wrist"]
+    grasp_sigma_k: float = Field(ge=0)
     noise: NoiseConfig
     robust: RobustConfig
 

@@ -27,6 +27,7 @@ from shelfpick.bench.plots import plot_vs_n, write_results
 from shelfpick.bench.stats import fmt, markdown_table, quantile
 from shelfpick.config import Config
 from shelfpick.perception.perceive import yaw_error
+from shelfpick.planning.inflate import inflated_scene
 
 
 def _size_error(true, seen, yaw_gap_deg: float) -> list[float]:
@@ -63,27 +64,28 @@ def _evaluate(args) -> dict:
     visible = {oid: f for oid, f in shot.visible.items()}
     seen_ids = {oid for oid, f in visible.items() if f >= bc.min_visible}
     row = {"n": n, "instance": instance, "scene_seed": seed, "visible_objects": len(seen_ids),
-           "target_visible": truth.target in seen_ids}
+           "target_visible": truth.target in seen_ids, "k_perceived": None, "k_true": None}
+    t0 = time.perf_counter()
     try:
         result = perceive(frame, config)
+        detections, error = result.detections, None
     except PerceptionError as exc:
-        row.update({"error": str(exc), "detections": 0, "true_positives": 0, "found": 0, "target_identified": False,
-                    "center_errors_mm": [], "box_yaw_errors_deg": [], "size_errors_mm": [], "plan_valid": False,
-                    "same_k": False, "time_s": None})
-        return row
+        result, detections, error = None, getattr(exc, "detections", []), str(exc)
+    time_s = time.perf_counter() - t0
     body_to_id = {b: oid for oid, b in shot.bodies.items()}
-    matches: dict[str, str] = {}          # perceived id -> true id
+    matches: dict[object, str] = {}       # detection (perceived id, or index without a scene) -> true id
     tp, center, yaw_box, size = 0, [], [], []
-    for det in result.detections:
+    for k, det in enumerate(detections):
         ids, counts = np.unique(shot.seg[det.instance.pixels[:, 0], det.instance.pixels[:, 1]], return_counts=True)
         owner = body_to_id.get(int(ids[np.argmax(counts)]))
         if owner is None or owner in matches.values():
             continue
-        t, s = truth.get(owner), result.scene.get(det.object_id)
+        t = truth.get(owner)
+        s = result.scene.get(det.object_id) if result is not None else _as_object(det)
         err = math.hypot(s.x - t.x, s.y - t.y)
         if err > bc.match_distance:
             continue
-        matches[det.object_id] = owner
+        matches[det.object_id if result is not None else k] = owner
         tp += 1
         center.append(err * 1e3)
         gap = yaw_error("box", s.yaw, t.yaw) if s.shape == "box" and t.shape == "box" else None
@@ -92,21 +94,38 @@ def _evaluate(args) -> dict:
             yaw_box.append(min(gap, abs(90.0 - gap)))
         size += [e * 1e3 for e in _size_error(t, s, math.degrees((s.yaw - t.yaw) % math.pi))]
     found = len([o for o in matches.values() if o in seen_ids])
+    row.update({"detections": len(detections), "true_positives": tp, "found": found, "center_errors_mm": center,
+                "box_yaw_errors_deg": yaw_box, "size_errors_mm": size, "time_s": time_s, "error": error})
+    if result is None:
+        row.update({"target_identified": False, "plan_valid": False, "same_k": False})
+        return row
     target_ok = matches.get(result.scene.target) == truth.target
-    # the plan on what was perceived, judged on what is there
-    plan = plan_scene(result.scene, "optimal", config, reference=False)
+    # the plan on what was perceived, with footprints grown by their uncertainty as the
+    # product plans (run, robust), judged on what is there
+    r = config.pipeline.robust
+    plan = plan_scene(result.scene, "optimal", config, reference=False,
+                      obstacles=inflated_scene(result.scene, r.sigma_k, r.min_clearance))
+    if not plan.valid:     # the margin closed every corridor: the plain optimum, as robust does
+        plan = plan_scene(result.scene, "optimal", config, reference=False)
     true_plan = plan_scene(truth, "optimal", config, reference=False)
     valid = False
     if plan.valid and target_ok and all(p in matches for p in plan.sequence):
         model = GraspModel(truth, config)
         seq = [truth.index(matches[p]) for p in plan.sequence]
         valid = model.check_plan(seq) is None
-    row.update({"detections": len(result.detections), "true_positives": tp, "found": found,
-                "target_identified": target_ok, "center_errors_mm": center, "box_yaw_errors_deg": yaw_box,
-                "size_errors_mm": size, "plan_valid": valid,
-                "same_k": valid and len(plan.sequence) == len(true_plan.sequence), "k_perceived": plan.removed if plan.valid else None,
-                "k_true": true_plan.removed if true_plan.valid else None, "time_s": result.time_s, "error": None})
+    row.update({"target_identified": target_ok, "plan_valid": valid,
+                "same_k": valid and len(plan.sequence) == len(true_plan.sequence),
+                "k_perceived": plan.removed if plan.valid else None,
+                "k_true": true_plan.removed if true_plan.valid else None})
     return row
+
+
+def _as_object(det):
+    """A detection's fitted centre, for matching when no scene could be built (no target seen)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(x=det.fit.x, y=det.fit.y, yaw=det.fit.yaw, shape=det.fit.shape, size=det.fit.size,
+                           radius=det.fit.radius, height=det.fit.height)
 
 
 @dataclass
@@ -140,6 +159,7 @@ def run(ns: list[int], instances: int, seed: int, config: Config, workers: int, 
             "center_median_mm": quantile(centers, 0.5), "center_p95_mm": quantile(centers, 0.95),
             "box_yaw_median_deg": quantile(yaws, 0.5), "size_median_mm": quantile(sizes, 0.5),
             "plan_valid": sum(r["plan_valid"] for r in sel) / len(sel) if sel else None,
+            "plan_valid_target_visible": sum(r["plan_valid"] for r in tv) / len(tv) if tv else None,
             "same_k": sum(r["same_k"] for r in sel) / len(sel) if sel else None,
             "time_median_s": quantile(times, 0.5), "time_p95_s": quantile(times, 0.95),
             "errors": [r["error"] for r in sel if r.get("error")],
@@ -151,12 +171,13 @@ def run(ns: list[int], instances: int, seed: int, config: Config, workers: int, 
 
 def table(b: PerceptionBench) -> str:
     header = ["N", "recall", "precision", "target identified", "centre error median / p95", "box yaw median",
-              "size error median", "plan valid on truth", "same K", "time per frame median / p95"]
+              "size error median", "plan valid on truth (target visible)", "same K", "time per frame median / p95"]
     rows = [[str(s["n"]), fmt(s["recall"], 1, 100, "%"), fmt(s["precision"], 1, 100, "%"),
              fmt(s["target_identified"], 0, 100, "%"),
              f"{fmt(s['center_median_mm'], 1, 1, ' mm')} / {fmt(s['center_p95_mm'], 1, 1, ' mm')}",
              fmt(s["box_yaw_median_deg"], 1, 1, "°"), fmt(s["size_median_mm"], 1, 1, " mm"),
-             fmt(s["plan_valid"], 0, 100, "%"), fmt(s["same_k"], 0, 100, "%"),
+             f"{fmt(s['plan_valid'], 0, 100, '%')} ({fmt(s['plan_valid_target_visible'], 0, 100, '%')})",
+             fmt(s["same_k"], 0, 100, "%"),
              f"{fmt(s['time_median_s'], 0, 1e3, ' ms')} / {fmt(s['time_p95_s'], 0, 1e3, ' ms')}"] for s in b.summary]
     return markdown_table(header, rows)
 

@@ -19,10 +19,15 @@ from shelfpick.scene_io import save_scene
 @click.option("--n", "n", type=click.IntRange(min=2), default=10, show_default=True)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--out", type=click.Path(file_okay=False), default="out/demo", show_default=True)
+@click.option("--algo", type=click.Choice(["local", "global", "optimal", "robust"]), default="robust", show_default=True,
+              help="Algorithm of the closed-loop retrieval.")
+@click.option("--perception", type=click.Choice(["sim-camera", "noise", "truth"]), default="sim-camera",
+              show_default=True)
 @config_option
 @reports_errors
-def demo(n: int, seed: int, out: str, config_path: str | None) -> None:
-    """Generate a scene, plan it with every algorithm, print the table and draw the optimal plan."""
+def demo(n: int, seed: int, out: str, algo: str, perception: str, config_path: str | None) -> None:
+    """Generate a scene, plan it with every algorithm, then retrieve its target in closed loop
+    (camera, perception, planning, physics) and leave a GIF and a report."""
     from shelfpick.viz.scene_plot import draw_scene
 
     config = get_config(config_path)
@@ -40,4 +45,53 @@ def demo(n: int, seed: int, out: str, config_path: str | None) -> None:
                f"lower bound H_G = {results['optimal'].lower_bound}\n")
     click.echo(markdown_table(["algorithm", "status", "K", "optimal", "removal order", "time"], rows))
     picture = draw_scene(model, out_dir / "scene.png", results["optimal"], title=f"demo: N={n}, seed {seed}")
-    click.echo(f"\nwrote {out_dir / 'scene.json'} and {picture}")
+    table = markdown_table(["algorithm", "status", "K", "optimal", "removal order", "time"], rows)
+    retrieval = _closed_loop(scene, algo, perception, config, seed, out_dir)
+    _write_report(out_dir, n, seed, table, retrieval, algo, perception)
+    click.echo(f"\nwrote {out_dir / 'report.md'}, {out_dir / 'retrieval.gif'}, {picture}, "
+               f"{out_dir / 'detections.png'} and {out_dir / 'scene.json'}")
+
+
+def _closed_loop(scene, algo: str, perception: str, config, seed: int, out_dir: Path):
+    from shelfpick.cli.sim_cmd import _describe_step
+    from shelfpick.execution.recording import record_scene
+    from shelfpick.execution.retrieve import retrieve
+    from shelfpick.perception.perceive import perceive
+    from shelfpick.viz.perception_plot import draw_perception
+
+    frame = record_scene(scene, config, config.pipeline.camera, seed).recording.frames[0]
+    seen = perceive(frame, config)
+    draw_perception(frame, seen.scene, out_dir / "detections.png", truth=scene,
+                    title=f"first perception: {len(seen.scene)} of {len(scene)} objects")
+    click.echo(f"\nclosed-loop retrieval ({algo}, perception {perception}):")
+    result = retrieve(scene, algo, perception, config, seed=seed, gif=str(out_dir / "retrieval.gif"),
+                      progress=lambda step: click.echo(_describe_step(step)))
+    verdict = "success" if result.success else f"failed: {result.cause}"
+    click.echo(f"{verdict}; K={result.k}, wall {result.wall_time_s:.1f} s")
+    return result
+
+
+def _write_report(out_dir: Path, n: int, seed: int, table: str, r, algo: str, perception: str) -> None:
+    steps = markdown_table(["object", "outcome", "motion planning", "wall"],
+                           [[s.object, s.outcome, f"{s.motion_time_s:.2f} s", f"{s.wall_time_s:.1f} s"] for s in r.steps])
+    verdict = "**success**" if r.success else f"**failed**: {r.cause}"
+    text = f"""# shelfpick demo: N = {n}, seed {seed}
+
+## Planners on the true scene
+
+{table}
+
+![top view and the target's histogram](scene.png)
+
+## Closed-loop retrieval ({algo}, perception {perception})
+
+{verdict}; K = {r.k}; perception {r.perception_time_s:.2f} s, motion planning {r.motion_time_s:.2f} s,
+simulated {r.sim_time_s:.1f} s, wall {r.wall_time_s:.1f} s.
+
+{steps}
+
+![what the camera saw first, and the fitted shapes (dashed: the truth)](detections.png)
+
+![the episode](retrieval.gif)
+"""
+    (out_dir / "report.md").write_text(text)

@@ -13,6 +13,7 @@ from shelfpick.cli.plan_cmd import plan
 from shelfpick.cli.record_cmd import record
 from shelfpick.cli.report_cmd import report
 from shelfpick.cli.retrieve_cmd import retrieve
+from shelfpick.cli.run_cmd import run
 from shelfpick.cli.scene_cmd import scene
 from shelfpick.cli.sim_cmd import sim
 
@@ -23,7 +24,7 @@ def cli() -> None:
     """Get a side-grasping robot to a target buried in a cluttered shelf."""
 
 
-for command in (plan, scene, sim, record, perceive, retrieve, evaluate, bench, report, demo):
+for command in (plan, scene, sim, record, perceive, run, retrieve, evaluate, bench, report, demo):
     cli.add_command(command)
 
 

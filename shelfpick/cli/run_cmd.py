@@ -1,0 +1,89 @@
+"""`shelfpick run BAG`: the offline pipeline on a recorded RGB-D bag: perceive, plan, picture."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from shelfpick.cli.common import config_option, get_config, reports_errors
+from shelfpick.cli.perceive_cmd import pick_frame
+from shelfpick.errors import InputError
+from shelfpick.planning.algorithms.registry import ALGORITHMS
+
+
+def _replay(recording, config, algo: str) -> list[dict]:
+    """What the online planner would decide at each recorded step, from that frame alone."""
+    from shelfpick.perception.perceive import perceive
+    from shelfpick.perception.scene_build import PerceptionError
+    from shelfpick.planning.runner import plan_scene
+
+    steps = []
+    for i, frame in enumerate(recording.frames):
+        try:
+            seen = perceive(frame, config)
+        except PerceptionError as exc:
+            steps.append({"frame": i, "stamp_ns": frame.stamp_ns, "error": str(exc)})
+            continue
+        plan = plan_scene(seen.scene, algo, config, reference=False)
+        steps.append({"frame": i, "stamp_ns": frame.stamp_ns, "objects": len(seen.scene),
+                      "next": plan.sequence[0] if plan.valid else None, "plan": plan.sequence,
+                      "valid": plan.valid, "reason": plan.reason, "perception_s": seen.time_s})
+    return steps
+
+
+@click.command("run")
+@click.argument("bag_path", type=click.Path())
+@click.option("--algo", type=click.Choice(list(ALGORITHMS)), default="optimal", show_default=True)
+@click.option("--frame", "index", type=int, default=None, help="Frame to plan on (default 0).")
+@click.option("--out", type=click.Path(file_okay=False), default="out/run", show_default=True)
+@click.option("--replay", is_flag=True, help="Re-perceive every recorded step and report the online decision there.")
+@click.option("--json", "as_json", is_flag=True)
+@config_option
+@reports_errors
+def run(bag_path, algo, index, out, replay, as_json, config_path) -> None:
+    """Perceive a frame of BAG, plan the removals, and write scene.json, plan.json and pictures to --out.
+
+    Exit status 0 with a plan, 3 without one, 2 on bad input.
+    """
+    import sys
+
+    from shelfpick.datasets.rosbag_io import BagError, read_bag
+    from shelfpick.errors import EXIT_NO_PLAN, EXIT_OK
+    from shelfpick.perception.perceive import perceive
+    from shelfpick.planning.model import GraspModel
+    from shelfpick.planning.runner import plan_scene
+    from shelfpick.scene_io import save_scene
+    from shelfpick.viz.perception_plot import draw_perception
+    from shelfpick.viz.scene_plot import draw_scene
+
+    config = get_config(config_path)
+    try:
+        recording = read_bag(bag_path, config.perception.topics, config.camera.frame_ids)
+    except BagError as exc:
+        raise InputError(str(exc), bag_path) from None
+    frame = pick_frame(recording.frames, index, None)
+    seen = perceive(frame, config)
+    plan = plan_scene(seen.scene, algo, config)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    save_scene(seen.scene, folder / "scene.json")
+    report = {"bag": bag_path, "frame_stamp_ns": frame.stamp_ns, "objects": len(seen.scene),
+              "perception_s": seen.time_s, "plan": plan.to_json()}
+    if replay:
+        report["replay"] = _replay(recording, config, "local")
+    (folder / "plan.json").write_text(json.dumps(report, indent=1))
+    draw_perception(frame, seen.scene, folder / "detections.png", title=f"{bag_path}: what perception saw")
+    draw_scene(GraspModel(seen.scene, config), folder / "plan.png", plan if plan.valid else None,
+               title=f"{algo}: " + (" → ".join(plan.sequence) if plan.valid else f"no plan ({plan.reason})"))
+    if as_json:
+        click.echo(json.dumps(report))
+    else:
+        verdict = " → ".join(plan.sequence) if plan.valid else f"no plan: {plan.reason}"
+        click.echo(f"{bag_path}: {len(seen.scene)} objects; {algo}: {verdict}")
+        for s in report.get("replay", []):
+            click.echo(f"  frame {s['frame']}: " + (s.get("error") or f"{s['objects']} objects, local would take "
+                                                                       f"{s['next']}"))
+        click.echo(f"wrote {folder}/scene.json, plan.json, detections.png, plan.png", err=True)
+    sys.exit(EXIT_OK if plan.valid else EXIT_NO_PLAN)

@@ -1,0 +1,189 @@
+"""The closed loop: noise perception, planning with grown footprints, closed-loop retrievals,
+the eval journal and its resume, the sweep CLI and the report."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from shelfpick.cli.main import cli
+from shelfpick.datasets.generator import generate_scene
+from shelfpick.eval.journal import JOURNAL, Journal, episode_key, read_journal
+from shelfpick.eval.sweep import wilson
+from shelfpick.errors import InputError
+from shelfpick.perception.noise import noisy_scene
+from shelfpick.planning.inflate import inflated_scene
+from shelfpick.planning.model import GraspModel
+from shelfpick.scene import PoseSigma
+from shelfpick.scene_io import save_scene, scene_from_dict, scene_to_dict
+
+from conftest import box, cyl, make_scene
+
+
+def run(*args):
+    return CliRunner().invoke(cli, list(map(str, args)), catch_exceptions=False)
+
+
+# -- noise and grown footprints --------------------------------------------------------------
+
+def _noisy(scene, config, seed, xy=0.005, yaw=0.05, size=0.003):
+    lay = config.perception.layout
+    return noisy_scene(scene, np.random.default_rng(seed), xy=xy, yaw=yaw, size=size, min_size=0.01,
+                       layout_step=lay.step, layout_iterations=lay.max_iterations, eps=config.model.geometry_eps)
+
+
+def test_noise_is_seeded_valid_and_carries_its_sigma(config):
+    truth = generate_scene(8, 4, config)
+    a, b = _noisy(truth, config, 1), _noisy(truth, config, 1)
+    assert a == b
+    assert a != _noisy(truth, config, 2)
+    scene_from_dict(scene_to_dict(a))          # a valid scene file
+    assert all(o.pose_sigma == PoseSigma(0.005, 0.005, 0.05) for o in a.objects)
+    shifts = [math.hypot(o.x - t.x, o.y - t.y) for o, t in zip(a.objects, truth.objects)]
+    assert 0 < np.median(shifts) < 0.02
+
+
+def test_zero_noise_is_the_truth(config):
+    truth = generate_scene(6, 2, config)
+    same = _noisy(truth, config, 0, xy=0.0, yaw=0.0, size=0.0)
+    for o, t in zip(same.objects, truth.objects):
+        assert (o.x, o.y, o.yaw, o.size, o.radius, o.height) == (t.x, t.y, t.yaw, t.size, t.radius, t.height)
+
+
+def test_a_corridor_that_just_clears_an_obstacle_is_blocked_once_the_obstacle_grows(config):
+    # target straight ahead of the robot; an obstacle beside its corridor, 2 mm clear of it
+    t = box("t", 0.0, 0.3, 0.05, 0.04)
+    m0 = GraspModel(make_scene([t]), config)
+    k = int(np.argmin(np.abs(m0.theta)))        # the bin pointing at the robot
+    half = float(m0.half_width[0, k])
+    o = cyl("o", half + 0.02 + 0.002, 0.15, r=0.02)
+    scene = make_scene([t, o.moved(pose_sigma=PoseSigma(0.002, 0.002, 0.0))])
+    plain = GraspModel(scene, config)
+    grown = GraspModel(scene, config, obstacles=inflated_scene(scene, 2.0, 0.0))
+    j = plain.graspable_bins[0].index(k)
+    assert plain.grasp_masks[0][j] & 0b10 == 0
+    assert grown.grasp_masks[0][j] & 0b10
+    # the objects' own grasps are untouched: same reachable bins
+    assert plain.graspable_bins == grown.graspable_bins
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), k=st.floats(0.0, 4.0))
+def test_growing_footprints_never_frees_a_corridor(config, seed, k):
+    scene = generate_scene(8, seed, config)
+    scene = scene.__class__(scene.workspace, scene.robot_base, scene.target,
+                            tuple(o.moved(pose_sigma=PoseSigma(0.004, 0.004, 0.05)) for o in scene.objects))
+    plain = GraspModel(scene, config)
+    grown = GraspModel(scene, config, obstacles=inflated_scene(scene, k, 0.0))
+    for q in range(plain.n):
+        for a, b in zip(plain.grasp_masks[q], grown.grasp_masks[q]):
+            assert a & ~b == 0
+
+
+# -- the journal -------------------------------------------------------------------------------
+
+def test_journal_refuses_to_mix_runs_and_resumes_without_duplicates(tmp_path):
+    j = Journal(tmp_path, resume=False)
+    for i in range(3):
+        j.append({"key": episode_key(5, i, "local", "noise"), "i": i})
+    with pytest.raises(InputError, match="--resume"):
+        Journal(tmp_path, resume=False)
+    # an interrupted write leaves a torn last line: it is dropped, that episode runs again
+    with (tmp_path / JOURNAL).open("a") as f:
+        f.write('{"key": "n5/i3/local/no')
+    r = Journal(tmp_path, resume=True)
+    assert [row["i"] for row in r.rows] == [0, 1, 2]
+    r.append({"key": episode_key(5, 1, "local", "noise"), "i": 99})        # already there: ignored
+    r.append({"key": episode_key(5, 3, "local", "noise"), "i": 3})
+    rows = read_journal(tmp_path)
+    assert [row["i"] for row in rows] == [0, 1, 2, 3]
+    assert len((tmp_path / JOURNAL).read_text().splitlines()) == 4
+
+
+def test_a_damaged_journal_line_is_an_error_not_silently_dropped(tmp_path):
+    (tmp_path / JOURNAL).write_text('{"key": "a"}\nnot json\n{"key": "b"}\n')
+    with pytest.raises(InputError, match="line 2"):
+        read_journal(tmp_path)
+
+
+def test_wilson_interval_worked_values():
+    lo, hi = wilson(0, 10, 1.959964)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+    lo, hi = wilson(10, 10, 1.959964)
+    assert lo == pytest.approx(0.7225, abs=1e-4) and hi == pytest.approx(1.0)
+    lo, hi = wilson(5, 10, 1.959964)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+
+
+# -- closed loop, end to end ------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def small_scene(tmp_path_factory):
+    scene = make_scene([box("target", -0.05, 0.28, 0.07, 0.05, h=0.14), cyl("o1", 0.12, 0.1, r=0.03, h=0.12),
+                        box("o2", -0.06, 0.1, 0.06, 0.05, yaw=0.3, h=0.15)], target="target",
+                       x=(-0.3, 0.3), y=(0.0, 0.4))
+    path = tmp_path_factory.mktemp("scene") / "small.json"
+    save_scene(scene, path)
+    return path
+
+
+@pytest.mark.parametrize("perception", ["truth", "noise", "sim-camera"])
+def test_retrieve_acts_on_what_it_perceives(small_scene, perception):
+    r = run("retrieve", small_scene, "--algo", "robust", "--perception", perception, "--json")
+    out = json.loads(r.output.strip().splitlines()[-1])
+    assert r.exit_code == (0 if out["success"] else 3)
+    assert out["steps"], "at least one removal was attempted"
+    if perception == "truth":
+        assert out["success"], out["cause"]
+        assert out["perception_time_s"] == pytest.approx(0.0, abs=0.05)
+    if perception == "sim-camera":
+        assert out["perception_time_s"] > 0
+
+
+def test_eval_end_to_end_and_resume_runs_nothing_twice(tmp_path):
+    out = tmp_path / "ev"
+    args = ("eval", "--n", 3, "--instances", 2, "--algo", "optimal", "--perception", "truth", "--workers", 2, "--out", out)
+    r = run(*args)
+    assert r.exit_code == 0, r.output
+    rows = read_journal(out)
+    assert sorted(row["key"] for row in rows) == ["n3/i0/optimal/truth", "n3/i1/optimal/truth"]
+    before = (out / JOURNAL).read_text()
+    r = run(*args)                                             # same folder without --resume
+    assert r.exit_code == 2 and "--resume" in r.output
+    r = run(*args, "--resume")
+    assert r.exit_code == 0
+    assert (out / JOURNAL).read_text() == before               # nothing re-run, nothing lost
+    summary = json.loads((out / "results.json").read_text())["summary"]
+    assert summary[0]["episodes"] == 2
+    assert (out / "success_and_k_vs_n.png").exists()
+    r = run("report", out)
+    assert r.exit_code == 0
+    text = (out / "report.md").read_text()
+    assert "success_and_k_vs_n.png" in text and "| algorithm |" in text
+
+
+def test_ray_and_local_executors_agree(tmp_path):
+    pytest.importorskip("ray")
+    a = run("eval", "--n", 3, "--instances", 1, "--algo", "optimal", "--perception", "noise", "--out", tmp_path / "a")
+    b = run("eval", "--n", 3, "--instances", 1, "--algo", "optimal", "--perception", "noise", "--executor", "ray",
+            "--workers", 1, "--out", tmp_path / "b")
+    assert a.exit_code == b.exit_code == 0
+
+    def strip(rows):
+        return [{k: v for k, v in r.items() if not k.endswith("time_s")} for r in rows]
+
+    assert strip(read_journal(tmp_path / "a")) == strip(read_journal(tmp_path / "b"))
+
+
+def test_bad_arguments_are_clear(tmp_path, small_scene):
+    assert run("eval", "--algo", "bogus").exit_code == 2
+    r = run("retrieve", small_scene, "--perception", "lidar")
+    assert r.exit_code == 2 and "lidar" in r.output
+    r = run("report", tmp_path)
+    assert r.exit_code == 2 and "not a benchmark" in r.output

@@ -32,6 +32,11 @@ target:
   color: [0.95, 0.45, 0.1]        # the target's colour (the simulator paints it so: sim.objects.target_color)
   max_color_distance: 0.08        # chromaticity L1 distance still counted as that colour
   position: null                  # [x, y] for rule: nearest
+occlusion:                        # an object partly hidden behind a nearer one: its fit is a lower bound
+  ring_px: 6                      # pixels around an instance's outline looked at
+  jump: 0.02                      # m nearer than the instance there = an occluder
+  min_fraction: 0.1               # of the outline occluded before it counts
+  sigma_xy: 0.006                 # m: pose_sigma of such an object at least this (planning grows it by k sigma)
 layout:
   step: 0.001                     # m: overlapping detections are pushed apart this much per round
   max_iterations: 200

@@ -254,6 +254,21 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
         _drive_checked(world, up, config, "backing off the tub")
 
 
+def close_step(result: EpisodeResult, report: StepReport, decide_s: float, hook_s: float, stats: PlanStats,
+               sim_s: float, step_wall: float, progress) -> None:
+    """Fill in a step's times, add it to the episode's totals and tell the caller's progress."""
+    report.planning_time_s = decide_s
+    report.motion_time_s = hook_s + stats.time_s
+    report.grasp_planning_s = stats.grasp_s
+    report.sim_time_s = sim_s
+    report.wall_time_s = time.perf_counter() - step_wall
+    result.steps.append(report)
+    result.planning_time_s += decide_s
+    result.motion_time_s += report.motion_time_s
+    if progress is not None:
+        progress(report)
+
+
 def _judge(world: SimWorld, chosen: set[str], config: Config) -> str | None:
     j = config.sim.judge
     for oid, (p0, _) in world.start_poses.items():
@@ -340,17 +355,9 @@ def run_episode(scene: Scene, algorithm: str, config: Config, seed: int = 0, gui
                     report.outcome = str(exc)
                     raise
                 finally:
-                    report.planning_time_s = decide_s
                     # the hook's wall time already contains the motion queries it made
-                    report.motion_time_s = hook.motion_time_s - hook_before + stats.time_s
-                    report.grasp_planning_s = stats.grasp_s
-                    report.sim_time_s = world.sim_time - step_sim
-                    report.wall_time_s = time.perf_counter() - step_wall
-                    result.steps.append(report)
-                    result.planning_time_s += decide_s
-                    result.motion_time_s += report.motion_time_s
-                    if progress is not None:
-                        progress(report)
+                    close_step(result, report, decide_s, hook.motion_time_s - hook_before, stats,
+                               world.sim_time - step_sim, step_wall, progress)
                 present.remove(oid)
                 if is_target:
                     break

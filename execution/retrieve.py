@@ -20,7 +20,8 @@ import numpy as np
 
 from shelfpick.config import Config
 from shelfpick.execution.collision import preserved
-from shelfpick.execution.episode import (EpisodeFailure, EpisodeResult, StepReport, _judge, execute_removal)
+from shelfpick.execution.episode import (EpisodeFailure, EpisodeResult, StepReport, _judge, close_step,
+                                         execute_removal)
 from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction, query_rng
 from shelfpick.execution.gif import GifRecorder
 from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
@@ -182,16 +183,7 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     report.outcome = str(exc)
                     raise
                 finally:
-                    report.planning_time_s = decide_s
-                    report.motion_time_s = hook_s + stats.time_s
-                    report.grasp_planning_s = stats.grasp_s
-                    report.sim_time_s = truth.sim_time - step_sim
-                    report.wall_time_s = time.perf_counter() - step_wall
-                    result.steps.append(report)
-                    result.planning_time_s += decide_s
-                    result.motion_time_s += report.motion_time_s
-                    if progress is not None:
-                        progress(report)
+                    close_step(result, report, decide_s, hook_s, stats, truth.sim_time - step_sim, step_wall, progress)
                 present.remove(oid)
                 if is_target:
                     break

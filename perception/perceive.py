@@ -10,9 +10,10 @@ import math
 import time
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
-from shelfpick.config import Config
+from shelfpick.config import Config, OcclusionConfig
 from shelfpick.perception.classify import classify_and_fit
 from shelfpick.perception.cloud import shelf_cloud
 from shelfpick.perception.frame import Frame
@@ -37,8 +38,30 @@ class Perceived:
     time_s: float
 
 
-def _to_object(fit: ShapeFit, color: np.ndarray) -> SceneObject:
-    sigma = PoseSigma(float(fit.sigma_xy), float(fit.sigma_xy), float(fit.sigma_yaw))
+def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> float:
+    """Share of an instance's outline where something nearer stands right beside it.
+
+    There the object goes on behind the occluder, so the fitted extent is only a lower bound:
+    the fit cannot tell, but its uncertainty should say so."""
+    h, w = depth_m.shape
+    mask = np.zeros((h, w), np.uint8)
+    mask[pixels[:, 0], pixels[:, 1]] = 1
+    kernel = np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8)
+    ring = (cv2.dilate(mask, kernel) > 0) & (mask == 0)
+    inst = np.where(mask > 0, depth_m, np.inf).astype(np.float32)
+    nearest = cv2.erode(inst, kernel)          # the instance's nearest depth around each pixel
+    valid = ring & (depth_m > 0)
+    if not ring.any():
+        return 0.0
+    occluding = valid & (depth_m < nearest - jump)
+    return float(occluding.sum()) / float(ring.sum())
+
+
+def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: OcclusionConfig) -> SceneObject:
+    sxy = float(fit.sigma_xy)
+    if occluded > occ.min_fraction:
+        sxy = max(sxy, occ.sigma_xy)
+    sigma = PoseSigma(sxy, sxy, float(fit.sigma_yaw))
     col = tuple(float(c) for c in np.clip(color, 0.0, 1.0))
     if fit.shape == "box":
         return SceneObject("?", "box", fit.x, fit.y, fit.yaw, size=tuple(float(v) for v in fit.size),
@@ -69,7 +92,10 @@ def perceive(frame: Frame, config: Config) -> Perceived:
         detections.append(Detection(inst, fit))
     if not detections:
         raise PerceptionError("no objects were detected in the shelf volume")
-    objects = [_to_object(d.fit, d.instance.color) for d in detections]
+    occ = p.occlusion
+    depth = frame.depth_m
+    objects = [_to_object(d.fit, d.instance.color, occluded_fraction(depth, d.instance.pixels, occ.ring_px, occ.jump),
+                          occ) for d in detections]
     t = p.target
     try:
         target = choose_target(objects, [d.instance.color for d in detections], t.rule, t.color,

@@ -424,6 +424,13 @@ class FitConfig(_Strict):
     round_residual_ratio: float = Field(gt=0)
 
 
+class OcclusionConfig(_Strict):
+    ring_px: int = Field(ge=1)
+    jump: float = Field(gt=0)
+    min_fraction: float = Field(ge=0, le=1)
+    sigma_xy: float = Field(ge=0)
+
+
 class LayoutConfig(_Strict):
     step: float = Field(gt=0)
     max_iterations: int = Field(gt=0)
@@ -437,6 +444,7 @@ class PerceptionConfig(_Strict):
     target: TargetRule
     max_fit_points: int = Field(ge=10)
     fit: FitConfig
+    occlusion: OcclusionConfig
     layout: LayoutConfig
 
 

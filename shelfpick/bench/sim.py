@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from shelfpick.bench.planners import scene_seed
 from shelfpick.bench.plots import plot_vs_n, write_results
-from shelfpick.bench.stats import fmt, markdown_table, mean_std, quantile
+from shelfpick.bench.stats import cause_lines, failure_causes, fmt, markdown_table, mean_std, quantile
 from shelfpick.config import Config
 
 
@@ -62,11 +62,7 @@ def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config:
             sel = [r for r in rows if r["algorithm"] == a and r["n"] == n]
             ok = [r for r in sel if r["success"]]
             k_mean, k_std = mean_std([r["removed"] for r in ok])
-            causes: dict[str, int] = {}
-            for r in sel:
-                if not r["success"]:
-                    kind = (r["cause"] or "?").split(":")[-1].strip()[:60]
-                    causes[kind] = causes.get(kind, 0) + 1
+            causes = failure_causes(sel)
             solvable = [r for r in sel if r["arm_solvable"]]
             summary.append({
                 "algorithm": a, "n": n, "episodes": len(sel), "success_rate": len(ok) / len(sel) if sel else None,
@@ -95,9 +91,7 @@ def table(b: SimBench) -> str:
              fmt(s["motion_per_grasp_median_s"], 2, 1, " s"),
              f"{fmt(s['wall_median_s'], 1, 1, ' s')} / {fmt(s['wall_max_s'], 1, 1, ' s')}"] for s in b.summary]
     text = markdown_table(header, rows)
-    causes = [f"- {s['algorithm']} N={s['n']}: " + ", ".join(f"{k} ({v})" for k, v in s["failure_causes"].items())
-              for s in b.summary if s["failure_causes"]]
-    return text + ("\n\nFailure causes:\n" + "\n".join(causes) if causes else "")
+    return text + cause_lines(b.summary)
 
 
 def write(b: SimBench, out: Path) -> list[Path]:

@@ -28,3 +28,20 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
+
+
+def failure_causes(rows: list[dict]) -> dict[str, int]:
+    """Failed runs counted by the last clause of their cause (the kind, without the object)."""
+    causes: dict[str, int] = {}
+    for r in rows:
+        if not r["success"]:
+            kind = (r["cause"] or "?").split(":")[-1].strip()[:60]
+            causes[kind] = causes.get(kind, 0) + 1
+    return causes
+
+
+def cause_lines(summary: list[dict]) -> str:
+    """The 'Failure causes' list under a table, one line per (algorithm, N) that had failures."""
+    lines = [f"- {s['algorithm']} N={s['n']}: " + ", ".join(f"{k} ({v})" for k, v in s["failure_causes"].items())
+             for s in summary if s["failure_causes"]]
+    return "\n\nFailure causes:\n" + "\n".join(lines) if lines else ""

@@ -23,6 +23,16 @@ def pick_frame(frames, index: int | None, time_s: float | None):
     return frames[index]
 
 
+def read_recording(bag_path: str, config):
+    """A bag's frames, or exit status 2 with the bag reader's one-line reason."""
+    from shelfpick.datasets.rosbag_io import BagError, read_bag
+
+    try:
+        return read_bag(bag_path, config.perception.topics, config.camera.frame_ids)
+    except BagError as exc:
+        raise InputError(str(exc), bag_path) from None
+
+
 @click.command("perceive")
 @click.argument("bag_path", type=click.Path())
 @click.option("--frame", "index", type=int, default=None, help="Frame index (default 0; -1 is the last).")
@@ -34,15 +44,11 @@ def pick_frame(frames, index: int | None, time_s: float | None):
 @reports_errors
 def perceive(bag_path, index, time_s, out, viz, as_json, config_path) -> None:
     """Detect and fit the objects in one frame of BAG and write a valid shelfpick.scene/1 file."""
-    from shelfpick.datasets.rosbag_io import BagError, read_bag
     from shelfpick.perception.perceive import perceive as run
     from shelfpick.scene_io import save_scene
 
     config = get_config(config_path)
-    try:
-        recording = read_bag(bag_path, config.perception.topics, config.camera.frame_ids)
-    except BagError as exc:
-        raise InputError(str(exc), bag_path) from None
+    recording = read_recording(bag_path, config)
     frame = pick_frame(recording.frames, index, time_s)
     result = run(frame, config)
     save_scene(result.scene, out)

@@ -8,8 +8,7 @@ from pathlib import Path
 import click
 
 from shelfpick.cli.common import config_option, get_config, reports_errors
-from shelfpick.cli.perceive_cmd import pick_frame
-from shelfpick.errors import InputError
+from shelfpick.cli.perceive_cmd import pick_frame, read_recording
 from shelfpick.planning.algorithms.registry import ALGORITHMS
 
 
@@ -49,7 +48,6 @@ def run(bag_path, algo, index, out, replay, as_json, config_path) -> None:
     """
     import sys
 
-    from shelfpick.datasets.rosbag_io import BagError, read_bag
     from shelfpick.errors import EXIT_NO_PLAN, EXIT_OK
     from shelfpick.perception.perceive import perceive
     from shelfpick.planning.model import GraspModel
@@ -59,10 +57,7 @@ def run(bag_path, algo, index, out, replay, as_json, config_path) -> None:
     from shelfpick.viz.scene_plot import draw_scene
 
     config = get_config(config_path)
-    try:
-        recording = read_bag(bag_path, config.perception.topics, config.camera.frame_ids)
-    except BagError as exc:
-        raise InputError(str(exc), bag_path) from None
+    recording = read_recording(bag_path, config)
     frame = pick_frame(recording.frames, index, None)
     seen = perceive(frame, config)
     plan = plan_scene(seen.scene, algo, config)

@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from shelfpick.bench.planners import scene_seed
 from shelfpick.bench.plots import write_results
-from shelfpick.bench.stats import fmt, markdown_table, mean_std, quantile
+from shelfpick.bench.stats import cause_lines, failure_causes, fmt, markdown_table, mean_std, quantile
 from shelfpick.config import Config
 from shelfpick.eval.executors import run_jobs
 from shelfpick.eval.journal import Journal, episode_key
@@ -65,11 +65,7 @@ def summarise(rows: list[dict], ns: list[int], algos: list[str], z: float) -> li
             ok = [r for r in sel if r["success"]]
             k_mean, k_std = mean_std([r["K"] for r in ok])
             lo, hi = wilson(len(ok), len(sel), z)
-            causes: dict[str, int] = {}
-            for r in sel:
-                if not r["success"]:
-                    kind = (r["cause"] or "?").split(":")[-1].strip()[:60]
-                    causes[kind] = causes.get(kind, 0) + 1
+            causes = failure_causes(sel)
             out.append({"algorithm": a, "n": n, "episodes": len(sel),
                         "success_rate": len(ok) / len(sel) if sel else None, "ci_low": lo, "ci_high": hi,
                         "k_mean": k_mean, "k_std": k_std,
@@ -116,9 +112,7 @@ def table(s: Sweep) -> str:
     text = markdown_table(header, rows)
     text += (f"\n\nSuccess with its {s.settings['confidence'] * 100:.0f} % Wilson interval; K mean (std) over "
              f"successful episodes; perception: {s.settings['perception']}.")
-    causes = [f"- {e['algorithm']} N={e['n']}: " + ", ".join(f"{k} ({v})" for k, v in e["failure_causes"].items())
-              for e in s.summary if e["failure_causes"]]
-    return text + ("\n\nFailure causes:\n" + "\n".join(causes) if causes else "")
+    return text + cause_lines(s.summary)
 
 
 def write(s: Sweep, out: Path) -> list[Path]:

@@ -3,11 +3,11 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-# Debian packages the Python stack needs at run time (none yet; open3d will add libusb-1.0-0).
+# Debian packages the Python stack needs at run time: open3d loads libusb-1.0.
 SYSTEM_PACKAGES := libusb-1.0-0
 OUT ?= out
 
-.PHONY: setup system-packages demo test bench bench-sim clean
+.PHONY: setup system-packages demo test bench bench-sim bench-perception eval clean
 
 setup: $(VENV)/.installed
 
@@ -32,6 +32,12 @@ bench: setup
 
 bench-sim: setup
 	$(BIN)/shelfpick bench sim --n 10 --instances 30 --algo optimal local --out $(OUT)/bench-sim
+
+bench-perception: setup
+	$(BIN)/shelfpick bench perception --n 5 8 10 --instances 30 --out $(OUT)/bench-perception
+
+eval: setup
+	$(BIN)/shelfpick eval --n 5 8 --instances 30 --algo local global optimal robust --perception noise --out $(OUT)/eval
 
 clean:
 	rm -rf $(VENV) $(OUT) *.egg-info

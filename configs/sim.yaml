@@ -14,12 +14,11 @@ shelf:
 tub:
   offset_x: 0.40                    # beside the shelf: from the workspace's right edge
   y: -0.3
-  size: [0.48, 0.48, 0.10]          # inner x, y and wall height: deep enough that a drop onto
-                                    # objects already there does not bounce out
+  size: [0.40, 0.40, 0.05]          # inner x, y and wall height
   wall: 0.01
   drop_height: 0.05                 # release height of the object's bottom above the tub's rim
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried above the tub
-  spot_offset: 0.12                 # drop spots: the middle and the four quarters, this far out
+  spot_offset: 0.1                  # drop spots: the middle and the four quarters, this far out
   back_off: 0.08                    # rise straight up this much after letting go
 robot:
   base_z: 0.0                       # height of the Panda's base above the shelf surface

@@ -203,3 +203,36 @@ def test_record_refuses_to_overwrite_and_perceive_rejects_bad_input(tmp_path, th
     r = run("perceive", tmp_path / "missing", "--out", tmp_path / "x.json")
     assert r.exit_code == 2 and "missing" in r.output
     assert not (tmp_path / "x.json").exists()
+
+
+def test_wrist_camera_recording_reads_back_as_a_moving_camera(tmp_path, three_objects, config):
+    from shelfpick.datasets.rosbag_io import read_bag
+
+    _, path = three_objects
+    bag = tmp_path / "wrist"
+    assert run("record", path, "--out", bag, "--camera", "wrist").exit_code == 0
+    rec = read_bag(bag, config.perception.topics, config.camera.frame_ids)
+    assert [f.camera for f in rec.frames] == ["wrist"]
+    # the optical axis looks into the shelf (+y) and down
+    z = rec.frames[0].world_from_camera[:3, 2]
+    assert z[1] > 0.5 and z[2] < 0
+
+
+def test_an_episode_bag_is_replayed_frame_by_frame(tmp_path, config):
+    from shelfpick.datasets.generator import generate_scene
+
+    path = tmp_path / "s.json"
+    save_scene(generate_scene(5, 3, config), path)
+    bag = tmp_path / "episode"
+    r = run("sim", path, "--record", bag)
+    assert r.exit_code in (0, 3)
+    out = tmp_path / "run"
+    r = run("run", bag, "--out", out, "--replay", "--json")
+    assert r.exit_code == 0, r.output
+    report = json.loads(r.output.strip().splitlines()[-1])
+    frames = report["replay"]
+    assert len(frames) >= 2                          # one before each removal and one after the last
+    assert frames[0]["next"] is not None
+    assert "error" in frames[-1]                     # the target has left the shelf: no target colour
+    for name in ("scene.json", "plan.json", "detections.png", "plan.png"):
+        assert (out / name).exists()

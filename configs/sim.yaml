@@ -16,7 +16,7 @@ tub:
   y: -0.3
   size: [0.40, 0.40, 0.05]          # inner x, y and wall height
   wall: 0.01
-  drop_height: 0.05                 # release height of the object's bottom above the tub's rim
+  drop_height: 0.02                 # release height of the object's bottom above the tub's rim
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried above the tub
   spot_offset: 0.1                  # drop spots: the middle and the four quarters, this far out
   back_off: 0.08                    # rise straight up this much after letting go

@@ -3,8 +3,9 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-# Debian packages the Python stack needs at run time: open3d loads libusb-1.0.
-SYSTEM_PACKAGES := libusb-1.0-0
+# Debian packages the Python stack needs at run time: the libraries open3d links against
+# (only libusb-1.0-0 was missing on a fresh machine of this kind; the rest are checked anyway).
+SYSTEM_PACKAGES := libusb-1.0-0 libgl1 libegl1 libx11-6 libudev1 libgomp1
 OUT ?= out
 
 .PHONY: setup system-packages demo test bench bench-sim bench-perception eval clean

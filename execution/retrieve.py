@@ -151,6 +151,9 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     if bid is not None:
                         break
                     # robust looks again: a fresh perception may see a way the last one did not
+                    result.motion_time_s += hook.motion_time_s
+                    result.planning_time_s += decide_s
+                    decide_s = 0.0
                     bw.close()
                     if look + 1 == looks:
                         raise EpisodeFailure(why)

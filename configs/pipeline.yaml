@@ -7,6 +7,8 @@ noise:                            # the noise perception mode: Gaussian errors o
   size: 0.003                     # m, on each box side and on height; half this on a radius
   min_size: 0.01                  # m: no side shrinks below this
 robust:
-  sigma_k: 2.0                    # footprints grown by this many pose_sigma when planning
+  sigma_levels: [2.0, 1.0]        # footprints grown by this many pose_sigma when planning, widest
+                                  # first; the first level whose optimum is short enough is the plan
+  max_extra_removals: 0           # a margin may cost this many removals beyond the plain optimum
   min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small
   max_looks: 3                    # perceptions tried before robust gives up on a step

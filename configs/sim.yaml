@@ -70,6 +70,8 @@ grasp:
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)
   fingertip_overhang: 0.0           # how far the fingertips may pass the object's centre line
   slip_distance: 0.1                # a held object farther than this from the pinch point has slipped
+  direction_margin: 0.01            # m: approach lines that stay free with every other footprint grown
+                                    # this much (or pipeline.grasp_sigma_k pose_sigma) are tried first
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
   check_resolution: 0.01            # fraction of the space's extent between validity checks

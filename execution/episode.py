@@ -100,8 +100,7 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     t0 = time.perf_counter()
     with preserved(world):
         try:
-            grasp = plan_any_direction(world, model, q, model.all, world.arm_q(), config, rng, stats,
-                                       sim.motion.max_directions)
+            grasp = plan_any_direction(world, model, q, model.all, world.arm_q(), config, rng, stats)
         except MotionError as exc:
             raise EpisodeFailure(f"{oid}: {exc}") from None
         finally:

@@ -3,7 +3,7 @@
 Asked whether object q can come out of a hypothetical state, it first applies the full-model
 check, then plans the real grasp motion in the simulated world with the objects of that
 state: those already planned out are moved aside, the arm starts from home. Answers are
-cached per (object, state), and the time spent is reported separately from tree search.
+cached per (object, state, directions tried), and the time spent is reported separately from tree search.
 """
 
 from __future__ import annotations
@@ -18,16 +18,43 @@ from shelfpick.execution.collision import preserved
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
 from shelfpick.execution.world import SimWorld
+from shelfpick.planning.inflate import inflated_scene
 from shelfpick.planning.model import GraspModel
 
 AWAY = (0.0, 0.0, -5.0)   # where hypothetically removed objects are parked: below the floor
 
 
-def free_directions(model: GraspModel, q: int, remaining: int) -> list[float]:
-    """Approach angles of q's graspable bins that no remaining object blocks, most frontal first."""
+def free_bins(model: GraspModel, q: int, remaining: int) -> list[int]:
+    """q's graspable bins that no remaining object blocks, most frontal first."""
     free = [k for k, m in zip(model.graspable_bins[q], model.grasp_masks[q]) if not m & remaining & ~(1 << q)]
     free.sort(key=lambda k: (abs(model.theta[k]), k))
-    return [float(model.phi[q, k]) for k in free]
+    return free
+
+
+def _spread(bins: list[int], count: int) -> list[int]:
+    # tries spread over a free sector rather than taken from neighbouring bins
+    if count <= 0:
+        return []
+    return bins[:: max(1, len(bins) // count)][:count]
+
+
+def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -> list[float]:
+    """The approach angles to try for q, at most `max_directions`: first those whose corridor
+    stays free with every footprint grown by a margin, then the rest of the free bins.
+
+    A line at the edge of a free sector only just misses a neighbour; a pose a few millimetres
+    off (perception noise, or an object nudged by an earlier removal) turns it into a collision.
+    The margin is `direction_margin`, or `grasp_sigma_k` times an object's pose_sigma where that
+    is larger, so uncertain neighbours are given room in proportion to their uncertainty."""
+    free = free_bins(model, q, remaining)
+    grown_scene = inflated_scene(model.scene, config.pipeline.grasp_sigma_k, config.sim.grasp.direction_margin)
+    roomy = set(free_bins(GraspModel(model.scene, config, grown_scene), q, remaining))
+    first = [k for k in free if k in roomy]
+    rest = [k for k in free if k not in roomy]
+    budget = config.sim.motion.max_directions
+    picks = _spread(first, budget)
+    picks += _spread(rest, budget - len(picks))
+    return [float(model.phi[q, k]) for k in picks]
 
 
 def query_rng(seed: int, oid: str, gone) -> np.random.Generator:
@@ -38,19 +65,18 @@ def query_rng(seed: int, oid: str, gone) -> np.random.Generator:
 
 
 def plan_any_direction(world: SimWorld, model: GraspModel, q: int, remaining: int, q_start, config: Config,
-                       rng: np.random.Generator, stats: PlanStats, max_directions: int) -> GraspMotion:
-    """The first free direction (most frontal first) whose grasp motion can be planned."""
+                       rng: np.random.Generator, stats: PlanStats, directions: list[float] | None = None) -> GraspMotion:
+    """The first of `directions` (default: `direction_tries`) whose grasp motion can be planned."""
     obj = world.scene.get(model.ids[q]) if model.ids[q] in world.bodies else None
     if obj is None:
         raise MotionError(f"{model.ids[q]!r} is not in the simulated world")
     obj = obj.moved(x=float(model.pos[q, 0]), y=float(model.pos[q, 1]), yaw=model.scene.objects[q].yaw)
-    directions = free_directions(model, q, remaining)
+    if directions is None:
+        directions = direction_tries(model, q, remaining, config)
     if not directions:
         raise MotionError(f"{obj.id!r} has no free graspable direction")
-    # spread the tries over the free sector rather than taking neighbouring bins
-    picks = directions[:: max(1, len(directions) // max_directions)][:max_directions]
     last: MotionError | None = None
-    for phi in picks:
+    for phi in directions:
         try:
             return plan_grasp(world, obj, phi, q_start, config, rng, stats, must_exit=q == model.target)
         except MotionError as exc:
@@ -66,7 +92,7 @@ class MotionFeasibility:
         self.config = config
         self.seed = seed
         self.stats = PlanStats()
-        self.cache: dict[tuple[str, frozenset], str | None] = {}
+        self.cache: dict[tuple[str, frozenset, tuple], str | None] = {}
         self.motion_time_s = 0.0
         self.calls = 0
 
@@ -74,7 +100,9 @@ class MotionFeasibility:
         if not model.graspable(q, remaining):
             return f"{model.ids[q]!r} is not graspable in this state"
         gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)
-        key = (model.ids[q], gone)
+        # the directions tried decide the answer, and they differ between a plain and a grown model
+        directions = direction_tries(model, q, remaining, self.config)
+        key = (model.ids[q], gone, tuple(directions))
         if key in self.cache:
             return self.cache[key]
         self.calls += 1
@@ -87,8 +115,7 @@ class MotionFeasibility:
             w.set_arm(self.config.sim.robot.home)
             try:
                 plan_any_direction(w, model, q, remaining, np.array(self.config.sim.robot.home), self.config,
-                                   query_rng(self.seed, model.ids[q], gone), self.stats,
-                                   self.config.sim.motion.max_directions)
+                                   query_rng(self.seed, model.ids[q], gone), self.stats, directions)
                 answer = None
             except MotionError as exc:
                 answer = f"no motion for {model.ids[q]!r}: {exc}"

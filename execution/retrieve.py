@@ -28,7 +28,7 @@ from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
 from shelfpick.execution.world import SimWorld
 from shelfpick.perception.scene_build import PerceptionError
 from shelfpick.planning.algorithms.local import next_removal
-from shelfpick.planning.inflate import inflated_scene
+from shelfpick.planning.margin_plan import plan_with_margin
 from shelfpick.planning.model import GraspModel
 from shelfpick.planning.runner import plan_scene
 from shelfpick.scene import Scene
@@ -80,12 +80,8 @@ def _decide(belief: Scene, algorithm: str, config: Config, hook: MotionFeasibili
     if algorithm == "local":
         idx, _ = next_removal(model, model.all, d_max, hook, config.planner)
         return (None, "local: the chain found no removable object") if idx is None else (model.ids[idx], "")
-    # robust: the exact optimum with footprints grown by their uncertainty, first step only
-    r = config.pipeline.robust
-    grown = inflated_scene(belief, r.sigma_k, r.min_clearance)
-    plan = plan_scene(belief, "optimal", config, feasible=hook, reference=False, obstacles=grown)
-    if not plan.valid:   # the margin may close every corridor: fall back to the plain optimum
-        plan = plan_scene(belief, "optimal", config, feasible=hook, reference=False)
+    # robust: the exact optimum with the widest margin it affords, first step only
+    plan, _ = plan_with_margin(belief, config, hook)
     if not plan.valid:
         return None, f"robust: no plan ({plan.reason})"
     return plan.sequence[0], ""
@@ -167,8 +163,7 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     t0 = time.perf_counter()
                     try:
                         with preserved(bw):
-                            grasp = plan_any_direction(bw, model, q, model.all, truth.arm_q(), config, rng, stats,
-                                                       config.sim.motion.max_directions)
+                            grasp = plan_any_direction(bw, model, q, model.all, truth.arm_q(), config, rng, stats)
                     except MotionError as exc:
                         raise EpisodeFailure(f"{bid}: {exc}") from None
                     finally:

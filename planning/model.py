@@ -73,6 +73,7 @@ class GraspModel:
         if obstacles is not None and obstacles.ids != scene.ids:
             raise ValueError("obstacles must list the scene's objects in the same order")
         self.scene = scene
+        self.obstacles = obstacles or scene
         self.config = config
         gripper, model = config.gripper, config.model
         self.n = len(scene)
@@ -93,7 +94,7 @@ class GraspModel:
         self.reach = reachable_table(objects, self.phi, gripper, model)   # (n, B)
         width = corridor_widths(objects, self.phi, model)
         self.half_width = width / 2 + gripper.finger + gripper.safety
-        self._prints = [footprint(o, model.footprint) for o in (obstacles or scene).objects]
+        self._prints = [footprint(o, model.footprint) for o in self.obstacles.objects]
         self.graspable_bins: list[list[int]] = [np.flatnonzero(self.reach[q]).tolist() for q in range(self.n)]
         # Planners only ever look at graspable bins, so only their corridors are built here;
         # the full matrix (for pictures and the histogram of every bin) is built on demand.

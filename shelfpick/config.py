@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -254,6 +254,7 @@ class GraspConfig(_Strict):
     pad_half_length: float = Field(gt=0)
     fingertip_overhang: float = Field(ge=0)
     slip_distance: float = Field(gt=0)
+    direction_margin: float = Field(ge=0)
 
 
 class MotionConfig(_Strict):
@@ -456,7 +457,8 @@ class NoiseConfig(_Strict):
 
 
 class RobustConfig(_Strict):
-    sigma_k: float = Field(ge=0)
+    sigma_levels: list[Annotated[float, Field(gt=0)]] = Field(min_length=1)
+    max_extra_removals: int = Field(ge=0)
     min_clearance: float = Field(ge=0)
     max_looks: int = Field(ge=1)
 

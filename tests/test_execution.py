@@ -10,7 +10,7 @@ import pybullet as pb
 import pytest
 from click.testing import CliRunner
 
-from conftest import box, cyl, make_scene
+from conftest import box, cfg_with, cyl, make_scene
 from shelfpick.cli.main import cli
 from shelfpick.execution.collision import CollisionChecker
 from shelfpick.execution.episode import run_episode
@@ -174,3 +174,37 @@ def test_bench_sim_small(tmp_path):
     assert len(data["rows"]) == 1 and data["rows"][0]["n"] == 3
     assert "| optimal | 3 |" in res.stdout
     assert (out / "success_vs_n.png").stat().st_size > 1000
+
+
+def _line_clearance(t, phi, other, half_width):
+    """How far `other`'s disc stays outside the corridor of half-width `half_width` from t along phi."""
+    u = np.array([math.cos(phi), math.sin(phi)])
+    rel = np.array(other.position) - np.array(t.position)
+    return abs(u[0] * rel[1] - u[1] * rel[0]) - other.radius - half_width
+
+
+@pytest.mark.parametrize("sigma, margin", [(None, 0.01), (0.01, 0.01)])
+def test_direction_tries_keep_a_margin_first(tmp_path, sigma, margin):
+    from shelfpick.execution.feasibility import direction_tries
+    from shelfpick.planning.model import GraspModel
+    from shelfpick.scene import PoseSigma
+
+    # worked by hand: the frontal corridor of t (half-width 0.03 + 0.035 finger + 0.005 safety
+    # = 0.07) passes a (r 0.02 at x 0.095) with 5 mm to spare: free, but closer than the margin
+    a = cyl("a", 0.095, 0.15, r=0.02)
+    if sigma is not None:
+        a = a.moved(pose_sigma=PoseSigma(sigma, sigma, 0.0))
+    t = cyl("t", 0.0, 0.30, r=0.03)
+    scene = make_scene([t, a], x=(-0.3, 0.3), y=(0.0, 0.4))
+    cfg = cfg_with(tmp_path, sim={"grasp": {"direction_margin": margin}})
+    model = GraspModel(scene, cfg)
+    q = scene.index("t")
+    tries = direction_tries(model, q, model.all, cfg)
+    want = max(margin, cfg.pipeline.grasp_sigma_k * (sigma or 0.0))
+    assert _line_clearance(t, tries[0], a, 0.07) >= want - 1e-9
+    assert len(tries) == cfg.sim.motion.max_directions
+    # with no margin the most frontal bin comes first, 0.5° off the robot direction
+    flat = cfg_with(tmp_path, sim={"grasp": {"direction_margin": 0.0}}, pipeline={"grasp_sigma_k": 0.0})
+    first = direction_tries(GraspModel(scene, flat), q, model.all, flat)[0]
+    assert abs(first + math.pi / 2) == pytest.approx(math.radians(0.5))
+    assert 0 < _line_clearance(t, first, a, 0.07) < want

@@ -27,7 +27,7 @@ from shelfpick.bench.plots import plot_vs_n, write_results
 from shelfpick.bench.stats import fmt, markdown_table, quantile
 from shelfpick.config import Config
 from shelfpick.perception.perceive import yaw_error
-from shelfpick.planning.inflate import inflated_scene
+from shelfpick.planning.margin_plan import plan_with_margin
 
 
 def _size_error(true, seen, yaw_gap_deg: float) -> list[float]:
@@ -102,11 +102,7 @@ def _evaluate(args) -> dict:
     target_ok = matches.get(result.scene.target) == truth.target
     # the plan on what was perceived, with footprints grown by their uncertainty as the
     # product plans (run, robust), judged on what is there
-    r = config.pipeline.robust
-    plan = plan_scene(result.scene, "optimal", config, reference=False,
-                      obstacles=inflated_scene(result.scene, r.sigma_k, r.min_clearance))
-    if not plan.valid:     # the margin closed every corridor: the plain optimum, as robust does
-        plan = plan_scene(result.scene, "optimal", config, reference=False)
+    plan, _ = plan_with_margin(result.scene, config)
     true_plan = plan_scene(truth, "optimal", config, reference=False)
     valid = False
     if plan.valid and target_ok and all(p in matches for p in plan.sequence):

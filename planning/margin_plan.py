@@ -1,0 +1,32 @@
+"""The exact optimum that keeps the widest clearance margin it can afford (the `robust` planner).
+
+Growing every footprint by k·pose_sigma makes a plan's approach lines stay free for any pose
+within k σ, but a grown scene may need more removals than the perceived one. The margin is
+therefore bought only where it is free: the plain optimum fixes K*, and the first margin level
+(widest first) whose optimum removes at most K* + `max_extra_removals` objects is the plan. So
+`robust` removes no more than the optimum on what it sees unless configured to, and keeps as
+much room as that allows.
+"""
+
+from __future__ import annotations
+
+from shelfpick.config import Config
+from shelfpick.planning.feasibility import Feasibility
+from shelfpick.planning.inflate import inflated_scene
+from shelfpick.planning.plan import PlanResult
+from shelfpick.planning.runner import plan_scene
+from shelfpick.scene import Scene
+
+
+def plan_with_margin(scene: Scene, config: Config, feasible: Feasibility | None = None) -> tuple[PlanResult, float]:
+    """The plan, and the σ multiple its footprints were grown by (0 when no margin fitted in K*)."""
+    r = config.pipeline.robust
+    plain = plan_scene(scene, "optimal", config, feasible=feasible, reference=False)
+    if not plain.valid:
+        return plain, 0.0
+    for k in sorted(r.sigma_levels, reverse=True):
+        grown = inflated_scene(scene, k, r.min_clearance)
+        plan = plan_scene(scene, "optimal", config, feasible=feasible, reference=False, obstacles=grown)
+        if plan.valid and plan.removed <= plain.removed + r.max_extra_removals:
+            return plan, k
+    return plain, 0.0

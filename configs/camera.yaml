@@ -15,4 +15,7 @@ wrist:                            # optical frame in the wrist_camera link (the 
   rpy: [0.0, 0.0, 0.0]
   view_eye: [0.0, -0.05, 0.30]    # where the arm holds the wrist camera to look into the shelf
   view_target: [0.0, 0.22, 0.0]
+  view_seed: [-0.1, -0.9, -0.07, -3.06, -2.93, 3.40, 1.23]   # IK starts here (then home, then random):
+                                  # the view folds the arm near its joint limits, where random restarts often miss
+look_period_s: 1.0                # s between the views of a look-around (the arm moving the wrist camera)
 frame_ids: {world: world, camera: camera_color_optical_frame}

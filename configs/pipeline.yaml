@@ -1,5 +1,5 @@
 # The closed loop (issue 5): retrieve, robust and eval.
-camera: fixed                     # the camera sim-camera perception renders: fixed | wrist
+cameras: [fixed]                  # the views sim-camera perception renders and fuses (fixed, wrist)
 grasp_sigma_k: 2.0                # the fingers open this many pose_sigma wider on each side of a perceived object
 noise:                            # the noise perception mode: Gaussian errors on the true scene
   xy: 0.005                       # m, on x and on y

@@ -33,9 +33,11 @@ class RecordingError(RuntimeError):
     pass
 
 
-def capture(world: SimWorld, mount: str, config: Config, rng: np.random.Generator) -> tuple[Frame, np.ndarray]:
-    """One frame now (stamped with simulated time) and the segmentation for evaluation."""
-    stamp = int(round(world.sim_time * NS))
+def capture(world: SimWorld, mount: str, config: Config, rng: np.random.Generator,
+            later_s: float = 0.0) -> tuple[Frame, np.ndarray]:
+    """One frame now (stamped with simulated time, plus `later_s` for the later views of a
+    look-around) and the segmentation for evaluation."""
+    stamp = int(round((world.sim_time + later_s) * NS))
     if mount == "fixed":
         with preserved(world):
             world.set_arm(config.camera.fixed.arm_park)
@@ -62,22 +64,27 @@ def wrist_view_q(world: SimWorld, config: Config, rng: np.random.Generator) -> n
     quat = Rotation.from_matrix(pinch[:3, :3]).as_quat()
     checker = CollisionChecker(world, config.sim.motion.collision_margin)
     with preserved(world):
-        q = solve_ik(world, pinch[:3, 3], quat, config.sim.motion, rng, seeds=[np.array(config.sim.robot.home)],
-                     accept=checker.free)
+        seeds = [np.array(c.wrist.view_seed), np.array(config.sim.robot.home)]
+        q = solve_ik(world, pinch[:3, 3], quat, config.sim.motion, rng, seeds=seeds, accept=checker.free)
     if q is None:
         raise RecordingError("the arm cannot hold the wrist camera at camera.wrist.view_eye "
-                             "(no collision-free IK): move the view in configs/camera.yaml")
+                             "(no collision-free IK): move the view, or give a view_seed near it, in configs/camera.yaml")
     return q
 
 
 @dataclass
 class SceneShot:
-    """A one-frame recording with what evaluation needs beside it: which object each pixel
-    shows, and how much of each object the camera sees compared with seeing it alone."""
+    """A recording of the scene at rest, one frame per camera view, with what evaluation needs
+    beside it: which object each pixel of each view shows, and how much of each object the
+    best view sees compared with seeing it alone."""
     recording: Recording
-    seg: np.ndarray
+    segs: list[np.ndarray]
     bodies: dict[str, int]
     visible: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def seg(self) -> np.ndarray:
+        return self.segs[0]
 
 
 def _visible_fractions(world: SimWorld, mount: str, config: Config, seg: np.ndarray) -> dict[str, float]:
@@ -93,14 +100,39 @@ def _visible_fractions(world: SimWorld, mount: str, config: Config, seg: np.ndar
     return out
 
 
-def record_scene(scene: Scene, config: Config, mount: str, seed: int, visibility: bool = False) -> SceneShot:
-    """The scene at rest, one frame; with `visibility`, also each object's visible fraction."""
+def _each_view(world: SimWorld, mounts: list[str], config: Config, rng: np.random.Generator):
+    """(mount, frame, segmentation) of each view in turn, with the arm in that view's pose while
+    the caller looks at it; the arm is put back afterwards. Wrist views are taken in the
+    configured viewing pose (set, not driven, like the fixed camera's arm park)."""
+    with preserved(world):
+        for i, mount in enumerate(mounts):
+            if mount == "wrist":
+                world.set_arm(wrist_view_q(world, config, rng))
+            frame, seg = capture(world, mount, config, rng, later_s=i * config.camera.look_period_s)
+            yield mount, frame, seg
+
+
+def look_around(world: SimWorld, mounts: list[str], config: Config, rng: np.random.Generator) -> list[Frame]:
+    """One frame from each mount, stamped apart by `camera.look_period_s`."""
+    return [frame for _, frame, _ in _each_view(world, mounts, config, rng)]
+
+
+def record_scene(scene: Scene, config: Config, mounts: str | list[str], seed: int,
+                 visibility: bool = False) -> SceneShot:
+    """The scene at rest, one frame from each of `mounts` in turn (a look-around: the wrist
+    view is taken with the arm in its viewing pose); with `visibility`, also each object's
+    visible fraction in the view that sees most of it."""
+    mounts = [mounts] if isinstance(mounts, str) else list(mounts)
+    if not mounts:
+        raise ValueError("record_scene needs at least one camera")
     rng = np.random.default_rng(seed)
+    frames, segs, visible = [], [], {}
     with SimWorld(scene, config) as world:
-        if mount == "wrist":
-            world.set_arm(wrist_view_q(world, config, rng))
-        frame, seg = capture(world, mount, config, rng)
-        shot = SceneShot(Recording([frame], json.dumps(scene_to_dict(scene))), seg, dict(world.bodies))
-        if visibility:
-            shot.visible = _visible_fractions(world, mount, config, seg)
-    return shot
+        for mount, frame, seg in _each_view(world, mounts, config, rng):
+            frames.append(frame)
+            segs.append(seg)
+            if visibility:
+                for oid, f in _visible_fractions(world, mount, config, seg).items():
+                    visible[oid] = max(visible.get(oid, 0.0), f)
+        bodies = dict(world.bodies)
+    return SceneShot(Recording(frames, json.dumps(scene_to_dict(scene))), segs, bodies, visible)

@@ -60,11 +60,11 @@ class Perceiver:
                 return noisy_scene(truth.current_scene(present), self.rng, xy=n.xy, yaw=n.yaw, size=n.size,
                                    min_size=n.min_size, layout_step=lay.step, layout_iterations=lay.max_iterations,
                                    eps=self.config.model.geometry_eps)
-            from shelfpick.execution.recording import capture
-            from shelfpick.perception.perceive import perceive
+            from shelfpick.execution.recording import look_around
+            from shelfpick.perception.perceive import perceive_views
 
-            frame, _ = capture(truth, self.config.pipeline.camera, self.config, self.rng)
-            return perceive(frame, self.config).scene
+            frames = look_around(truth, self.config.pipeline.cameras, self.config, self.rng)
+            return perceive_views(frames, self.config).scene
         finally:
             self.time_s += time.perf_counter() - t0
 

@@ -28,6 +28,7 @@ class Detection:
     instance: Instance
     fit: ShapeFit
     object_id: str = ""
+    view: int = 0               # index of the frame the instance was seen in
 
 
 @dataclass
@@ -36,6 +37,14 @@ class Perceived:
     detections: list[Detection]
     rejected: list[str]          # instances dropped, with why (too small, fit failed)
     time_s: float
+
+
+@dataclass
+class ViewDetections:
+    """One frame's detections before a scene is assembled: what fusing views works on."""
+    detections: list[Detection]
+    objects: list[SceneObject]   # the fitted object of each detection, id not yet given
+    rejected: list[str]
 
 
 def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> float:
@@ -70,8 +79,8 @@ def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: Occlusion
                        radius=float(fit.radius), height=float(fit.height), color=col, pose_sigma=sigma)
 
 
-def perceive(frame: Frame, config: Config) -> Perceived:
-    t0 = time.perf_counter()
+def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
+    """The objects one frame shows, fitted, with a pose_sigma each; no target or ids yet."""
     p = config.perception
     ws = Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
     cloud = shelf_cloud(frame, ws.x, ws.y, p.shelf.z_max, p.cloud.surface_clearance, p.cloud.crop_margin,
@@ -89,13 +98,22 @@ def perceive(frame: Frame, config: Config) -> Perceived:
         except ValueError as exc:
             rejected.append(f"instance of {len(pts)} points: {exc}")
             continue
-        detections.append(Detection(inst, fit))
-    if not detections:
-        raise PerceptionError("no objects were detected in the shelf volume")
+        detections.append(Detection(inst, fit, view=view))
     occ = p.occlusion
     depth = frame.depth_m
     objects = [_to_object(d.fit, d.instance.color, occluded_fraction(depth, d.instance.pixels, occ.ring_px, occ.jump),
                           occ) for d in detections]
+    return ViewDetections(detections, objects, rejected)
+
+
+def assemble(seen: ViewDetections, config: Config, t0: float) -> Perceived:
+    """Detections to a valid scene: the target by the configured rule, overlaps separated, ids
+    in reading order."""
+    p = config.perception
+    ws = Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
+    detections, objects = seen.detections, seen.objects
+    if not detections:
+        raise PerceptionError("no objects were detected in the shelf volume")
     t = p.target
     try:
         target = choose_target(objects, [d.instance.color for d in detections], t.rule, t.color,
@@ -109,7 +127,25 @@ def perceive(frame: Frame, config: Config) -> Perceived:
     order = sorted(range(len(objects)), key=lambda i: (round(objects[i].x, 3), round(objects[i].y, 3)))
     for obj, i in zip(scene.objects, order):
         detections[i].object_id = obj.id
-    return Perceived(scene, detections, rejected, time.perf_counter() - t0)
+    return Perceived(scene, detections, seen.rejected, time.perf_counter() - t0)
+
+
+def perceive(frame: Frame, config: Config) -> Perceived:
+    t0 = time.perf_counter()
+    return assemble(detect(frame, config), config, t0)
+
+
+def perceive_views(frames: list[Frame], config: Config) -> Perceived:
+    """Several frames of one still scene (a look-around from different poses) perceived as one:
+    an object hidden in one view may be seen in another, and each object keeps the fit from
+    the view that pinned it down best."""
+    from shelfpick.perception.fuse import fuse_views
+
+    if not frames:
+        raise PerceptionError("no frames to perceive")
+    t0 = time.perf_counter()
+    views = [detect(f, config, view=i) for i, f in enumerate(frames)]
+    return assemble(fuse_views(views), config, t0)
 
 
 def yaw_error(shape: str, a: float, b: float) -> float:

@@ -159,7 +159,7 @@ class SimBenchConfig(_Strict):
 class PerceptionBenchConfig(_Strict):
     n: list[int]
     instances: int = Field(gt=0)
-    camera: Literal["fixed", "wrist"]
+    cameras: list[Literal["fixed", "wrist"]] = Field(min_length=1)
     min_visible: float = Field(ge=0, le=1)
     match_distance: float = Field(gt=0)
 
@@ -321,6 +321,7 @@ class WristMount(_Strict):
     rpy: tuple[float, float, float]
     view_eye: tuple[float, float, float]
     view_target: tuple[float, float, float]
+    view_seed: tuple[float, float, float, float, float, float, float]
 
 
 class FrameIds(_Strict):
@@ -338,6 +339,7 @@ class CameraConfig(_Strict):
     edge_jump: float = Field(gt=0)
     fixed: FixedMount
     wrist: WristMount
+    look_period_s: float = Field(gt=0)
     frame_ids: FrameIds
 
     @model_validator(mode="after")
@@ -464,7 +466,7 @@ class RobustConfig(_Strict):
 
 
 class PipelineConfig(_Strict):
-    camera: Literal["fixed", "wrist"]
+    cameras: list[Literal["fixed", "wrist"]] = Field(min_length=1)
     grasp_sigma_k: float = Field(ge=0)
     noise: NoiseConfig
     robust: RobustConfig

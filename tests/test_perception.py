@@ -236,3 +236,81 @@ def test_an_episode_bag_is_replayed_frame_by_frame(tmp_path, config):
     assert "error" in frames[-1]                     # the target has left the shelf: no target colour
     for name in ("scene.json", "plan.json", "detections.png", "plan.png"):
         assert (out / name).exists()
+
+
+# -- several views of one scene ----------------------------------------------------------------
+
+def _view(*seen):
+    """A view's detections from (object, visible fraction) pairs; only the fit's coverage matters."""
+    from types import SimpleNamespace
+
+    from shelfpick.perception.perceive import Detection, ViewDetections
+
+    return ViewDetections([Detection(None, SimpleNamespace(visible_fraction=v)) for _, v in seen],
+                          [o for o, _ in seen], [])
+
+
+def _sig(obj, s):
+    from shelfpick.scene import PoseSigma
+
+    return obj.moved(pose_sigma=PoseSigma(s, s, 0.01))
+
+
+def test_fusing_views_keeps_the_fuller_fit_and_adds_what_one_view_missed():
+    from shelfpick.perception.fuse import fuse_views
+
+    a1, a2 = _sig(cyl("?", 0.0, 0.2, r=0.03), 0.004), _sig(cyl("?", 0.006, 0.203, r=0.031), 0.002)
+    b = _sig(box("?", 0.2, 0.2, 0.06, 0.04), 0.003)
+    hidden = _sig(cyl("?", -0.2, 0.3, r=0.025), 0.01)
+    # a seen twice: the view that covered more of it wins, in a's place, whichever view came first
+    assert fuse_views([_view((a1, 0.3), (b, 0.5)), _view((a2, 0.4), (hidden, 0.2))]).objects == [a2, b, hidden]
+    assert fuse_views([_view((a2, 0.4), (b, 0.5)), _view((a1, 0.3))]).objects == [a2, b]
+    # seen as much from both: the smaller sigma wins
+    assert fuse_views([_view((a1, 0.4)), _view((a2, 0.4))]).objects == [a2]
+
+
+def test_touching_objects_from_two_views_stay_two():
+    from shelfpick.perception.fuse import fuse_views, same_object
+
+    # footprints touch: the centres are r_a + b/2 = 0.03 + 0.02 apart, more than either core
+    a = _sig(cyl("?", 0.0, 0.2, r=0.03), 0.002)
+    b = _sig(box("?", 0.05, 0.2, 0.04, 0.06), 0.002)
+    assert not same_object(a, b)
+    assert len(fuse_views([_view((a, 0.4)), _view((b, 0.4))]).objects) == 2
+    assert same_object(a, a.moved(x=0.029)) and not same_object(a, a.moved(x=0.031))
+
+
+def test_a_look_around_bag_is_perceived_as_one_scene(tmp_path, three_objects, config):
+    from shelfpick.datasets.rosbag_io import read_bag
+
+    truth, path = three_objects
+    bag = tmp_path / "look"
+    r = run("record", path, "--out", bag, "--camera", "fixed", "--camera", "wrist")
+    assert r.exit_code == 0 and "fixed + wrist camera, 2 frames" in r.output, r.output
+    rec = read_bag(bag, config.perception.topics, config.camera.frame_ids)
+    assert [f.camera for f in rec.frames] == ["fixed", "wrist"]
+    assert rec.frames[1].stamp_ns - rec.frames[0].stamp_ns == round(config.camera.look_period_s * 1e9)
+    out = tmp_path / "seen.json"
+    r = run("perceive", bag, "--fuse", "--out", out, "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.output)["frames"] == 2
+    seen = load_scene(out)
+    assert len(seen) == 3
+    for o in truth.objects:
+        nearest = min(seen.objects, key=lambda q: math.hypot(q.x - o.x, q.y - o.y))
+        assert math.hypot(nearest.x - o.x, nearest.y - o.y) < 0.01 and nearest.shape == o.shape
+    r = run("perceive", bag, "--fuse", "--frame", 1, "--out", tmp_path / "x.json")
+    assert r.exit_code == 2 and "--fuse" in r.output and not (tmp_path / "x.json").exists()
+
+
+def test_bench_perception_fuses_the_configured_views(tmp_path):
+    out = tmp_path / "bench"
+    r = run("bench", "perception", "--n", 3, "--instances", 1, "--workers", 1, "--camera", "fixed",
+            "--camera", "wrist", "--out", out)
+    assert r.exit_code == 0, r.output
+    res = json.loads((out / "results.json").read_text())
+    assert res["settings"]["cameras"] == ["fixed", "wrist"]
+    (row,) = res["rows"]
+    assert row["error"] is None and row["target_identified"]
+    assert row["true_positives"] == row["detections"] == 3     # three objects in the open: all seen once
+    assert (out / "summary.md").exists()

@@ -70,16 +70,21 @@ def sim(ns, instances, seed, algos, workers, out, config_path) -> None:
 @click.option("--format", "fmt_bag", type=click.Choice(["ros2", "ros2-mcap", "ros1"]), default="ros2", show_default=True,
               help="Bag format each scene is recorded to and read back from.")
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Processes (default: every core).")
+@click.option("--camera", "cameras", type=click.Choice(["fixed", "wrist"]), multiple=True,
+              help="Views recorded and fused per scene, repeatable (default: configs/bench.yaml).")
 @click.option("--out", type=click.Path(file_okay=False), default="out/bench-perception", show_default=True)
 @config_option
 @reports_errors
-def perception(ns, instances, seed, fmt_bag, workers, out, config_path) -> None:
+def perception(ns, instances, seed, fmt_bag, workers, cameras, out, config_path) -> None:
     """Recall, precision, pose and size errors, plan validity on the truth, and time per frame."""
     import os
 
     from shelfpick.bench import perception as perception_bench
 
     config = get_config(config_path)
+    if cameras:
+        pc = config.bench.perception.model_copy(update={"cameras": list(cameras)})
+        config = config.model_copy(update={"bench": config.bench.model_copy(update={"perception": pc})})
     b = config.bench
     result = perception_bench.run(list(ns) or b.perception.n, instances or b.perception.instances,
                                   b.seed if seed is None else seed, config, workers or os.cpu_count() or 1, fmt_bag)

@@ -56,11 +56,12 @@ def _closed_loop(scene, algo: str, perception: str, config, seed: int, out_dir: 
     from shelfpick.cli.sim_cmd import _describe_step
     from shelfpick.execution.recording import record_scene
     from shelfpick.execution.retrieve import retrieve
-    from shelfpick.perception.perceive import perceive
+    from shelfpick.perception.perceive import perceive_views
     from shelfpick.viz.perception_plot import draw_perception
 
-    frame = record_scene(scene, config, config.pipeline.camera, seed).recording.frames[0]
-    seen = perceive(frame, config)
+    frames = record_scene(scene, config, config.pipeline.cameras, seed).recording.frames
+    frame = frames[0]
+    seen = perceive_views(frames, config)
     draw_perception(frame, seen.scene, out_dir / "detections.png", truth=scene,
                     title=f"first perception: {len(seen.scene)} of {len(scene)} objects")
     click.echo(f"\nclosed-loop retrieval ({algo}, perception {perception}):")

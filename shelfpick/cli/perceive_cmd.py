@@ -23,6 +23,18 @@ def pick_frame(frames, index: int | None, time_s: float | None):
     return frames[index]
 
 
+def perceive_bag(recording, index: int | None, time_s: float | None, fuse: bool, config):
+    """(frame shown in pictures, perception) of one frame, or of every frame fused."""
+    from shelfpick.perception.perceive import perceive, perceive_views
+
+    if fuse:
+        if index is not None or time_s is not None:
+            raise InputError("--fuse perceives every frame together: give it without --frame or --time")
+        return recording.frames[0], perceive_views(recording.frames, config)
+    frame = pick_frame(recording.frames, index, time_s)
+    return frame, perceive(frame, config)
+
+
 def read_recording(bag_path: str, config):
     """A bag's frames, or exit status 2 with the bag reader's one-line reason."""
     from shelfpick.datasets.rosbag_io import BagError, read_bag
@@ -37,26 +49,26 @@ def read_recording(bag_path: str, config):
 @click.argument("bag_path", type=click.Path())
 @click.option("--frame", "index", type=int, default=None, help="Frame index (default 0; -1 is the last).")
 @click.option("--time", "time_s", type=float, default=None, help="Seconds after the first frame (nearest frame).")
+@click.option("--fuse", is_flag=True, help="Perceive every frame together (a look-around recorded from several views).")
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False), help="Scene file to write.")
 @click.option("--viz", type=click.Path(dir_okay=False), default=None, help="PNG: detections on the image and a top view.")
 @click.option("--json", "as_json", is_flag=True, help="Print a summary as JSON.")
 @config_option
 @reports_errors
-def perceive(bag_path, index, time_s, out, viz, as_json, config_path) -> None:
-    """Detect and fit the objects in one frame of BAG and write a valid shelfpick.scene/1 file."""
-    from shelfpick.perception.perceive import perceive as run
+def perceive(bag_path, index, time_s, fuse, out, viz, as_json, config_path) -> None:
+    """Detect and fit the objects in one frame of BAG (or all of them, --fuse) and write a valid
+    shelfpick.scene/1 file."""
     from shelfpick.scene_io import save_scene
 
     config = get_config(config_path)
     recording = read_recording(bag_path, config)
-    frame = pick_frame(recording.frames, index, time_s)
-    result = run(frame, config)
+    frame, result = perceive_bag(recording, index, time_s, fuse, config)
     save_scene(result.scene, out)
     if viz:
         from shelfpick.viz.perception_plot import draw_perception
 
         draw_perception(frame, result.scene, viz, title=f"{bag_path}: {len(result.scene)} objects")
-    summary = {"bag": bag_path, "stamp_ns": frame.stamp_ns, "objects": len(result.scene),
+    summary = {"bag": bag_path, "stamp_ns": frame.stamp_ns, "frames": len(recording.frames) if fuse else 1, "objects": len(result.scene),
                "target": result.scene.target, "time_s": result.time_s, "out": out, "rejected": result.rejected}
     if as_json:
         click.echo(json.dumps(summary))

@@ -15,11 +15,13 @@ FORMATS = ("ros2", "ros2-mcap", "ros1")
 @click.option("--out", "out", required=True, type=click.Path(), help="Bag to write (a directory for ROS2, a .bag for ROS1).")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="ros2", show_default=True,
               help="ROS2 (sqlite3 or mcap storage) or ROS1.")
-@click.option("--camera", type=click.Choice(["fixed", "wrist"]), default="fixed", show_default=True)
+@click.option("--camera", "cameras", type=click.Choice(["fixed", "wrist"]), multiple=True, default=("fixed",),
+              show_default=True, help="Repeat for a look-around: one frame per view, in this order "
+                                      "(`perceive --fuse` reads them together).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seeds the depth noise.")
 @config_option
 @reports_errors
-def record(scene_path, out, fmt, camera, seed, config_path) -> None:
+def record(scene_path, out, fmt, cameras, seed, config_path) -> None:
     """Headless render of SCENE at rest, written with realsense-ros topics and types; the scene
     itself goes on the ground-truth topic for evaluation (perception never reads it)."""
     from pathlib import Path
@@ -32,8 +34,9 @@ def record(scene_path, out, fmt, camera, seed, config_path) -> None:
     if Path(out).exists():
         raise InputError(f"{out}: already exists; refusing to overwrite a recording")
     try:
-        recording = record_scene(scene, config, camera, seed).recording
+        recording = record_scene(scene, config, list(cameras), seed).recording
         write_bag(out, recording, fmt, config.perception.topics, config.camera.frame_ids)
     except (BagError, RecordingError) as exc:
         raise InputError(str(exc), out) from None
-    click.echo(f"wrote {out} ({fmt}, {camera} camera, {len(recording.frames)} frame)")
+    n = len(recording.frames)
+    click.echo(f"wrote {out} ({fmt}, {' + '.join(cameras)} camera, {n} frame{'s' * (n > 1)})")

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from shelfpick.cli.common import config_option, get_config, reports_errors
-from shelfpick.cli.perceive_cmd import pick_frame, read_recording
+from shelfpick.cli.perceive_cmd import perceive_bag, read_recording
 from shelfpick.planning.algorithms.registry import ALGORITHMS
 
 
@@ -37,11 +37,12 @@ def _replay(recording, config, algo: str) -> list[dict]:
 @click.option("--algo", type=click.Choice(list(ALGORITHMS)), default="optimal", show_default=True)
 @click.option("--frame", "index", type=int, default=None, help="Frame to plan on (default 0).")
 @click.option("--out", type=click.Path(file_okay=False), default="out/run", show_default=True)
+@click.option("--fuse", is_flag=True, help="Perceive every frame together (a look-around from several views).")
 @click.option("--replay", is_flag=True, help="Re-perceive every recorded step and report the online decision there.")
 @click.option("--json", "as_json", is_flag=True)
 @config_option
 @reports_errors
-def run(bag_path, algo, index, out, replay, as_json, config_path) -> None:
+def run(bag_path, algo, index, fuse, out, replay, as_json, config_path) -> None:
     """Perceive a frame of BAG, plan the removals, and write scene.json, plan.json and pictures to --out.
 
     Exit status 0 with a plan, 3 without one, 2 on bad input.
@@ -49,7 +50,6 @@ def run(bag_path, algo, index, out, replay, as_json, config_path) -> None:
     import sys
 
     from shelfpick.errors import EXIT_NO_PLAN, EXIT_OK
-    from shelfpick.perception.perceive import perceive
     from shelfpick.planning.model import GraspModel
     from shelfpick.planning.runner import plan_scene
     from shelfpick.scene_io import save_scene
@@ -58,8 +58,7 @@ def run(bag_path, algo, index, out, replay, as_json, config_path) -> None:
 
     config = get_config(config_path)
     recording = read_recording(bag_path, config)
-    frame = pick_frame(recording.frames, index, None)
-    seen = perceive(frame, config)
+    frame, seen = perceive_bag(recording, index, None, fuse, config)
     plan = plan_scene(seen.scene, algo, config)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)

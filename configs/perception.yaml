@@ -60,3 +60,7 @@ fit:                              # perception/shape_fit.py, fit_box.py, fit_rou
   unseen_handle_sigma_yaw: 1.047  # rad (60°): yaw uncertainty of a cup whose handle is hidden
   min_arc: 1.571                  # rad (90°) of wall a round fit must cover to be believed
   round_residual_ratio: 1.0       # a round fit wins over the box when its along-ray residual is at most this x the box's
+fuse:                             # perception/fuse.py: several views of one still scene
+  border_px: 3                    # an instance this close to the image border is cut off by the frame:
+                                  # its fit is only kept when no other view is fused with it
+  min_new_visible: 0.25           # an object only a later view shows must be covered at least this much

@@ -16,9 +16,11 @@ tub:
   y: -0.3
   size: [0.40, 0.40, 0.05]          # inner x, y and wall height
   wall: 0.01
-  drop_height: 0.02                 # release height of the object's bottom above the tub's rim
-  drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried above the tub
-  spot_offset: 0.1                  # drop spots: the middle and the four quarters, this far out
+  release_height: 0.01              # the object's bottom above the tub's floor when let go: set down
+                                    # upright, not dropped over the rim (a tall object dropped topples out)
+  drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried over the tub
+  spot_offset: 0.12                 # release spots: a spot_grid x spot_grid grid, this far apart,
+  spot_grid: 3                      # about the tub's middle; the emptiest spot is tried first
   back_off: 0.08                    # rise straight up this much after letting go
 robot:
   base_z: 0.0                       # height of the Panda's base above the shelf surface

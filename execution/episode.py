@@ -205,17 +205,20 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     base = np.asarray(world.scene.robot_base)
     facing = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
     pinch, _ = world.pinch_pose()
-    above = world.tub_rim_z + sim.tub.drop_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
+    # the pinch point's height that puts the held object's bottom release_height above the floor
+    above = world.tub_floor_z + sim.tub.release_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
     checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
     q_now = world.arm_q()
     with preserved(world):
-        # any free spot and horizontal heading over the tub will do: the middle first, then the
-        # quarters (objects already dropped may stand in the middle)
+        # any free spot and horizontal heading over the tub will do (objects already set down
+        # stand on some spots)
         q_drop = None
-        spots = [(0.0, 0.0)] + [(sx * sim.tub.spot_offset, sy * sim.tub.spot_offset) for sx in (-1, 1) for sy in (-1, 1)]
+        g, step = sim.tub.spot_grid, sim.tub.spot_offset
+        spots = [((i - (g - 1) / 2) * step, (j - (g - 1) / 2) * step) for i in range(g) for j in range(g)]
         occupied = [world.pose(oid)[0][:2] - world.tub_centre for oid in world.bodies if world.in_tub(oid)]
-        # emptiest spot first: an object dropped onto another may bounce out of the tub
-        spots.sort(key=lambda s_: -min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0))
+        # emptiest spot first, the middle before the rim among equals
+        spots.sort(key=lambda s_: (-min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0),
+                                   float(np.hypot(*s_))))
         for dx, dy in spots:
             for turn in sim.tub.drop_headings_deg:
                 orn = horizontal_grasp(facing + math.radians(turn))

@@ -101,6 +101,7 @@ class SimWorld:
         self.tub_centre = np.array([cx, cy])
         self.tub_inner = (cx - ix / 2, cx + ix / 2, cy - iy / 2, cy + iy / 2)
         self.tub_rim_z = z0 + w + wall_h
+        self.tub_floor_z = z0 + w
 
     def _add_object(self, obj: SceneObject) -> int:
         c = self.client

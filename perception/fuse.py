@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+from shelfpick.config import FuseConfig
 from shelfpick.perception.perceive import Detection, ViewDetections
 from shelfpick.scene import SceneObject
 
@@ -34,13 +35,26 @@ def same_object(a: SceneObject, b: SceneObject) -> bool:
     return math.hypot(a.x - b.x, a.y - b.y) < max(core_radius(a), core_radius(b))
 
 
-def fuse_views(views: list[ViewDetections]) -> ViewDetections:
+def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
+    """With one view, that view's detections unchanged. With several, a detection the image
+    border cut off is left out (its amodal fit completes the wrong shape, often centimetres
+    off, and would stand beside the object's full fit from another view), and an object only a
+    later view shows must be covered at least `min_new_visible` (a sliver is more often a
+    fragment of an object already found than a new one)."""
+    if len(views) == 1:
+        return views[0]
     detections, objects, rejected = [], [], []
-    for view in views:
+    for k, view in enumerate(views):
         rejected += view.rejected
         for det, obj in zip(view.detections, view.objects):
+            if det.truncated:
+                rejected.append(f"view {k}: an instance cut off by the image border")
+                continue
             match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
             if match is None:
+                if k > 0 and det.fit.visible_fraction < fc.min_new_visible:
+                    rejected.append(f"view {k}: a sliver ({det.fit.visible_fraction:.2f} covered) matching nothing")
+                    continue
                 detections.append(det)
                 objects.append(obj)
             elif _quality(det, obj) > _quality(detections[match], objects[match]):

@@ -29,6 +29,7 @@ class Detection:
     fit: ShapeFit
     object_id: str = ""
     view: int = 0               # index of the frame the instance was seen in
+    truncated: bool = False     # the instance runs into the image border: the frame cut it off
 
 
 @dataclass
@@ -79,6 +80,13 @@ def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: Occlusion
                        radius=float(fit.radius), height=float(fit.height), color=col, pose_sigma=sigma)
 
 
+def _at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
+    h, w = frame.intrinsics.height, frame.intrinsics.width
+    rows, cols = pixels[:, 0], pixels[:, 1]
+    return bool(rows.min() < border_px or cols.min() < border_px or rows.max() >= h - border_px
+                or cols.max() >= w - border_px)
+
+
 def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
     """The objects one frame shows, fitted, with a pose_sigma each; no target or ids yet."""
     p = config.perception
@@ -98,7 +106,7 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
         except ValueError as exc:
             rejected.append(f"instance of {len(pts)} points: {exc}")
             continue
-        detections.append(Detection(inst, fit, view=view))
+        detections.append(Detection(inst, fit, view=view, truncated=_at_border(inst.pixels, frame, p.fuse.border_px)))
     occ = p.occlusion
     depth = frame.depth_m
     objects = [_to_object(d.fit, d.instance.color, occluded_fraction(depth, d.instance.pixels, occ.ring_px, occ.jump),
@@ -145,7 +153,7 @@ def perceive_views(frames: list[Frame], config: Config) -> Perceived:
         raise PerceptionError("no frames to perceive")
     t0 = time.perf_counter()
     views = [detect(f, config, view=i) for i, f in enumerate(frames)]
-    return assemble(fuse_views(views), config, t0)
+    return assemble(fuse_views(views, config.perception.fuse), config, t0)
 
 
 def yaw_error(shape: str, a: float, b: float) -> float:

@@ -208,9 +208,10 @@ class TubConfig(_Strict):
     y: float
     size: tuple[float, float, float]
     wall: float = Field(gt=0)
-    drop_height: float = Field(ge=0)
+    release_height: float = Field(ge=0)
     drop_headings_deg: list[float]
     spot_offset: float = Field(ge=0)
+    spot_grid: int = Field(ge=1)
     back_off: float = Field(ge=0)
 
 
@@ -439,6 +440,11 @@ class LayoutConfig(_Strict):
     max_iterations: int = Field(gt=0)
 
 
+class FuseConfig(_Strict):
+    border_px: int = Field(ge=0)
+    min_new_visible: float = Field(ge=0, le=1)
+
+
 class PerceptionConfig(_Strict):
     topics: TopicsConfig
     shelf: ShelfCalibration
@@ -449,6 +455,7 @@ class PerceptionConfig(_Strict):
     fit: FitConfig
     occlusion: OcclusionConfig
     layout: LayoutConfig
+    fuse: FuseConfig
 
 
 class NoiseConfig(_Strict):

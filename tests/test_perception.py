@@ -241,13 +241,14 @@ def test_an_episode_bag_is_replayed_frame_by_frame(tmp_path, config):
 # -- several views of one scene ----------------------------------------------------------------
 
 def _view(*seen):
-    """A view's detections from (object, visible fraction) pairs; only the fit's coverage matters."""
+    """A view's detections from (object, visible fraction[, cut off by the border]) tuples; only
+    the fit's coverage matters to fusing."""
     from types import SimpleNamespace
 
     from shelfpick.perception.perceive import Detection, ViewDetections
 
-    return ViewDetections([Detection(None, SimpleNamespace(visible_fraction=v)) for _, v in seen],
-                          [o for o, _ in seen], [])
+    dets = [Detection(None, SimpleNamespace(visible_fraction=s[1]), truncated=len(s) > 2 and s[2]) for s in seen]
+    return ViewDetections(dets, [s[0] for s in seen], [])
 
 
 def _sig(obj, s):
@@ -256,27 +257,42 @@ def _sig(obj, s):
     return obj.moved(pose_sigma=PoseSigma(s, s, 0.01))
 
 
-def test_fusing_views_keeps_the_fuller_fit_and_adds_what_one_view_missed():
+def test_fusing_views_keeps_the_fuller_fit_and_adds_what_one_view_missed(config):
+    FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views
 
     a1, a2 = _sig(cyl("?", 0.0, 0.2, r=0.03), 0.004), _sig(cyl("?", 0.006, 0.203, r=0.031), 0.002)
     b = _sig(box("?", 0.2, 0.2, 0.06, 0.04), 0.003)
     hidden = _sig(cyl("?", -0.2, 0.3, r=0.025), 0.01)
     # a seen twice: the view that covered more of it wins, in a's place, whichever view came first
-    assert fuse_views([_view((a1, 0.3), (b, 0.5)), _view((a2, 0.4), (hidden, 0.2))]).objects == [a2, b, hidden]
-    assert fuse_views([_view((a2, 0.4), (b, 0.5)), _view((a1, 0.3))]).objects == [a2, b]
+    fused = fuse_views([_view((a1, 0.3), (b, 0.5)), _view((a2, 0.4), (hidden, 0.3))], FC)
+    assert fused.objects == [a2, b, hidden]
+    assert fuse_views([_view((a2, 0.4), (b, 0.5)), _view((a1, 0.3))], FC).objects == [a2, b]
     # seen as much from both: the smaller sigma wins
-    assert fuse_views([_view((a1, 0.4)), _view((a2, 0.4))]).objects == [a2]
+    assert fuse_views([_view((a1, 0.4)), _view((a2, 0.4))], FC).objects == [a2]
 
 
-def test_touching_objects_from_two_views_stay_two():
+def test_fusing_leaves_out_what_the_frame_cut_off_and_new_slivers(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+
+    a = _sig(cyl("?", 0.0, 0.2, r=0.03), 0.002)
+    cut = _sig(box("?", 0.04, 0.25, 0.03, 0.02), 0.001)          # a's fit from a frame that cut a off
+    sliver = _sig(box("?", -0.2, 0.3, 0.02, 0.02), 0.001)
+    assert fuse_views([_view((a, 0.3)), _view((cut, 0.9, True), (sliver, FC.min_new_visible / 2))], FC).objects == [a]
+    # one view alone is that view, border and all: nothing else can stand in for it
+    assert fuse_views([_view((a, 0.3), (cut, 0.9, True))], FC).objects == [a, cut]
+
+
+def test_touching_objects_from_two_views_stay_two(config):
+    FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views, same_object
 
     # footprints touch: the centres are r_a + b/2 = 0.03 + 0.02 apart, more than either core
     a = _sig(cyl("?", 0.0, 0.2, r=0.03), 0.002)
     b = _sig(box("?", 0.05, 0.2, 0.04, 0.06), 0.002)
     assert not same_object(a, b)
-    assert len(fuse_views([_view((a, 0.4)), _view((b, 0.4))]).objects) == 2
+    assert len(fuse_views([_view((a, 0.4)), _view((b, 0.4))], FC).objects) == 2
     assert same_object(a, a.moved(x=0.029)) and not same_object(a, a.moved(x=0.031))
 
 

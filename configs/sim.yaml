@@ -21,6 +21,7 @@ tub:
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried over the tub
   spot_offset: 0.12                 # release spots: a spot_grid x spot_grid grid, this far apart,
   spot_grid: 3                      # about the tub's middle; the emptiest spot is tried first
+  max_spot_plans: 3                 # spots a carrying path is planned to before giving up
   back_off: 0.08                    # rise straight up this much after letting go
 robot:
   base_z: 0.0                       # height of the Panda's base above the shelf surface

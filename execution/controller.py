@@ -92,5 +92,23 @@ def close_gripper(world: SimWorld, config: Config, oid: str) -> Held | None:
 
 
 def release(world: SimWorld, held: Held, config: Config) -> None:
-    pb.removeConstraint(held.constraint, physicsClientId=world.client)
+    """Open the fingers while the hold still carries the object, then let go, with the robot
+    made passable for the object until `unghost` (after the hand has backed off).
+
+    The fixed hold keeps the object a fraction of a millimetre inside the palm or a finger, a
+    contact it cannot see; freed, the contact solver resolves that overlap as a shove of about
+    1 m/s (a tall cylinder set down in the tub was thrown over its wall). A real hand at rest
+    lets go of an object at rest, which is what the passable robot gives."""
     open_gripper(world, config)
+    _robot_collides_with(world, held.body, False)
+    pb.removeConstraint(held.constraint, physicsClientId=world.client)
+
+
+def unghost(world: SimWorld, body: int) -> None:
+    _robot_collides_with(world, body, True)
+
+
+def _robot_collides_with(world: SimWorld, body: int, enable: bool) -> None:
+    robot = world.robot.body
+    for link in range(-1, pb.getNumJoints(robot, physicsClientId=world.client)):
+        pb.setCollisionFilterPair(robot, body, link, -1, int(enable), physicsClientId=world.client)

@@ -219,6 +219,9 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
         # emptiest spot first, the middle before the rim among equals
         spots.sort(key=lambda s_: (-min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0),
                                    float(np.hypot(*s_))))
+        # a free-space path to the first spot may not exist (a tall object already set down
+        # beside it): the next spots are tried, up to tub.max_spot_plans motion plans
+        path, planned, last = None, 0, None
         for dx, dy in spots:
             for turn in sim.tub.drop_headings_deg:
                 orn = horizontal_grasp(facing + math.radians(turn))
@@ -228,16 +231,22 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
                 q_drop = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now], accept=checker.free)
                 if q_drop is not None:
                     break
-            if q_drop is not None:
+            if q_drop is None:
+                continue
+            planned += 1
+            try:
+                path = rrt_connect(world, checker, q_now, q_drop, sim.motion, stats)
                 break
-        if q_drop is None:
+            except MotionError as exc:
+                last = exc
+                if planned == sim.tub.max_spot_plans:
+                    break
+        if path is None and last is not None:
+            raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {last}") from None
+        if path is None:
             q_any = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now])
             why = "out of reach" if q_any is None else f"every solution touches {checker.describe(q_any)}"
             raise EpisodeFailure(f"{held.oid}: no IK above the tub ({why})")
-        try:
-            path = rrt_connect(world, checker, q_now, q_drop, sim.motion, stats)
-        except MotionError as exc:
-            raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {exc}") from None
     _drive_checked(world, path, config, f"carrying {held.oid} to the tub")
     ctl.release(world, held, config)
     world.step(sim.physics.settle_steps)
@@ -254,6 +263,7 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
             up = None
     if up is not None:
         _drive_checked(world, up, config, "backing off the tub")
+    ctl.unghost(world, held.body)
 
 
 def close_step(result: EpisodeResult, report: StepReport, decide_s: float, hook_s: float, stats: PlanStats,

@@ -212,6 +212,7 @@ class TubConfig(_Strict):
     drop_headings_deg: list[float]
     spot_offset: float = Field(ge=0)
     spot_grid: int = Field(ge=1)
+    max_spot_plans: int = Field(ge=1)
     back_off: float = Field(ge=0)
 
 

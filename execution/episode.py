@@ -208,6 +208,9 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     # the pinch point's height that puts the held object's bottom release_height above the floor
     above = world.tub_floor_z + sim.tub.release_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
     checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
+    # the release pose keeps the arm farther from the tub than any path must: set down low, a
+    # link a millimetre from a wall sags onto it and the way home starts in collision
+    roomy = CollisionChecker(world, sim.tub.arm_clearance, held=held, held_margin=sim.motion.held_margin)
     q_now = world.arm_q()
     with preserved(world):
         # any free spot and horizontal heading over the tub will do (objects already set down
@@ -228,7 +231,7 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
                 # put the object's centre, not the pinch point, over the spot
                 reach, _ = pb.multiplyTransforms((0, 0, 0), orn, held.offset_pos, (0, 0, 0, 1))
                 target = np.array([world.tub_centre[0] + dx - reach[0], world.tub_centre[1] + dy - reach[1], above])
-                q_drop = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now], accept=checker.free)
+                q_drop = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now], accept=roomy.free)
                 if q_drop is not None:
                     break
             if q_drop is None:
@@ -245,7 +248,7 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
             raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {last}") from None
         if path is None:
             q_any = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now])
-            why = "out of reach" if q_any is None else f"every solution touches {checker.describe(q_any)}"
+            why = "out of reach" if q_any is None else f"every solution touches {roomy.describe(q_any)}"
             raise EpisodeFailure(f"{held.oid}: no IK above the tub ({why})")
     _drive_checked(world, path, config, f"carrying {held.oid} to the tub")
     ctl.release(world, held, config)

@@ -213,6 +213,7 @@ class TubConfig(_Strict):
     spot_offset: float = Field(ge=0)
     spot_grid: int = Field(ge=1)
     max_spot_plans: int = Field(ge=1)
+    arm_clearance: float = Field(ge=0)
     back_off: float = Field(ge=0)
 
 

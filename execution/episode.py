@@ -200,57 +200,75 @@ def _near_pinch(world: SimWorld, held: Held, config: Config) -> bool:
     return float(np.linalg.norm(world.pose(held.oid)[0] - pinch)) < config.sim.grasp.slip_distance
 
 
+def _set_down_motion(world: SimWorld, held: Held, spot, facing: float, heights: tuple[float, float],
+                     roomy: CollisionChecker, config: Config, rng, stats: PlanStats):
+    """(configuration above the spot, straight descent to the set-down pose) for the first tool
+    heading that allows both with room to spare, or None."""
+    sim = config.sim
+    high_z, low_z = heights
+    for turn in sim.tub.drop_headings_deg:
+        orn = horizontal_grasp(facing + math.radians(turn))
+        # put the object's centre, not the pinch point, over the spot
+        reach, _ = pb.multiplyTransforms((0, 0, 0), orn, held.offset_pos, (0, 0, 0, 1))
+        xy = world.tub_centre + np.asarray(spot) - np.asarray(reach[:2])
+        high, low = np.array([*xy, high_z]), np.array([*xy, low_z])
+        q_high = solve_ik(world, high, orn, sim.motion, rng, seeds=[world.arm_q()], accept=roomy.free)
+        if q_high is None:
+            continue
+        try:
+            return q_high, cartesian_line(world, roomy, q_high, high, low, orn, sim.motion, stats)
+        except MotionError:
+            continue
+    return None
+
+
 def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanStats) -> None:
+    """Carry the held object over a free spot of the tub, lower it straight down and set it
+    down upright on the floor."""
     sim = config.sim
     base = np.asarray(world.scene.robot_base)
     facing = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
     pinch, _ = world.pinch_pose()
-    # the pinch point's height that puts the held object's bottom release_height above the floor
-    above = world.tub_floor_z + sim.tub.release_height + (pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2)
+    # pinch heights: the object's bottom above the rim (carrying), then just above the floor
+    pinch_above_bottom = pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2
+    heights = (world.tub_rim_z + sim.tub.carry_clearance + pinch_above_bottom,
+               world.tub_floor_z + sim.tub.release_height + pinch_above_bottom)
     checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
-    # the release pose keeps the arm farther from the tub than any path must: set down low, a
-    # link a millimetre from a wall sags onto it and the way home starts in collision
+    # the set-down keeps the arm farther from the tub than any path must: low in the tub, a link
+    # a millimetre from a wall sags onto it and the way home starts in collision
     roomy = CollisionChecker(world, sim.tub.arm_clearance, held=held, held_margin=sim.motion.held_margin)
     q_now = world.arm_q()
+    g, step = sim.tub.spot_grid, sim.tub.spot_offset
+    spots = [((i - (g - 1) / 2) * step, (j - (g - 1) / 2) * step) for i in range(g) for j in range(g)]
+    occupied = [world.pose(oid)[0][:2] - world.tub_centre for oid in world.bodies if world.in_tub(oid)]
+    # emptiest spot first (objects already set down stand on some), the middle before the rim
+    spots.sort(key=lambda s_: (-min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0),
+                               float(np.hypot(*s_))))
+    path, down, planned, last = None, None, 0, None
     with preserved(world):
-        # any free spot and horizontal heading over the tub will do (objects already set down
-        # stand on some spots)
-        q_drop = None
-        g, step = sim.tub.spot_grid, sim.tub.spot_offset
-        spots = [((i - (g - 1) / 2) * step, (j - (g - 1) / 2) * step) for i in range(g) for j in range(g)]
-        occupied = [world.pose(oid)[0][:2] - world.tub_centre for oid in world.bodies if world.in_tub(oid)]
-        # emptiest spot first, the middle before the rim among equals
-        spots.sort(key=lambda s_: (-min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0),
-                                   float(np.hypot(*s_))))
-        # a free-space path to the first spot may not exist (a tall object already set down
-        # beside it): the next spots are tried, up to tub.max_spot_plans motion plans
-        path, planned, last = None, 0, None
-        for dx, dy in spots:
-            for turn in sim.tub.drop_headings_deg:
-                orn = horizontal_grasp(facing + math.radians(turn))
-                # put the object's centre, not the pinch point, over the spot
-                reach, _ = pb.multiplyTransforms((0, 0, 0), orn, held.offset_pos, (0, 0, 0, 1))
-                target = np.array([world.tub_centre[0] + dx - reach[0], world.tub_centre[1] + dy - reach[1], above])
-                q_drop = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now], accept=roomy.free)
-                if q_drop is not None:
-                    break
-            if q_drop is None:
+        # a free-space path over the first spot may not exist (a tall object set down beside
+        # it): the next spots are tried, up to tub.max_spot_plans motion plans
+        for spot in spots:
+            world.set_arm(q_now)
+            motion = _set_down_motion(world, held, spot, facing, heights, roomy, config, rng, stats)
+            if motion is None:
                 continue
             planned += 1
             try:
-                path = rrt_connect(world, checker, q_now, q_drop, sim.motion, stats)
+                path = rrt_connect(world, checker, q_now, motion[0], sim.motion, stats)
+                down = motion[1]
                 break
             except MotionError as exc:
                 last = exc
                 if planned == sim.tub.max_spot_plans:
                     break
-        if path is None and last is not None:
-            raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {last}") from None
-        if path is None:
-            q_any = solve_ik(world, target, orn, sim.motion, rng, seeds=[q_now])
-            why = "out of reach" if q_any is None else f"every solution touches {roomy.describe(q_any)}"
-            raise EpisodeFailure(f"{held.oid}: no IK above the tub ({why})")
+    if path is None and last is not None:
+        raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {last}")
+    if path is None:
+        raise EpisodeFailure(f"{held.oid}: no spot in the tub to set it down (no IK with "
+                             f"{sim.tub.arm_clearance * 100:.0f} cm to spare above or down to a free spot)")
     _drive_checked(world, path, config, f"carrying {held.oid} to the tub")
+    _drive_checked(world, down, config, f"setting {held.oid} down in the tub")
     ctl.release(world, held, config)
     world.step(sim.physics.settle_steps)
     if not world.in_tub(held.oid):

@@ -214,6 +214,7 @@ class TubConfig(_Strict):
     spot_grid: int = Field(ge=1)
     max_spot_plans: int = Field(ge=1)
     arm_clearance: float = Field(ge=0)
+    carry_clearance: float = Field(ge=0)
     back_off: float = Field(ge=0)
 
 

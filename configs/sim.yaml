@@ -22,7 +22,7 @@ tub:
   spot_offset: 0.12                 # release spots: a spot_grid x spot_grid grid, this far apart,
   spot_grid: 3                      # about the tub's middle; the emptiest spot is tried first
   max_spot_plans: 3                 # spots a carrying path is planned to before giving up
-  arm_clearance: 0.01               # m between the arm and anything on the way down into the tub
+  arm_clearance: 0.01               # m between the arm and anything on the way down into the tub, where a spot allows
   carry_clearance: 0.03             # m: carried to above a spot, the object's bottom this far over the rim
   back_off: 0.08                    # rise straight up this much after letting go
 robot:

@@ -247,26 +247,30 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     path, down, planned, last = None, None, 0, None
     with preserved(world):
         # a free-space path over the first spot may not exist (a tall object set down beside
-        # it): the next spots are tried, up to tub.max_spot_plans motion plans
-        for spot in spots:
-            world.set_arm(q_now)
-            motion = _set_down_motion(world, held, spot, facing, heights, roomy, config, rng, stats)
-            if motion is None:
-                continue
-            planned += 1
-            try:
-                path = rrt_connect(world, checker, q_now, motion[0], sim.motion, stats)
-                down = motion[1]
-                break
-            except MotionError as exc:
-                last = exc
-                if planned == sim.tub.max_spot_plans:
+        # it): the next spots are tried, up to tub.max_spot_plans motion plans; a filling tub
+        # may leave no spot with room to spare, then the paths' own margin has to do
+        for clearance in (roomy, checker):
+            for spot in spots:
+                world.set_arm(q_now)
+                motion = _set_down_motion(world, held, spot, facing, heights, clearance, config, rng, stats)
+                if motion is None:
+                    continue
+                planned += 1
+                try:
+                    path = rrt_connect(world, checker, q_now, motion[0], sim.motion, stats)
+                    down = motion[1]
                     break
+                except MotionError as exc:
+                    last = exc
+                    if planned == sim.tub.max_spot_plans:
+                        break
+            if path is not None or planned == sim.tub.max_spot_plans:
+                break
     if path is None and last is not None:
         raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {last}")
     if path is None:
-        raise EpisodeFailure(f"{held.oid}: no spot in the tub to set it down (no IK with "
-                             f"{sim.tub.arm_clearance * 100:.0f} cm to spare above or down to a free spot)")
+        raise EpisodeFailure(f"{held.oid}: no spot in the tub to set it down (no collision-free IK "
+                             "above a spot and straight down to it)")
     _drive_checked(world, path, config, f"carrying {held.oid} to the tub")
     _drive_checked(world, down, config, f"setting {held.oid} down in the tub")
     ctl.release(world, held, config)

@@ -23,7 +23,7 @@ from shelfpick.planning.model import GraspModel
 from shelfpick.scene import PoseSigma
 from shelfpick.scene_io import save_scene, scene_from_dict, scene_to_dict
 
-from conftest import box, cyl, make_scene
+from conftest import box, cfg_with, cyl, make_scene
 
 
 def run(*args):
@@ -187,3 +187,26 @@ def test_bad_arguments_are_clear(tmp_path, small_scene):
     assert r.exit_code == 2 and "lidar" in r.output
     r = run("report", tmp_path)
     assert r.exit_code == 2 and "not a benchmark" in r.output
+
+
+def _gate(sigma):
+    """Worked by hand: t (r 3 cm) behind a gate of two cylinders (r 2 cm) at x = ±9.5 cm, y = 15 cm.
+    The frontal corridor (half-width 7 cm) passes each with 5 mm to spare; grown by 6 mm (2 σ at
+    σ = 3 mm) they close every bin of the ±45° sector, grown by 3 mm (1 σ) the frontal bins stay free."""
+    s = PoseSigma(sigma, sigma, 0.0)
+    return make_scene([cyl("t", 0.0, 0.30, r=0.03), cyl("a", 0.095, 0.15, r=0.02).moved(pose_sigma=s),
+                       cyl("b", -0.095, 0.15, r=0.02).moved(pose_sigma=s)], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+def test_robust_buys_a_margin_only_within_the_optimum(tmp_path, config):
+    from shelfpick.planning.margin_plan import plan_with_margin
+
+    scene = _gate(0.003)
+    plan, level = plan_with_margin(scene, config)
+    assert plan.valid and plan.sequence == ["t"] and level == 1.0     # 2 σ would cost a removal
+    generous = cfg_with(tmp_path, pipeline={"robust": {"max_extra_removals": 1}})
+    plan, level = plan_with_margin(scene, generous)
+    assert plan.valid and plan.removed == 1 and level == 2.0
+    # with no uncertainty the floor (2 mm) leaves the frontal bins free: the widest level fits
+    plan, level = plan_with_margin(_gate(0.0), config)
+    assert plan.sequence == ["t"] and level == 2.0

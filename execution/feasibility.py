@@ -9,6 +9,7 @@ cached per (object, state, directions tried), and the time spent is reported sep
 from __future__ import annotations
 
 import time
+from weakref import WeakKeyDictionary
 
 import numpy as np
 import pybullet as pb
@@ -38,6 +39,21 @@ def _spread(bins: list[int], count: int) -> list[int]:
     return bins[:: max(1, len(bins) // count)][:count]
 
 
+_ROOMY: "WeakKeyDictionary[GraspModel, tuple[Config, GraspModel]]" = WeakKeyDictionary()
+
+
+def _roomy_model(model: GraspModel, config: Config) -> GraspModel:
+    """The model with every footprint grown by the direction margin, built once per model: the
+    hook asks for direction tries on every query of a search, cache hits included."""
+    known = _ROOMY.get(model)
+    if known is not None and known[0] is config:
+        return known[1]
+    grown_scene = inflated_scene(model.scene, config.pipeline.grasp_sigma_k, config.sim.grasp.direction_margin)
+    roomy = GraspModel(model.scene, config, grown_scene)
+    _ROOMY[model] = (config, roomy)
+    return roomy
+
+
 def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -> list[float]:
     """The approach angles to try for q, at most `max_directions`: first those whose corridor
     stays free with every footprint grown by a margin, then the rest of the free bins.
@@ -47,8 +63,7 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     The margin is `direction_margin`, or `grasp_sigma_k` times an object's pose_sigma where that
     is larger, so uncertain neighbours are given room in proportion to their uncertainty."""
     free = free_bins(model, q, remaining)
-    grown_scene = inflated_scene(model.scene, config.pipeline.grasp_sigma_k, config.sim.grasp.direction_margin)
-    roomy = set(free_bins(GraspModel(model.scene, config, grown_scene), q, remaining))
+    roomy = set(free_bins(_roomy_model(model, config), q, remaining))
     first = [k for k in free if k in roomy]
     rest = [k for k in free if k not in roomy]
     budget = config.sim.motion.max_directions

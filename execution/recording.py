@@ -82,10 +82,6 @@ class SceneShot:
     bodies: dict[str, int]
     visible: dict[str, float] = field(default_factory=dict)
 
-    @property
-    def seg(self) -> np.ndarray:
-        return self.segs[0]
-
 
 def _visible_fractions(world: SimWorld, mount: str, config: Config, seg: np.ndarray) -> dict[str, float]:
     out = {}
@@ -117,12 +113,11 @@ def look_around(world: SimWorld, mounts: list[str], config: Config, rng: np.rand
     return [frame for _, frame, _ in _each_view(world, mounts, config, rng)]
 
 
-def record_scene(scene: Scene, config: Config, mounts: str | list[str], seed: int,
+def record_scene(scene: Scene, config: Config, mounts: list[str], seed: int,
                  visibility: bool = False) -> SceneShot:
     """The scene at rest, one frame from each of `mounts` in turn (a look-around: the wrist
     view is taken with the arm in its viewing pose); with `visibility`, also each object's
     visible fraction in the view that sees most of it."""
-    mounts = [mounts] if isinstance(mounts, str) else list(mounts)
     if not mounts:
         raise ValueError("record_scene needs at least one camera")
     rng = np.random.default_rng(seed)

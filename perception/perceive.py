@@ -80,6 +80,11 @@ def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: Occlusion
                        radius=float(fit.radius), height=float(fit.height), color=col, pose_sigma=sigma)
 
 
+def _workspace(p) -> Workspace:
+    """The shelf's workspace from the perception calibration."""
+    return Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
+
+
 def _at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
     h, w = frame.intrinsics.height, frame.intrinsics.width
     rows, cols = pixels[:, 0], pixels[:, 1]
@@ -90,7 +95,7 @@ def _at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
 def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
     """The objects one frame shows, fitted, with a pose_sigma each; no target or ids yet."""
     p = config.perception
-    ws = Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
+    ws = _workspace(p)
     cloud = shelf_cloud(frame, ws.x, ws.y, p.shelf.z_max, p.cloud.surface_clearance, p.cloud.crop_margin,
                         p.cloud.plane_band, p.cloud.plane_distance, p.cloud.median_px, p.cloud.seed)
     parts = instances(cloud.points, frame.rgb, cloud.objects, fit_points=cloud.raw, **p.segment.model_dump())
@@ -118,7 +123,7 @@ def assemble(seen: ViewDetections, config: Config, t0: float) -> Perceived:
     """Detections to a valid scene: the target by the configured rule, overlaps separated, ids
     in reading order."""
     p = config.perception
-    ws = Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
+    ws = _workspace(p)
     detections, objects = seen.detections, seen.objects
     if not detections:
         raise PerceptionError("no objects were detected in the shelf volume")

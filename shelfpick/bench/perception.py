@@ -102,8 +102,8 @@ def _evaluate(args) -> dict:
         row.update({"target_identified": False, "plan_valid": False, "same_k": False})
         return row
     target_ok = matches.get(result.scene.target) == truth.target
-    # the plan on what was perceived, with footprints grown by their uncertainty as the
-    # product plans (run, robust), judged on what is there
+    # the plan on what was perceived, with the clearance margin `robust` buys, judged on what
+    # is there
     plan, _ = plan_with_margin(result.scene, config)
     true_plan = plan_scene(truth, "optimal", config, reference=False)
     valid = False

@@ -79,8 +79,7 @@ grasp:
                                     # this much (or pipeline.grasp_sigma_k pose_sigma) are tried first
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
-  check_resolution: 0.01            # fraction of the space's extent between validity checks
-  segment_check_step: 0.02          # rad between checks on a direct joint-space segment
+  segment_check_step: 0.02          # rad (joint-space norm) between collision checks on any motion, RRT edges too
   cartesian_step: 0.005             # m between IK waypoints of approach and retreat
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision
@@ -90,7 +89,7 @@ motion:
   ik_iterations: 200
   ik_position_tol: 0.002
   ik_orientation_tol: 0.02          # rad
-  simplify_time_s: 0.2
+  simplify_rounds: 200               # cap on OMPL's simplification rounds per path (it converges in 25-90)
   max_directions: 10                # free approach directions tried per grasp before giving up
 judge:
   max_shift: 0.02                   # an unchosen object moved more than this failed the episode

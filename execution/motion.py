@@ -25,14 +25,27 @@ from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.world import SimWorld
 
 ou.setLogLevel(ou.LOG_WARN)
-_SEEDED: list[int] = []
+_STREAM = {"seed": 0, "query": 0}
 
 
 def seed_ompl(seed: int) -> None:
-    """OMPL has one process-wide generator that can be seeded once, before its first use."""
-    if not _SEEDED:
-        ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
-        _SEEDED.append(seed)
+    """Start the episode's stream of OMPL seeds: query k of the episode is seeded from (seed, k).
+
+    OMPL has one process-wide seed generator, so seeding it once per process would make each
+    query depend on every query that process ran before (in a worker pool: on scheduling).
+    Re-seeding before every query makes an episode repeat exactly wherever it runs."""
+    _STREAM["seed"], _STREAM["query"] = int(seed), 0
+
+
+def _reseed() -> None:
+    k = _STREAM["query"]
+    _STREAM["query"] += 1
+    seed = int(np.random.default_rng([_STREAM["seed"], k]).integers(1, 2**31 - 1))
+    # OMPL logs an error on every re-seed after the first (it cannot know the caller re-seeds
+    # on purpose); the new seed does take effect
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(seed)
+    ou.setLogLevel(ou.LOG_WARN)
 
 
 class MotionError(Exception):
@@ -90,6 +103,7 @@ def rrt_connect(world: SimWorld, checker: CollisionChecker, start, goal, motion:
 
 def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: MotionConfig):
     # Everything OMPL owns stays local to this function: nanobind reports leaks otherwise.
+    _reseed()
     space = ob.RealVectorStateSpace(len(lower))
     bounds = ob.RealVectorBounds(len(lower))
     for i, (lo, hi) in enumerate(zip(lower, upper)):
@@ -99,7 +113,11 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
     setup = og.SimpleSetup(space)
     dim = len(lower)
     setup.setStateValidityChecker(lambda s: checker.free([s[i] for i in range(dim)]))
-    setup.getSpaceInformation().setStateValidityCheckingResolution(motion.check_resolution)
+    # OMPL takes the resolution as a fraction of the space's extent (13.4 rad for the Panda): one
+    # step in joint space between checks, the same as on direct segments, so no edge of a path
+    # jumps a shelf wall that a straight segment's check would have caught
+    setup.getSpaceInformation().setStateValidityCheckingResolution(
+        motion.segment_check_step / space.getMaximumExtent())
     s, g = space.allocState(), space.allocState()
     for i in range(dim):
         s[i], g[i] = float(start[i]), float(goal[i])
@@ -108,9 +126,16 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
     status = setup.solve(motion.time_budget_s)
     if not bool(status) or not setup.haveExactSolutionPath():
         return None
-    if motion.simplify_time_s > 0:
-        setup.simplifySolution(motion.simplify_time_s)
     sol = setup.getSolutionPath()
+    if motion.simplify_rounds > 0:
+        # bounded by rounds, not seconds: a time budget would make the path depend on the load
+        rounds = [0]
+
+        def enough() -> bool:
+            rounds[0] += 1
+            return rounds[0] > motion.simplify_rounds
+
+        setup.getPathSimplifier().simplify(sol, ob.PlannerTerminationCondition(enough))
     return [np.array([sol.getState(k)[i] for i in range(dim)]) for k in range(sol.getStateCount())]
 
 

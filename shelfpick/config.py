@@ -263,7 +263,6 @@ class GraspConfig(_Strict):
 
 class MotionConfig(_Strict):
     time_budget_s: float = Field(gt=0)
-    check_resolution: float = Field(gt=0, lt=1)
     segment_check_step: float = Field(gt=0)
     cartesian_step: float = Field(gt=0)
     max_joint_step: float = Field(gt=0)
@@ -274,7 +273,7 @@ class MotionConfig(_Strict):
     ik_iterations: int = Field(gt=0)
     ik_position_tol: float = Field(gt=0)
     ik_orientation_tol: float = Field(gt=0)
-    simplify_time_s: float = Field(ge=0)
+    simplify_rounds: int = Field(ge=0)
     max_directions: int = Field(gt=0)
 
 

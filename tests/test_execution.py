@@ -208,3 +208,30 @@ def test_direction_tries_keep_a_margin_first(tmp_path, sigma, margin):
     first = direction_tries(GraspModel(scene, flat), q, model.all, flat)[0]
     assert abs(first + math.pi / 2) == pytest.approx(math.radians(0.5))
     assert 0 < _line_clearance(t, first, a, 0.07) < want
+
+
+def test_rrt_paths_repeat_for_a_seed_whatever_ran_before(world, config):
+    """An episode's motions depend on its seed only, not on what the process planned before it
+    (a pool worker runs many episodes): OMPL is re-seeded per query from (seed, query index)."""
+    from shelfpick.execution.motion import PlanStats, rrt_connect
+
+    motion = config.sim.motion
+    checker = CollisionChecker(world, motion.collision_margin)
+    home = np.array(config.sim.robot.home)
+    # from home to a pinch point low in the shelf's far left corner, behind cylinder 'a' and beside 'b'
+    goal = solve_ik(world, (-0.2, 0.25, 0.09), horizontal_grasp(-math.pi / 2), motion, np.random.default_rng(1),
+                    seeds=[home], accept=checker.free)
+    assert goal is not None and not checker.free_segment(home, goal, motion.segment_check_step)
+
+    def path(seed):
+        seed_ompl(seed)
+        return np.array(rrt_connect(world, checker, home, goal, motion, PlanStats()).waypoints)
+
+    first = path(3)
+    path(4)                      # something else planned in between
+    again = path(3)
+    other = path(4)
+    assert first.shape == again.shape and np.array_equal(first, again)
+    assert first.shape != other.shape or not np.array_equal(first, other)
+    for a, b in zip(first[:-1], first[1:]):
+        assert checker.free_segment(a, b, motion.segment_check_step)

@@ -79,7 +79,9 @@ grasp:
                                     # this much (or pipeline.grasp_sigma_k pose_sigma) are tried first
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
-  segment_check_step: 0.02          # rad (joint-space norm) between collision checks on any motion, RRT edges too
+  segment_check_step: 0.02          # rad of joint motion between collision checks on any path the arm drives
+  rrt_check_step: 0.13              # rad between checks while RRTConnect searches (OMPL's default 1 % of the extent);
+                                    # its path is re-checked at segment_check_step and searched again at that step if it fails
   cartesian_step: 0.005             # m between IK waypoints of approach and retreat
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision

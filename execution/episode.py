@@ -222,6 +222,31 @@ def _set_down_motion(world: SimWorld, held: Held, spot, facing: float, heights: 
     return None
 
 
+def _plan_set_down(world: SimWorld, held: Held, spots, facing: float, heights: tuple[float, float],
+                   clearances: tuple[CollisionChecker, ...], checker: CollisionChecker, config: Config, rng,
+                   stats: PlanStats):
+    """(path from here to above a spot, descent, None), or (None, None, the last planning error).
+
+    A free-space path over the first spot may not exist (a tall object set down beside it), so
+    the next spots are tried, up to tub.max_spot_plans motion plans; each clearance in turn, as
+    a filling tub may leave no spot with room to spare and then the paths' own margin has to do."""
+    q_now = world.arm_q()
+    planned, last = 0, None
+    for clearance, spot in ((c, s) for c in clearances for s in spots):
+        world.set_arm(q_now)
+        motion = _set_down_motion(world, held, spot, facing, heights, clearance, config, rng, stats)
+        if motion is None:
+            continue
+        planned += 1
+        try:
+            return rrt_connect(world, checker, q_now, motion[0], config.sim.motion, stats), motion[1], None
+        except MotionError as exc:
+            last = exc
+            if planned == config.sim.tub.max_spot_plans:
+                break
+    return None, None, last
+
+
 def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanStats) -> None:
     """Carry the held object over a free spot of the tub, lower it straight down and set it
     down upright on the floor."""
@@ -237,35 +262,15 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     # the set-down keeps the arm farther from the tub than any path must: low in the tub, a link
     # a millimetre from a wall sags onto it and the way home starts in collision
     roomy = CollisionChecker(world, sim.tub.arm_clearance, held=held, held_margin=sim.motion.held_margin)
-    q_now = world.arm_q()
     g, step = sim.tub.spot_grid, sim.tub.spot_offset
     spots = [((i - (g - 1) / 2) * step, (j - (g - 1) / 2) * step) for i in range(g) for j in range(g)]
     occupied = [world.pose(oid)[0][:2] - world.tub_centre for oid in world.bodies if world.in_tub(oid)]
     # emptiest spot first (objects already set down stand on some), the middle before the rim
     spots.sort(key=lambda s_: (-min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0),
                                float(np.hypot(*s_))))
-    path, down, planned, last = None, None, 0, None
     with preserved(world):
-        # a free-space path over the first spot may not exist (a tall object set down beside
-        # it): the next spots are tried, up to tub.max_spot_plans motion plans; a filling tub
-        # may leave no spot with room to spare, then the paths' own margin has to do
-        for clearance in (roomy, checker):
-            for spot in spots:
-                world.set_arm(q_now)
-                motion = _set_down_motion(world, held, spot, facing, heights, clearance, config, rng, stats)
-                if motion is None:
-                    continue
-                planned += 1
-                try:
-                    path = rrt_connect(world, checker, q_now, motion[0], sim.motion, stats)
-                    down = motion[1]
-                    break
-                except MotionError as exc:
-                    last = exc
-                    if planned == sim.tub.max_spot_plans:
-                        break
-            if path is not None or planned == sim.tub.max_spot_plans:
-                break
+        path, down, last = _plan_set_down(world, held, spots, facing, heights, (roomy, checker), checker,
+                                          config, rng, stats)
     if path is None and last is not None:
         raise EpisodeFailure(f"{held.oid}: carrying it to the tub: {last}")
     if path is None:

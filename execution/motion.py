@@ -94,14 +94,19 @@ def rrt_connect(world: SimWorld, checker: CollisionChecker, start, goal, motion:
     if checker.free_segment(start, goal, motion.segment_check_step):
         stats.time_s += time.perf_counter() - t0
         return JointPath([np.asarray(start), np.asarray(goal)], "rrt", time.perf_counter() - t0)
-    path = _ompl_path(r.lower, r.upper, checker, start, goal, motion)
+    # a coarse search is fast but its edges may clip a thin wall between checks: its path is
+    # checked at the fine step, and searched again at that step only when it fails (rare)
+    path = _ompl_path(r.lower, r.upper, checker, start, goal, motion, motion.rrt_check_step)
+    if path is not None and not all(checker.free_segment(a, b, motion.segment_check_step)
+                                    for a, b in zip(path[:-1], path[1:])):
+        path = _ompl_path(r.lower, r.upper, checker, start, goal, motion, motion.segment_check_step)
     stats.time_s += time.perf_counter() - t0
     if path is None:
         raise MotionError(f"no motion plan within {motion.time_budget_s:g} s")
     return JointPath(path, "rrt", time.perf_counter() - t0)
 
 
-def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: MotionConfig):
+def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: MotionConfig, check_step: float):
     # Everything OMPL owns stays local to this function: nanobind reports leaks otherwise.
     _reseed()
     space = ob.RealVectorStateSpace(len(lower))
@@ -113,11 +118,8 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
     setup = og.SimpleSetup(space)
     dim = len(lower)
     setup.setStateValidityChecker(lambda s: checker.free([s[i] for i in range(dim)]))
-    # OMPL takes the resolution as a fraction of the space's extent (13.4 rad for the Panda): one
-    # step in joint space between checks, the same as on direct segments, so no edge of a path
-    # jumps a shelf wall that a straight segment's check would have caught
-    setup.getSpaceInformation().setStateValidityCheckingResolution(
-        motion.segment_check_step / space.getMaximumExtent())
+    # OMPL takes the resolution as a fraction of the space's extent (13.4 rad for the Panda)
+    setup.getSpaceInformation().setStateValidityCheckingResolution(check_step / space.getMaximumExtent())
     s, g = space.allocState(), space.allocState()
     for i in range(dim):
         s[i], g[i] = float(start[i]), float(goal[i])

@@ -264,6 +264,7 @@ class GraspConfig(_Strict):
 class MotionConfig(_Strict):
     time_budget_s: float = Field(gt=0)
     segment_check_step: float = Field(gt=0)
+    rrt_check_step: float = Field(gt=0)
     cartesian_step: float = Field(gt=0)
     max_joint_step: float = Field(gt=0)
     collision_margin: float = Field(ge=0)

@@ -50,8 +50,8 @@ def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config:
         progress: bool = True) -> SimBench:
     jobs = [(n, i, scene_seed(seed, n, i), a, config) for n in ns for i in range(instances) for a in algorithms]
     rows = []
-    # one process per episode: OMPL's generator can be seeded only once per process, so a
-    # fresh process is what makes an episode's result independent of the worker it ran on
+    # one process per episode: nothing an episode leaves in PyBullet or OMPL (both process-wide)
+    # can reach the next; the episode's randomness comes from its own seed either way
     with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
         for row in tqdm(pool.map(_episode, jobs), total=len(jobs), desc="bench sim", unit="episode",
                         disable=not progress):

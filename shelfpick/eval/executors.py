@@ -14,7 +14,8 @@ from shelfpick.errors import InputError
 
 
 def run_local(fn: Callable[[tuple], dict], jobs: list[tuple], workers: int) -> Iterator[dict]:
-    # one process per episode: OMPL's generator can be seeded only once per process
+    # one process per episode: nothing an episode leaves in PyBullet or OMPL (both process-wide)
+    # can reach the next; the episode's randomness comes from its own seed either way
     with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
         futures = [pool.submit(fn, job) for job in jobs]
         for fut in as_completed(futures):

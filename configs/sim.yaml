@@ -80,7 +80,7 @@ grasp:
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
   segment_check_step: 0.02          # rad of joint motion between collision checks on any path the arm drives
-  rrt_check_step: 0.13              # rad between checks while RRTConnect searches (OMPL's default 1 % of the extent);
+  rrt_check_step: 0.06              # rad between checks while RRTConnect searches (OMPL's default 1 % of the extent is 0.13);
                                     # its path is re-checked at segment_check_step and searched again at that step if it fails
   cartesian_step: 0.005             # m between IK waypoints of approach and retreat
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped

@@ -70,6 +70,8 @@ grasp:
   tool_length: 0.26                 # pinch point to the Panda's wrist along the tool axis (0.156 + 0.107)
   min_approach: 0.06                # but never a straight approach shorter than this
   lift: 0.015                       # lift before retreating, below the top board
+  pullout_margin: 0.0               # m kept between the held object and its neighbours while lifting and pulling it
+                                    # out: closing pads can leave it a hair from one, and sliding past is no collision
   pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
   palm_clearance: 0.005             # kept between a deep object and the housing
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)

@@ -128,7 +128,8 @@ def execute_removal(world: SimWorld, grasp, oid: str, config: Config, rng, stats
     out = grasp.pre_pos + np.array([0.0, 0.0, sim.grasp.lift])
     # pulling out, the object slides past neighbours that may stand just the generator's gap away
     others = {b for o, b in world.bodies.items() if o != oid} if blind_pullout else set()
-    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, passable=others)
+    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, passable=others,
+                               held_margin=sim.grasp.pullout_margin)
     with preserved(world):
         try:
             lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)

@@ -253,6 +253,7 @@ class GraspConfig(_Strict):
     tool_length: float = Field(ge=0)
     min_approach: float = Field(gt=0)
     lift: float = Field(ge=0)
+    pullout_margin: float = Field(ge=0)
     pinch_to_palm: float = Field(gt=0)
     palm_clearance: float = Field(ge=0)
     pad_half_length: float = Field(gt=0)

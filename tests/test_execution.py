@@ -235,3 +235,19 @@ def test_rrt_paths_repeat_for_a_seed_whatever_ran_before(world, config):
     assert first.shape != other.shape or not np.array_equal(first, other)
     for a, b in zip(first[:-1], first[1:]):
         assert checker.free_segment(a, b, motion.segment_check_step)
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.001])
+def test_pullout_slides_past_a_neighbour_a_hair_away(tmp_path, margin):
+    """A cylinder stands 0.5 mm behind the target: outside every approach corridor (those start
+    at the target's centre), but closer than the arm's 1 mm collision margin. Lifting the target
+    out keeps that 0.5 mm; the default pull-out margin (0) lets it go, a 1 mm one refuses."""
+    scene = make_scene([box("t", 0.0, 0.25, 0.05, 0.05, h=0.15), cyl("b", 0.0, 0.25 + 0.025 + 0.03 + 0.0005, r=0.03, h=0.12)],
+                       x=(-0.3, 0.3), y=(0.0, 0.4))
+    config = cfg_with(tmp_path, sim={"grasp": {"pullout_margin": margin}})
+    r = run_episode(scene, "optimal", config, seed=0)
+    if margin == 0.0:
+        assert r.success, r.cause
+        assert r.removed == [] and np.hypot(*(np.array(r.final_positions["b"][:2]) - (0.0, 0.3055))) < 0.002
+    else:
+        assert not r.success and r.cause.startswith("t: cannot pull it out: straight segment collides with b")

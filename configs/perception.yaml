@@ -54,6 +54,7 @@ fit:                              # perception/shape_fit.py, fit_box.py, fit_rou
   prior_depth: 0.06               # m: a box's unseen depth when neither its top nor a second face is seen
   prior_depth_sigma: 0.02
   max_radius: 0.08                # a round fit larger than this is a flat face
+  min_radius: 0.01                # a round fit thinner than this is a sliver of a box seen past an occluder
   handle_margin: 0.005            # m outside the wall where cup handle points start
   handle_min_points: 15
   handle_max_halfangle: 0.436     # rad (25°): a handle is compact around its direction

@@ -96,21 +96,22 @@ def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: 
                      inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
                      trusted_incidence: float, prior_depth: float, prior_depth_sigma: float, residual_trim: float,
                      handle_margin: float, handle_min_points: int, handle_max_halfangle: float,
-                     unseen_handle_sigma_yaw: float, max_radius: float, min_arc: float,
-                     round_residual_ratio: float) -> ShapeFit:
+                     unseen_handle_sigma_yaw: float, max_radius: float, min_radius: float, min_arc: float,
+                     round_residual_ratio: float, occluded=None) -> ShapeFit:
     """Box, cylinder or cup, whichever explains the points best.
 
     Rule: the round fit (a cup when the cylinder leaves a compact cluster of points outside
     its wall, else a cylinder) is a candidate only if its radius is at most `max_radius` and
     its points cover at least `min_arc` radians of the wall: a flat face is a circle of huge
-    radius seen over a tiny arc, and would otherwise tie with the box. A candidate wins when
+    radius seen over a tiny arc, and would otherwise tie with the box. Nor below `min_radius`:
+    the sliver of a box that peeks out past an occluder fits a pencil-thin cylinder. A candidate wins when
     its depth residual (trimmed RMS, along the rays, of the range error each shape implies) is
     at most `round_residual_ratio` × the box's; otherwise the box is returned. The depth
     residual, not `ShapeFit.residual`, is compared because depth is what the sensor gets
     wrong: measured orthogonally, a box's corners catch the silhouette points of a noisy
     cylinder and the two tie at 5 mm of noise.
 
-    Parameters: the union of fit_box's and fit_cup's, plus min_arc (rad) and
+    Parameters: the union of fit_box's and fit_cup's (`occluded` goes to the box), plus min_arc (rad) and
     round_residual_ratio (≤ 1 favours boxes on a tie, which at a few mm of noise small boxes
     seen face-on and thin cylinders can be).
     """
@@ -118,19 +119,19 @@ def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: 
                   top_band=top_band, inlier_tol=inlier_tol, edge_quantile=edge_quantile,
                   min_face_points=min_face_points, min_top_points=min_top_points,
                   trusted_incidence=trusted_incidence, prior_depth=prior_depth,
-                  prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim)
+                  prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim, occluded=occluded)
     try:
         rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
                         top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,
                         max_radius=max_radius, refine=False)
     except ValueError:
         return box
-    if not (rd.radius <= max_radius and rd.arc >= min_arc):
+    if not (min_radius <= rd.radius <= max_radius and rd.arc >= min_arc):
         return box
     rd, idx = _round_with_handle(rd, top_band=top_band, min_top_points=min_top_points,
                                  max_radius=max_radius, handle_margin=handle_margin,
                                  handle_min_points=handle_min_points, handle_max_halfangle=handle_max_halfangle)
-    if not (rd.radius <= max_radius and rd.arc >= min_arc):
+    if not (min_radius <= rd.radius <= max_radius and rd.arc >= min_arc):
         return box
     handle_box = None
     if idx is not None:

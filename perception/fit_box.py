@@ -172,7 +172,7 @@ def _fit_l(side: np.ndarray, cam_xy: np.ndarray, theta: float, *, tol: float, q:
 def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
             inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
             trusted_incidence: float, prior_depth: float,
-            prior_depth_sigma: float, residual_trim: float) -> ShapeFit:
+            prior_depth_sigma: float, residual_trim: float, occluded=None) -> ShapeFit:
     """Amodal upright box from its visible faces.
 
     Yaw comes from the vertical faces (closeness search, then a joint fit of two perpendicular
@@ -190,8 +190,14 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     (face or top) whose far end is seen more obliquely than this may be cut short by the
     sensor's grazing limit and only bounds the depth from below (set it a few degrees under the
     sensor's limit). prior_depth, prior_depth_sigma: m; depth assumed for an axis whose far face
-    nothing reliable reveals, and its 1-σ uncertainty.
+    nothing reliable reveals, and its 1-σ uncertainty. occluded: optional bool per point, True
+    where a nearer surface stands right beside it in the image; a span whose far end has such
+    points runs on behind the occluder, so it too only bounds the depth from below.
     """
+    flags = np.zeros(len(points), bool) if occluded is None else np.asarray(occluded, bool).reshape(-1)
+    if len(flags) != len(points):
+        raise ValueError(f"occluded must hold one flag per point: {len(flags)} flags for {len(points)} points")
+    flags = flags[np.isfinite(np.asarray(points, dtype=float)).all(axis=1)]
     p, cam = _prepare(points, camera_xyz, min_points)
     # work about a local origin: offsets along rotating axes must not swing with the lever arm
     # to the world origin (0.3 m × 1° is 5 mm)
@@ -201,10 +207,10 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     h0 = float(np.percentile(p[:, 2], height_percentile))
     is_top = p[:, 2] >= h0 - top_band
     xy = p[:, :2]
-    side = xy[~is_top]
-    top = xy[is_top]
+    side, side_occ = xy[~is_top], flags[~is_top]
+    top, top_occ = xy[is_top], flags[is_top]
     if len(side) < max(min_face_points, _ABSOLUTE_MIN_POINTS):
-        side = xy  # seen from above only: the top's outline has to stand in for the walls
+        side, side_occ = xy, flags  # seen from above only: the top's outline has to stand in for the walls
     q = edge_quantile
     cam_xy = cam[:2]
     # the closeness floor is the noise σ, which inlier_tol is 3 of
@@ -220,7 +226,7 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     top_seen = behind.sum() >= min_top_points
     h = _top_height(p[is_top, 2], behind, h0, min_top_points)
     if not top_seen:
-        tu, tv = tu[:0], tv[:0]
+        tu, tv, top_occ = tu[:0], tv[:0], top_occ[:0]
 
     # noise scale of the faces (perpendicular offsets), for the sigmas
     offs = []
@@ -235,12 +241,17 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
         ray = cam - point
         return math.acos(min(1.0, max(-1.0, float(ray @ normal) / max(float(np.linalg.norm(ray)), 1e-12))))
 
-    def axis_extent(ek, ej, near_seen, near_vals, face_vals, oj, top_vals, top_mid):
+    def cut_off(vals: np.ndarray, occ: np.ndarray, end: float) -> bool:
+        """The span's far end lies beside an occluder: the object goes on behind it."""
+        at_end = vals >= end - tol
+        return bool(occ[at_end].any()) if at_end.any() else False
+
+    def axis_extent(ek, ej, near_seen, near_vals, face_vals, face_occ, oj, top_vals, top_occ, top_mid):
         """(near, far, sigma_near, sigma_far) along axis ek.
 
         What spans the axis end to end: the perpendicular vertical face (at offset oj along ej),
         when seen, and the top. A span whose far end the camera sees more obliquely than
-        `trusted_incidence` may be cut short by the sensor's grazing limit, so it only bounds
+        `trusted_incidence`, or sees beside an occluder, may be cut short, so it only bounds
         the far edge from below.
         """
         span = np.concatenate([face_vals, top_vals])
@@ -251,13 +262,13 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
             near = _span_ends(span if len(span) else near_vals, q)[0]
             sig_near = s_perp
         trusted, bounds = [], []
-        for vals, at, normal in ((face_vals, lambda f: ek * f + ej * oj, np.append(-ej, 0.0)),
-                                 (top_vals, lambda f: ek * f + ej * top_mid, np.array([0.0, 0.0, 1.0]))):
+        for vals, occ, at, normal in ((face_vals, face_occ, lambda f: ek * f + ej * oj, np.append(-ej, 0.0)),
+                                      (top_vals, top_occ, lambda f: ek * f + ej * top_mid, np.array([0.0, 0.0, 1.0]))):
             if not len(vals):
                 continue
             end = _span_ends(vals, q)[1]
             z = 0.5 * h if normal[2] == 0.0 else h
-            if incidence(np.append(at(end), z), normal) <= trusted_incidence:
+            if incidence(np.append(at(end), z), normal) <= trusted_incidence and not cut_off(vals, occ, end):
                 trusted.append(vals)
             else:
                 bounds.append(end)
@@ -272,10 +283,12 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
 
     face_u = u[b2] if seen2 else u[:0]
     face_v = v[b1] if seen1 else v[:0]
+    occ_u = side_occ[b2] if seen2 else side_occ[:0]
+    occ_v = side_occ[b1] if seen1 else side_occ[:0]
     mid_u = float(np.median(tu)) if len(tu) else 0.0
     mid_v = float(np.median(tv)) if len(tv) else 0.0
-    nu, fu, snu, sfu = axis_extent(e1, e2, seen1, u[f1] if seen1 else u, face_u, o2, tu, mid_v)
-    nv, fv, snv, sfv = axis_extent(e2, e1, seen2, v[f2] if seen2 else v, face_v, o1, tv, mid_u)
+    nu, fu, snu, sfu = axis_extent(e1, e2, seen1, u[f1] if seen1 else u, face_u, occ_u, o2, tu, top_occ, mid_v)
+    nv, fv, snv, sfv = axis_extent(e2, e1, seen2, v[f2] if seen2 else v, face_v, occ_v, o1, tv, top_occ, mid_u)
     a, b = fu - nu, fv - nv
     centre = e1 * 0.5 * (nu + fu) + e2 * 0.5 * (nv + fv)
 

@@ -48,11 +48,8 @@ class ViewDetections:
     rejected: list[str]
 
 
-def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> float:
-    """Share of an instance's outline where something nearer stands right beside it.
-
-    There the object goes on behind the occluder, so the fitted extent is only a lower bound:
-    the fit cannot tell, but its uncertainty should say so."""
+def _occluding_ring(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float):
+    """(instance mask, ring around its outline, ring pixels where something nearer stands)."""
     h, w = depth_m.shape
     mask = np.zeros((h, w), np.uint8)
     mask[pixels[:, 0], pixels[:, 1]] = 1
@@ -60,11 +57,27 @@ def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jum
     ring = (cv2.dilate(mask, kernel) > 0) & (mask == 0)
     inst = np.where(mask > 0, depth_m, np.inf).astype(np.float32)
     nearest = cv2.erode(inst, kernel)          # the instance's nearest depth around each pixel
-    valid = ring & (depth_m > 0)
+    occluding = ring & (depth_m > 0) & (depth_m < nearest - jump)
+    return mask, ring, occluding, kernel
+
+
+def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> float:
+    """Share of an instance's outline where something nearer stands right beside it.
+
+    There the object goes on behind the occluder, so the fitted extent is only a lower bound:
+    the fit cannot tell, but its uncertainty should say so."""
+    _, ring, occluding, _ = _occluding_ring(depth_m, pixels, ring_px, jump)
     if not ring.any():
         return 0.0
-    occluding = valid & (depth_m < nearest - jump)
     return float(occluding.sum()) / float(ring.sum())
+
+
+def occluded_points(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> np.ndarray:
+    """Per instance pixel: a nearer surface stands within ring_px of it, so the object may go on
+    behind that occluder there (the box fit treats a span ending there as a lower bound)."""
+    mask, _, occluding, kernel = _occluding_ring(depth_m, pixels, ring_px, jump)
+    beside = (cv2.dilate(occluding.astype(np.uint8), kernel) > 0) & (mask > 0)
+    return beside[pixels[:, 0], pixels[:, 1]]
 
 
 def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: OcclusionConfig) -> SceneObject:
@@ -100,20 +113,21 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
                         p.cloud.plane_band, p.cloud.plane_distance, p.cloud.median_px, p.cloud.seed)
     parts = instances(cloud.points, frame.rgb, cloud.objects, fit_points=cloud.raw, **p.segment.model_dump())
     camera_xyz = frame.world_from_camera[:3, 3]
+    occ = p.occlusion
+    depth = frame.depth_m
     detections, rejected = [], []
     for inst in parts:
         # a few thousand points pin a shape down as well as twenty thousand, at a fraction of the time
         stride = max(1, -(-len(inst.points) // p.max_fit_points))
         pts = inst.points[::stride].astype(np.float64)
         pts[:, 2] -= cloud.board_z
+        hidden = occluded_points(depth, inst.pixels, occ.ring_px, occ.jump)[::stride]
         try:
-            fit = classify_and_fit(pts, camera_xyz, **p.fit.model_dump())
+            fit = classify_and_fit(pts, camera_xyz, occluded=hidden, **p.fit.model_dump())
         except ValueError as exc:
             rejected.append(f"instance of {len(pts)} points: {exc}")
             continue
         detections.append(Detection(inst, fit, view=view, truncated=_at_border(inst.pixels, frame, p.fuse.border_px)))
-    occ = p.occlusion
-    depth = frame.depth_m
     objects = [_to_object(d.fit, d.instance.color, occluded_fraction(depth, d.instance.pixels, occ.ring_px, occ.jump),
                           occ) for d in detections]
     return ViewDetections(detections, objects, rejected)

@@ -35,7 +35,7 @@ BOX = dict(COMMON, edge_quantile=0.02, min_face_points=30, trusted_incidence=mat
 CYL = dict(COMMON, max_radius=0.08)
 CUP = dict(CYL, edge_quantile=0.02, handle_margin=0.005, handle_min_points=15,
            handle_max_halfangle=math.radians(25.0), unseen_handle_sigma_yaw=math.radians(60.0))
-ALL = dict(BOX, **CUP, min_arc=math.radians(90.0), round_residual_ratio=1.0)
+ALL = dict(BOX, **CUP, min_radius=0.01, min_arc=math.radians(90.0), round_residual_ratio=1.0)
 
 PROPERTY = settings(max_examples=50, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
@@ -538,3 +538,36 @@ def test_fast_enough(fn, kw, obj):
         times.append(time.perf_counter() - t0)
     # ~3-4 ms on an idle core; the bound only guards against a regression on a busy machine
     assert min(times) < 0.015
+
+
+def test_a_sliver_of_a_box_is_no_pencil():
+    """The 8 mm of a box turned 45° that peek out past an occluder at its left: a thin strip
+    around the corner, which also fits a cylinder of 4.5 mm radius. A round fit under
+    min_radius is not believed, so the sliver stays a box (a pencil's disc would leave most of
+    the box's footprint free for the planner to drive through)."""
+    obj = box_obj(0.0, 0.25, math.radians(45), 0.06, 0.05, 0.14)
+    pts, _ = render(obj, np.random.default_rng(0))
+    sliver = pts[pts[:, 0] < pts[:, 0].min() + 0.008]
+    loose = classify_and_fit(sliver, CAMERA, **dict(ALL, min_radius=1e-6))
+    assert loose.shape == "cylinder" and loose.radius < 0.006
+    assert classify_and_fit(sliver, CAMERA, **ALL).shape == "box"
+
+
+def test_a_top_cut_short_by_an_occluder_only_bounds_the_depth():
+    """A box 8 × 5 cm seen face-on: only its top spans the depth. Something taller in front hides
+    the back half of the top. Unflagged, the half top reads as a 2.5 cm deep box; with the points
+    along the cut flagged as beside an occluder, the span is a lower bound and the prior depth
+    (6 cm) stands, with the prior's sigma."""
+    obj = box_obj(0.0, 0.25, 0.0, 0.08, 0.05, 0.14)
+    pts, _ = render(obj, np.random.default_rng(0), sigma=0.001)
+    on_top = pts[:, 2] > obj["h"] - 0.003
+    keep = ~on_top | (pts[:, 1] < obj["y"])
+    pts, on_top = pts[keep], on_top[keep]
+    flags = on_top & (pts[:, 1] > obj["y"] - 0.005)
+    blind = fit_box(pts, CAMERA, **BOX)
+    told = fit_box(pts, CAMERA, **BOX, occluded=flags)
+    assert blind.size[1] == pytest.approx(0.025, abs=0.004)
+    assert told.size[1] == pytest.approx(BOX["prior_depth"], abs=0.002)
+    assert told.size[0] == pytest.approx(0.08, abs=0.004) and told.sigma_xy > blind.sigma_xy
+    with pytest.raises(ValueError, match="one flag per point"):
+        fit_box(pts, CAMERA, **BOX, occluded=flags[:-1])

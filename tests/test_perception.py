@@ -330,3 +330,26 @@ def test_bench_perception_fuses_the_configured_views(tmp_path):
     assert row["error"] is None and row["target_identified"]
     assert row["true_positives"] == row["detections"] == 3     # three objects in the open: all seen once
     assert (out / "summary.md").exists()
+
+
+def test_occlusion_flags_and_fraction_on_a_worked_image():
+    """A 20 × 20 px object at 1 m; a nearer post (0.6 m) stands right of it over its upper half,
+    and the floor behind (1.5 m) everywhere else. With a 3 px ring, the ring has
+    (26² − 20²) = 276 pixels, of which the post covers the 3 px column beside the object's right
+    edge for rows 0-9 of the object plus the 3 rows above (13 × 3 = 39); the flagged object
+    pixels are those within 3 px of a post pixel: columns 17-19, rows 0-12 clipped to the object
+    (rows 0-12), 13 × 3 = 39."""
+    from shelfpick.perception.perceive import occluded_fraction, occluded_points
+
+    depth = np.full((60, 60), 1.5, np.float32)
+    rows, cols = np.mgrid[20:40, 20:40]
+    depth[20:40, 20:40] = 1.0
+    depth[:30, 40:50] = 0.6                        # the post: right of the object, its upper half and above
+    pixels = np.column_stack([rows.ravel(), cols.ravel()])
+    assert occluded_fraction(depth, pixels, 3, 0.02) == pytest.approx(39 / 276)
+    flags = occluded_points(depth, pixels, 3, 0.02)
+    hit = pixels[flags]
+    assert len(hit) == 39
+    assert set(hit[:, 1]) == {37, 38, 39} and hit[:, 0].min() == 20 and hit[:, 0].max() == 32
+    # nothing nearer anywhere: no flag
+    assert not occluded_points(np.where(depth < 1.0, 1.5, depth).astype(np.float32), pixels, 3, 0.02).any()

@@ -16,8 +16,10 @@ tub:
   y: -0.3
   size: [0.40, 0.40, 0.05]          # inner x, y and wall height
   wall: 0.01
-  release_height: 0.01              # the object's bottom above the tub's floor when let go: set down
-                                    # upright, not dropped over the rim (a tall object dropped topples out)
+  release_heights: [0.01, 0.02, 0.03, 0.04]   # the object's bottom above the tub's floor when let go, lowest
+                                    # the arm reaches straight down first: set down upright inside the rim, not dropped
+                                    # over it (a tall object dropped topples out); a filling tub leaves the wrist,
+                                    # which hangs 8 cm below the tool, no room to go all the way down
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried over the tub
   spot_offset: 0.12                 # release spots: a spot_grid x spot_grid grid, this far apart,
   spot_grid: 3                      # about the tub's middle; the emptiest spot is tried first

@@ -201,29 +201,32 @@ def _near_pinch(world: SimWorld, held: Held, config: Config) -> bool:
     return float(np.linalg.norm(world.pose(held.oid)[0] - pinch)) < config.sim.grasp.slip_distance
 
 
-def _set_down_motion(world: SimWorld, held: Held, spot, facing: float, heights: tuple[float, float],
+def _set_down_motion(world: SimWorld, held: Held, spot, facing: float, heights: tuple[float, list[float]],
                      roomy: CollisionChecker, config: Config, rng, stats: PlanStats):
     """(configuration above the spot, straight descent to the set-down pose) for the first tool
-    heading that allows both with room to spare, or None."""
+    heading that allows both with room to spare, going down as far as the release heights
+    allow (lowest first), or None."""
     sim = config.sim
-    high_z, low_z = heights
+    high_z, low_zs = heights
     for turn in sim.tub.drop_headings_deg:
         orn = horizontal_grasp(facing + math.radians(turn))
         # put the object's centre, not the pinch point, over the spot
         reach, _ = pb.multiplyTransforms((0, 0, 0), orn, held.offset_pos, (0, 0, 0, 1))
         xy = world.tub_centre + np.asarray(spot) - np.asarray(reach[:2])
-        high, low = np.array([*xy, high_z]), np.array([*xy, low_z])
+        high = np.array([*xy, high_z])
         q_high = solve_ik(world, high, orn, sim.motion, rng, seeds=[world.arm_q()], accept=roomy.free)
         if q_high is None:
             continue
-        try:
-            return q_high, cartesian_line(world, roomy, q_high, high, low, orn, sim.motion, stats)
-        except MotionError:
-            continue
+        for low_z in low_zs:
+            try:
+                return q_high, cartesian_line(world, roomy, q_high, high, np.array([*xy, low_z]), orn, sim.motion,
+                                              stats)
+            except MotionError:
+                continue
     return None
 
 
-def _plan_set_down(world: SimWorld, held: Held, spots, facing: float, heights: tuple[float, float],
+def _plan_set_down(world: SimWorld, held: Held, spots, facing: float, heights: tuple[float, list[float]],
                    clearances: tuple[CollisionChecker, ...], checker: CollisionChecker, config: Config, rng,
                    stats: PlanStats):
     """(path from here to above a spot, descent, None), or (None, None, the last planning error).
@@ -255,10 +258,10 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     base = np.asarray(world.scene.robot_base)
     facing = math.atan2(base[1] - world.tub_centre[1], base[0] - world.tub_centre[0])
     pinch, _ = world.pinch_pose()
-    # pinch heights: the object's bottom above the rim (carrying), then just above the floor
+    # pinch heights: the object's bottom above the rim (carrying), then the release heights above the floor
     pinch_above_bottom = pinch[2] - world.pose(held.oid)[0][2] + world.scene.get(held.oid).top / 2
     heights = (world.tub_rim_z + sim.tub.carry_clearance + pinch_above_bottom,
-               world.tub_floor_z + sim.tub.release_height + pinch_above_bottom)
+               [world.tub_floor_z + h + pinch_above_bottom for h in sorted(sim.tub.release_heights)])
     checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
     # the set-down keeps the arm farther from the tub than any path must: low in the tub, a link
     # a millimetre from a wall sags onto it and the way home starts in collision

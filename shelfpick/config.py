@@ -208,7 +208,7 @@ class TubConfig(_Strict):
     y: float
     size: tuple[float, float, float]
     wall: float = Field(gt=0)
-    release_height: float = Field(ge=0)
+    release_heights: list[float] = Field(min_length=1)
     drop_headings_deg: list[float]
     spot_offset: float = Field(ge=0)
     spot_grid: int = Field(ge=1)
@@ -216,6 +216,13 @@ class TubConfig(_Strict):
     arm_clearance: float = Field(ge=0)
     carry_clearance: float = Field(ge=0)
     back_off: float = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _inside_the_rim(self):
+        if any(h < 0 or h >= self.size[2] for h in self.release_heights):
+            raise ValueError(f"release_heights must lie in [0, the tub's wall height {self.size[2]}): "
+                             "an object let go above the rim may topple out")
+        return self
 
 
 class RobotConfig(_Strict):

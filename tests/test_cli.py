@@ -98,6 +98,9 @@ def test_bad_config_names_the_key(tmp_path, solvable):
     cfg.write_text("gripper:\n  strok: 0.1\n")
     res = run("plan", solvable, "--config", cfg)
     assert res.exit_code == 2 and "gripper.strok" in res.stderr
+    cfg.write_text("sim:\n  tub:\n    release_heights: [0.01, 0.06]\n")   # above the 5 cm rim
+    res = run("plan", solvable, "--config", cfg)
+    assert res.exit_code == 2 and "sim.tub" in res.stderr and "release_heights" in res.stderr
 
 
 def test_config_changes_the_model(tmp_path, solvable):

@@ -21,8 +21,9 @@ tub:
                                     # over it (a tall object dropped topples out); a filling tub leaves the wrist,
                                     # which hangs 8 cm below the tool, no room to go all the way down
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried over the tub
-  spot_offset: 0.12                 # release spots: a spot_grid x spot_grid grid, this far apart,
-  spot_grid: 3                      # about the tub's middle; the emptiest spot is tried first
+  spot_offset: 0.07                 # release spots: a spot_grid x spot_grid grid, this far apart,
+  spot_grid: 5                      # about the tub's middle; the emptiest spot is tried first (a finer grid
+                                    # than the objects' size: beside a set-down object there is often room for the wrist)
   max_spot_plans: 3                 # spots a carrying path is planned to before giving up
   arm_clearance: 0.01               # m between the arm and anything on the way down into the tub, where a spot allows
   carry_clearance: 0.03             # m: carried to above a spot, the object's bottom this far over the rim

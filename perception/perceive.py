@@ -49,16 +49,23 @@ class ViewDetections:
 
 
 def _occluding_ring(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float):
-    """(instance mask, ring around its outline, ring pixels where something nearer stands)."""
+    """(instance mask, ring around its outline, ring pixels where something nearer stands,
+    kernel, the instance's pixels) in a window around the instance: the morphology only ever
+    looks 2·ring_px beyond it, and on the whole image it cost tens of ms per frame."""
+    pad = 2 * ring_px + 1
     h, w = depth_m.shape
-    mask = np.zeros((h, w), np.uint8)
-    mask[pixels[:, 0], pixels[:, 1]] = 1
+    r0, c0 = max(0, int(pixels[:, 0].min()) - pad), max(0, int(pixels[:, 1].min()) - pad)
+    r1, c1 = min(h, int(pixels[:, 0].max()) + pad + 1), min(w, int(pixels[:, 1].max()) + pad + 1)
+    depth = depth_m[r0:r1, c0:c1]
+    local = pixels - np.array([r0, c0])
+    mask = np.zeros(depth.shape, np.uint8)
+    mask[local[:, 0], local[:, 1]] = 1
     kernel = np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8)
     ring = (cv2.dilate(mask, kernel) > 0) & (mask == 0)
-    inst = np.where(mask > 0, depth_m, np.inf).astype(np.float32)
+    inst = np.where(mask > 0, depth, np.inf).astype(np.float32)
     nearest = cv2.erode(inst, kernel)          # the instance's nearest depth around each pixel
-    occluding = ring & (depth_m > 0) & (depth_m < nearest - jump)
-    return mask, ring, occluding, kernel
+    occluding = ring & (depth > 0) & (depth < nearest - jump)
+    return mask, ring, occluding, kernel, local
 
 
 def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> float:
@@ -66,7 +73,7 @@ def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jum
 
     There the object goes on behind the occluder, so the fitted extent is only a lower bound:
     the fit cannot tell, but its uncertainty should say so."""
-    _, ring, occluding, _ = _occluding_ring(depth_m, pixels, ring_px, jump)
+    _, ring, occluding, _, _ = _occluding_ring(depth_m, pixels, ring_px, jump)
     if not ring.any():
         return 0.0
     return float(occluding.sum()) / float(ring.sum())
@@ -75,9 +82,9 @@ def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jum
 def occluded_points(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> np.ndarray:
     """Per instance pixel: a nearer surface stands within ring_px of it, so the object may go on
     behind that occluder there (the box fit treats a span ending there as a lower bound)."""
-    mask, _, occluding, kernel = _occluding_ring(depth_m, pixels, ring_px, jump)
+    mask, _, occluding, kernel, local = _occluding_ring(depth_m, pixels, ring_px, jump)
     beside = (cv2.dilate(occluding.astype(np.uint8), kernel) > 0) & (mask > 0)
-    return beside[pixels[:, 0], pixels[:, 1]]
+    return beside[local[:, 0], local[:, 1]]
 
 
 def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: OcclusionConfig) -> SceneObject:

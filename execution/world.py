@@ -168,8 +168,10 @@ class SimWorld:
 
     # -- state -----------------------------------------------------------------------------
     def set_arm(self, q) -> None:
-        for j, v in zip(self.robot.arm, q):
-            pb.resetJointState(self.robot.body, j, float(v), physicsClientId=self.client)
+        # one call for all seven joints: collision checks set the arm tens of thousands of times
+        # per episode, and joint-by-joint resets were a fifth of an episode's time
+        pb.resetJointStatesMultiDof(self.robot.body, self.robot.arm, [[float(v)] for v in q],
+                                    targetVelocities=[[0.0]] * len(self.robot.arm), physicsClientId=self.client)
 
     def set_fingers(self, travel: float) -> None:
         for j in self.robot.fingers:

@@ -48,10 +48,14 @@ class ViewDetections:
     rejected: list[str]
 
 
-def _occluding_ring(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float):
-    """(instance mask, ring around its outline, ring pixels where something nearer stands,
-    kernel, the instance's pixels) in a window around the instance: the morphology only ever
-    looks 2·ring_px beyond it, and on the whole image it cost tens of ms per frame."""
+def occlusion(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> tuple[float, np.ndarray]:
+    """(share of the instance's outline where something nearer stands right beside it, per
+    instance pixel: such a nearer surface stands within ring_px of it).
+
+    There the object goes on behind the occluder, so a fitted extent ending there is only a
+    lower bound: the box fit uses the flags for that, and the share raises the pose_sigma.
+    Worked in a window around the instance: the morphology only ever looks 2·ring_px beyond
+    it, and on the whole image it cost tens of ms per frame."""
     pad = 2 * ring_px + 1
     h, w = depth_m.shape
     r0, c0 = max(0, int(pixels[:, 0].min()) - pad), max(0, int(pixels[:, 1].min()) - pad)
@@ -65,26 +69,9 @@ def _occluding_ring(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump:
     inst = np.where(mask > 0, depth, np.inf).astype(np.float32)
     nearest = cv2.erode(inst, kernel)          # the instance's nearest depth around each pixel
     occluding = ring & (depth > 0) & (depth < nearest - jump)
-    return mask, ring, occluding, kernel, local
-
-
-def occluded_fraction(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> float:
-    """Share of an instance's outline where something nearer stands right beside it.
-
-    There the object goes on behind the occluder, so the fitted extent is only a lower bound:
-    the fit cannot tell, but its uncertainty should say so."""
-    _, ring, occluding, _, _ = _occluding_ring(depth_m, pixels, ring_px, jump)
-    if not ring.any():
-        return 0.0
-    return float(occluding.sum()) / float(ring.sum())
-
-
-def occluded_points(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> np.ndarray:
-    """Per instance pixel: a nearer surface stands within ring_px of it, so the object may go on
-    behind that occluder there (the box fit treats a span ending there as a lower bound)."""
-    mask, _, occluding, kernel, local = _occluding_ring(depth_m, pixels, ring_px, jump)
+    fraction = float(occluding.sum()) / float(ring.sum()) if ring.any() else 0.0
     beside = (cv2.dilate(occluding.astype(np.uint8), kernel) > 0) & (mask > 0)
-    return beside[local[:, 0], local[:, 1]]
+    return fraction, beside[local[:, 0], local[:, 1]]
 
 
 def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: OcclusionConfig) -> SceneObject:
@@ -122,21 +109,20 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
     camera_xyz = frame.world_from_camera[:3, 3]
     occ = p.occlusion
     depth = frame.depth_m
-    detections, rejected = [], []
+    detections, objects, rejected = [], [], []
     for inst in parts:
         # a few thousand points pin a shape down as well as twenty thousand, at a fraction of the time
         stride = max(1, -(-len(inst.points) // p.max_fit_points))
         pts = inst.points[::stride].astype(np.float64)
         pts[:, 2] -= cloud.board_z
-        hidden = occluded_points(depth, inst.pixels, occ.ring_px, occ.jump)[::stride]
+        occluded, hidden = occlusion(depth, inst.pixels, occ.ring_px, occ.jump)
         try:
-            fit = classify_and_fit(pts, camera_xyz, occluded=hidden, **p.fit.model_dump())
+            fit = classify_and_fit(pts, camera_xyz, occluded=hidden[::stride], **p.fit.model_dump())
         except ValueError as exc:
             rejected.append(f"instance of {len(pts)} points: {exc}")
             continue
         detections.append(Detection(inst, fit, view=view, truncated=_at_border(inst.pixels, frame, p.fuse.border_px)))
-    objects = [_to_object(d.fit, d.instance.color, occluded_fraction(depth, d.instance.pixels, occ.ring_px, occ.jump),
-                          occ) for d in detections]
+        objects.append(_to_object(fit, inst.color, occluded, occ))
     return ViewDetections(detections, objects, rejected)
 
 

@@ -339,17 +339,18 @@ def test_occlusion_flags_and_fraction_on_a_worked_image():
     edge for rows 0-9 of the object plus the 3 rows above (13 × 3 = 39); the flagged object
     pixels are those within 3 px of a post pixel: columns 17-19, rows 0-12 clipped to the object
     (rows 0-12), 13 × 3 = 39."""
-    from shelfpick.perception.perceive import occluded_fraction, occluded_points
+    from shelfpick.perception.perceive import occlusion
 
     depth = np.full((60, 60), 1.5, np.float32)
     rows, cols = np.mgrid[20:40, 20:40]
     depth[20:40, 20:40] = 1.0
     depth[:30, 40:50] = 0.6                        # the post: right of the object, its upper half and above
     pixels = np.column_stack([rows.ravel(), cols.ravel()])
-    assert occluded_fraction(depth, pixels, 3, 0.02) == pytest.approx(39 / 276)
-    flags = occluded_points(depth, pixels, 3, 0.02)
+    fraction, flags = occlusion(depth, pixels, 3, 0.02)
+    assert fraction == pytest.approx(39 / 276)
     hit = pixels[flags]
     assert len(hit) == 39
     assert set(hit[:, 1]) == {37, 38, 39} and hit[:, 0].min() == 20 and hit[:, 0].max() == 32
     # nothing nearer anywhere: no flag
-    assert not occluded_points(np.where(depth < 1.0, 1.5, depth).astype(np.float32), pixels, 3, 0.02).any()
+    fraction, flags = occlusion(np.where(depth < 1.0, 1.5, depth).astype(np.float32), pixels, 3, 0.02)
+    assert fraction == 0.0 and not flags.any()

@@ -23,9 +23,6 @@ def _episode(args) -> dict:
     from shelfpick.datasets.generator import generate_scene
     from shelfpick.execution.episode import run_episode
     from shelfpick.execution.feasibility import target_alone_refusal
-    from shelfpick.execution.motion import seed_ompl
-
-    seed_ompl(seed)
     scene = generate_scene(n, seed, config)
     r = run_episode(scene, algo, config, seed=seed)
     # after the episode, so that it does not draw from the episode's generators

@@ -35,6 +35,14 @@ def _solve_once(world: SimWorld, pos, orn, seed, iters: int) -> np.ndarray:
     return np.clip(np.array(sol[:len(r.arm)]), r.lower, r.upper)
 
 
+def _reaches(world: SimWorld, q, pos, orn, motion: MotionConfig) -> bool:
+    """Forward kinematics of q within the position and orientation tolerances of (pos, orn)."""
+    world.set_arm(q)
+    p, o = world.pinch_pose()
+    return (np.linalg.norm(p - np.asarray(pos)) <= motion.ik_position_tol
+            and orientation_error(o, orn) <= motion.ik_orientation_tol)
+
+
 def solve_ik(world: SimWorld, pos, orn, motion: MotionConfig, rng: np.random.Generator | None,
              seeds: list | None = None, accept=None) -> np.ndarray | None:
     """A joint configuration reaching (pos, orn) at the pinch point within tolerance, or None.
@@ -49,14 +57,11 @@ def solve_ik(world: SimWorld, pos, orn, motion: MotionConfig, rng: np.random.Gen
         tries.append(rng.uniform(r.lower, r.upper))
     for seed in tries:
         q = _solve_once(world, pos, orn, seed, motion.ik_iterations)
-        # refine from its own answer: one pass often stops short near the joint limits
-        q = _solve_once(world, pos, orn, q, motion.ik_iterations)
-        world.set_arm(q)
-        p, o = world.pinch_pose()
-        if np.linalg.norm(p - np.asarray(pos)) > motion.ik_position_tol:
-            continue
-        if orientation_error(o, orn) > motion.ik_orientation_tol:
-            continue
+        if not _reaches(world, q, pos, orn, motion):
+            # refine from its own answer: one pass often stops short near the joint limits
+            q = _solve_once(world, pos, orn, q, motion.ik_iterations)
+            if not _reaches(world, q, pos, orn, motion):
+                continue
         if accept is not None and not accept(q):
             continue
         return q

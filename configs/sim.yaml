@@ -73,8 +73,9 @@ grasp:
   tool_length: 0.26                 # pinch point to the Panda's wrist along the tool axis (0.156 + 0.107)
   min_approach: 0.06                # but never a straight approach shorter than this
   lift: 0.015                       # lift before retreating, below the top board
-  pullout_margin: 0.0               # m kept between the held object and its neighbours while lifting and pulling it
-                                    # out: closing pads can leave it a hair from one, and sliding past is no collision
+  pullout_margin: -0.0005           # m kept between the held object and its neighbours while lifting and pulling it
+                                    # out: closing pads can leave it touching one, and sliding past is no collision;
+                                    # negative tolerates the sub-millimetre overlap Bullet leaves between resting bodies
   pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
   palm_clearance: 0.005             # kept between a deep object and the housing
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)
@@ -96,6 +97,7 @@ motion:
   ik_iterations: 200
   ik_position_tol: 0.002
   ik_orientation_tol: 0.02          # rad
+  ik_refine_fraction: 0.1           # a first IK answer off by more than this share of the tolerances is refined once more
   simplify_rounds: 200               # cap on OMPL's simplification rounds per path (it converges in 25-90)
   max_directions: 10                # free approach directions tried per grasp before giving up
 judge:

@@ -124,7 +124,9 @@ class MotionFeasibility:
         start = time.perf_counter()
         w = self.world
         with preserved(w):
-            for oid in gone:
+            # in a fixed order: a set's order follows PYTHONHASHSEED, and the order bodies are
+            # moved in changes Bullet's contact order, so physics after this would differ per process
+            for oid in sorted(gone):
                 if oid in w.bodies:
                     pb.resetBasePositionAndOrientation(w.bodies[oid], AWAY, (0, 0, 0, 1), physicsClientId=w.client)
             w.set_arm(self.config.sim.robot.home)

@@ -35,12 +35,12 @@ def _solve_once(world: SimWorld, pos, orn, seed, iters: int) -> np.ndarray:
     return np.clip(np.array(sol[:len(r.arm)]), r.lower, r.upper)
 
 
-def _reaches(world: SimWorld, q, pos, orn, motion: MotionConfig) -> bool:
-    """Forward kinematics of q within the position and orientation tolerances of (pos, orn)."""
+def _reaches(world: SimWorld, q, pos, orn, motion: MotionConfig, fraction: float = 1.0) -> bool:
+    """Forward kinematics of q within `fraction` of the position and orientation tolerances."""
     world.set_arm(q)
     p, o = world.pinch_pose()
-    return (np.linalg.norm(p - np.asarray(pos)) <= motion.ik_position_tol
-            and orientation_error(o, orn) <= motion.ik_orientation_tol)
+    return (np.linalg.norm(p - np.asarray(pos)) <= fraction * motion.ik_position_tol
+            and orientation_error(o, orn) <= fraction * motion.ik_orientation_tol)
 
 
 def solve_ik(world: SimWorld, pos, orn, motion: MotionConfig, rng: np.random.Generator | None,
@@ -57,8 +57,10 @@ def solve_ik(world: SimWorld, pos, orn, motion: MotionConfig, rng: np.random.Gen
         tries.append(rng.uniform(r.lower, r.upper))
     for seed in tries:
         q = _solve_once(world, pos, orn, seed, motion.ik_iterations)
-        if not _reaches(world, q, pos, orn, motion):
-            # refine from its own answer: one pass often stops short near the joint limits
+        if not _reaches(world, q, pos, orn, motion, motion.ik_refine_fraction):
+            # refine from its own answer: one pass often stops short near the joint limits, and
+            # an answer merely within tolerance leaves a pose error that adds up along a line;
+            # most first answers are already precise, and skipping their refinement halves IK time
             q = _solve_once(world, pos, orn, q, motion.ik_iterations)
             if not _reaches(world, q, pos, orn, motion):
                 continue

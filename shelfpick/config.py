@@ -260,7 +260,7 @@ class GraspConfig(_Strict):
     tool_length: float = Field(ge=0)
     min_approach: float = Field(gt=0)
     lift: float = Field(ge=0)
-    pullout_margin: float = Field(ge=0)
+    pullout_margin: float = Field(ge=-0.002, le=0.01)   # below -2 mm would let the held object pass through others
     pinch_to_palm: float = Field(gt=0)
     palm_clearance: float = Field(ge=0)
     pad_half_length: float = Field(gt=0)
@@ -282,6 +282,7 @@ class MotionConfig(_Strict):
     ik_iterations: int = Field(gt=0)
     ik_position_tol: float = Field(gt=0)
     ik_orientation_tol: float = Field(gt=0)
+    ik_refine_fraction: float = Field(gt=0, le=1)
     simplify_rounds: int = Field(ge=0)
     max_directions: int = Field(gt=0)
 

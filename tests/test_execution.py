@@ -121,6 +121,37 @@ def test_three_object_retrieval(config):
     assert r.motion_time_s > 0 and r.sim_time_s > 0
 
 
+_EPISODE_IN_A_PROCESS = """
+import json, sys
+from shelfpick.config import load_config
+from shelfpick.datasets.generator import generate_scene
+from shelfpick.execution.episode import run_episode
+c = load_config()
+r = run_episode(generate_scene(6, 4, c), "optimal", c, seed=4)
+print(json.dumps({"success": r.success, "removed": r.removed, "final": r.final_positions}, sort_keys=True))
+"""
+
+
+def test_episode_does_not_depend_on_the_process_hash_seed():
+    """The same seed gives the same episode in any process. Python randomises string hashing
+    per process, so iterating a set of object ids (the hook used to park removed objects in
+    that order) moved bodies in a per-process order; Bullet's contact order, and with it the
+    physics of every later removal, followed. This scene (three removals) exposed it."""
+    import os
+    import subprocess
+    import sys
+
+    def run(hash_seed):
+        env = {**os.environ, "PYTHONHASHSEED": str(hash_seed)}
+        res = subprocess.run([sys.executable, "-c", _EPISODE_IN_A_PROCESS], capture_output=True, text=True, env=env,
+                             check=True)
+        return json.loads(res.stdout.strip().splitlines()[-1])
+
+    first, second = run(1), run(2)
+    assert len(first["removed"]) >= 2
+    assert first == second
+
+
 def test_target_out_of_reach_fails_with_the_reason(config):
     # the target alone on the shelf, but the robot stands 1.6 m in front of it
     far = make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15)], base=(0.0, -1.6), x=(-0.3, 0.3), y=(0.0, 0.4))
@@ -237,17 +268,18 @@ def test_rrt_paths_repeat_for_a_seed_whatever_ran_before(world, config):
         assert checker.free_segment(a, b, motion.segment_check_step)
 
 
-@pytest.mark.parametrize("margin", [0.0, 0.001])
-def test_pullout_slides_past_a_neighbour_a_hair_away(tmp_path, margin):
-    """A cylinder stands 0.5 mm behind the target: outside every approach corridor (those start
+@pytest.mark.parametrize("gap, margin", [(0.0005, -0.0005), (0.0005, 0.0), (0.0, -0.0005), (0.0005, 0.001)])
+def test_pullout_slides_past_a_neighbour_a_hair_away(tmp_path, gap, margin):
+    """A cylinder stands `gap` behind the target: outside every approach corridor (those start
     at the target's centre), but closer than the arm's 1 mm collision margin. Lifting the target
-    out keeps that 0.5 mm; the default pull-out margin (0) lets it go, a 1 mm one refuses."""
-    scene = make_scene([box("t", 0.0, 0.25, 0.05, 0.05, h=0.15), cyl("b", 0.0, 0.25 + 0.025 + 0.03 + 0.0005, r=0.03, h=0.12)],
+    out keeps that gap (or, touching, Bullet's resting overlap); the default pull-out margin
+    (-0.5 mm) and 0 let it go, a 1 mm one refuses."""
+    scene = make_scene([box("t", 0.0, 0.25, 0.05, 0.05, h=0.15), cyl("b", 0.0, 0.25 + 0.025 + 0.03 + gap, r=0.03, h=0.12)],
                        x=(-0.3, 0.3), y=(0.0, 0.4))
     config = cfg_with(tmp_path, sim={"grasp": {"pullout_margin": margin}})
     r = run_episode(scene, "optimal", config, seed=0)
-    if margin == 0.0:
+    if margin <= 0.0:
         assert r.success, r.cause
-        assert r.removed == [] and np.hypot(*(np.array(r.final_positions["b"][:2]) - (0.0, 0.3055))) < 0.002
+        assert r.removed == [] and np.hypot(*(np.array(r.final_positions["b"][:2]) - (0.0, 0.3055 + gap - 0.0005))) < 0.002
     else:
         assert not r.success and r.cause.startswith("t: cannot pull it out: straight segment collides with b")

@@ -91,6 +91,8 @@ motion:
   cartesian_step: 0.005             # m between IK waypoints of approach and retreat
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision
+  sigma_margin_k: 2.0               # the arm keeps this many pose_sigma from a perceived object (the robot's belief) ...
+  sigma_margin_cap: 0.015           # m: ... at most this
   held_margin: 0.005                # the same for an object carried to the tub, which sways in the hand
   ik_attempts: 25
   grasp_ik_solutions: 4             # distinct IK solutions tried per grasp orientation

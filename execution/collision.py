@@ -50,6 +50,15 @@ class CollisionChecker:
         # bodies nothing needs to avoid (objects already dropped in the tub)
         self.passable = set(passable or ())
         self.checks = 0
+        # a world built from a perceived scene knows each object only to within its pose_sigma:
+        # the arm keeps sigma_margin_k σ from it, except from the object being grasped, whose
+        # uncertainty the pre-shaped opening absorbs
+        k, cap = world.config.sim.motion.sigma_margin_k, world.config.sim.motion.sigma_margin_cap
+        self.uncertain = {}
+        for o in world.scene.objects:
+            b = world.bodies.get(o.id)
+            if o.pose_sigma is not None and b is not None and b not in self.ignore:
+                self.uncertain[b] = min(cap, k * max(o.pose_sigma.x, o.pose_sigma.y))
 
     def place_held(self) -> None:
         if self.held is None:
@@ -85,6 +94,17 @@ class CollisionChecker:
             for pt in pb.getContactPoints(bodyA=self.held.body, physicsClientId=c):
                 if pt[2] != robot and pt[8] < self.held_margin and pt[2] not in self.passable:
                     hits.append((pt[2], -1, pt[8]))
+        # Bullet reports contacts only between bodies whose tight bounding boxes overlap (never
+        # at a distance between two boxes), so a margin of centimetres needs a distance query
+        for body, m in self.uncertain.items():
+            if body in self.passable or m <= self.margin:
+                continue
+            for who in (robot, self.held.body if self.held is not None else None):
+                if who is None:
+                    continue
+                for pt in pb.getClosestPoints(who, body, m, physicsClientId=c):
+                    hits.append((body, pt[3] if who == robot else -1, pt[8]))
+                    break
         return hits
 
     def free(self, q) -> bool:

@@ -283,6 +283,8 @@ class MotionConfig(_Strict):
     ik_position_tol: float = Field(gt=0)
     ik_orientation_tol: float = Field(gt=0)
     ik_refine_fraction: float = Field(gt=0, le=1)
+    sigma_margin_k: float = Field(ge=0)
+    sigma_margin_cap: float = Field(ge=0, le=0.02)   # Bullet reports no contact beyond its 2 cm breaking threshold
     simplify_rounds: int = Field(ge=0)
     max_directions: int = Field(gt=0)
 

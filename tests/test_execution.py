@@ -109,6 +109,37 @@ def test_collision_checker_catches_the_board(world, config):
     assert not checker.free(np.array(world.robot.upper) + 0.1)
 
 
+def test_arm_keeps_k_sigma_from_a_perceived_object(config):
+    """In a world built from a perceived scene the arm keeps sigma_margin_k·pose_sigma from each
+    object (not only the 1 mm margin): measured distance D from the open hand to a cylinder
+    beside it, the pose is free when k·σ is 2 mm less than D and not when it is 2 mm more.
+    Bullet reports no contact between bodies whose bounding boxes do not overlap, so this
+    needs a distance query; a contact-based margin would pass both."""
+    from shelfpick.scene import PoseSigma
+
+    def scene(sigma):
+        n = cyl("n", 0.10, 0.12, r=0.02, h=0.14)
+        if sigma is not None:
+            n = n.moved(pose_sigma=PoseSigma(sigma, sigma, 0.0))
+        return make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15), n], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+    k, margin = config.sim.motion.sigma_margin_k, config.sim.motion.collision_margin
+    with SimWorld(scene(None), config) as w:
+        q = solve_ik(w, (0.0, 0.12, 0.07), horizontal_grasp(-math.pi / 2), config.sim.motion, np.random.default_rng(0),
+                     seeds=[np.array(config.sim.robot.home)])
+        assert q is not None
+        w.set_arm(q)
+        d = min(pt[8] for pt in pb.getClosestPoints(w.robot.body, w.bodies["n"], 0.05, physicsClientId=w.client))
+        assert margin + 0.002 < d < config.sim.motion.sigma_margin_cap - 0.002
+        assert CollisionChecker(w, margin).free(q)
+    for extra, free in ((-0.002, True), (0.002, False)):
+        with SimWorld(scene((d + extra) / k), config) as w:
+            checker = CollisionChecker(w, margin)
+            assert checker.free(q) is free
+            if not free:
+                assert checker.describe(q) == "n"
+
+
 def test_three_object_retrieval(config):
     r = run_episode(small_scene(), "optimal", config, seed=0)
     assert r.success, r.cause

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from shelfpick.cli.main import cli
 from shelfpick.datasets.generator import generate_scene
 from shelfpick.eval.journal import JOURNAL, Journal, episode_key, read_journal
-from shelfpick.eval.sweep import wilson
+from shelfpick.eval.sweep import Sweep, summarise, table, wilson
 from shelfpick.errors import InputError
 from shelfpick.perception.noise import noisy_scene
 from shelfpick.planning.inflate import inflated_scene
@@ -110,6 +110,24 @@ def test_a_damaged_journal_line_is_an_error_not_silently_dropped(tmp_path):
     (tmp_path / JOURNAL).write_text('{"key": "a"}\nnot json\n{"key": "b"}\n')
     with pytest.raises(InputError, match="line 2"):
         read_journal(tmp_path)
+
+
+def test_summary_counts_unreachable_scenes_apart():
+    """Four episodes: two successes, a failure on a scene the arm can reach, one on a scene it
+    cannot (flagged), so 2 of 4 overall and 2 of the 3 reachable; a journal row from before
+    the flag existed counts as reachable."""
+    def row(i, ok, unreachable=None, flag=True):
+        r = {"algorithm": "robust", "n": 8, "instance": i, "success": ok, "cause": None if ok else "x", "K": 1,
+             "planning_time_s": 0.0, "perception_time_s": 0.0, "wall_time_s": 1.0}
+        if flag:
+            r["unreachable"] = unreachable
+        return r
+
+    rows = [row(0, True), row(1, True, flag=False), row(2, False), row(3, False, "no IK")]
+    (e,) = summarise(rows, [8], ["robust"], 1.96)
+    assert e["success_rate"] == 0.5 and e["reachable"] == 3 and e["success_reachable"] == pytest.approx(2 / 3)
+    text = table(Sweep(rows, [e], {"n": [8], "algorithms": ["robust"], "confidence": 0.95, "perception": "noise"}))
+    assert "robust N=8: 67% of 3" in text
 
 
 def test_wilson_interval_worked_values():

@@ -31,10 +31,16 @@ def _episode(job: tuple) -> dict:
     from shelfpick.datasets.generator import generate_scene
     from shelfpick.execution.retrieve import retrieve
 
+    from shelfpick.execution.feasibility import target_alone_refusal
+
     scene = generate_scene(n, seed, config)
     r = retrieve(scene, algo, perception, config, seed=seed)
+    # a failure on a scene whose target the arm cannot take even alone, at its true pose, says
+    # nothing about the planner or the perception: the summary counts those scenes apart
+    unreachable = None if r.success else target_alone_refusal(scene, config, seed)
     return {"key": episode_key(n, instance, algo, perception), "n": n, "instance": instance, "scene_seed": seed,
             "algorithm": algo, "perception": perception, "success": r.success, "cause": r.cause, "K": r.k,
+            "unreachable": unreachable,
             "planning_time_s": r.planning_time_s, "motion_time_s": r.motion_time_s,
             "perception_time_s": r.perception_time_s, "sim_time_s": r.sim_time_s, "wall_time_s": r.wall_time_s}
 
@@ -66,9 +72,12 @@ def summarise(rows: list[dict], ns: list[int], algos: list[str], z: float) -> li
             k_mean, k_std = mean_std([r["K"] for r in ok])
             lo, hi = wilson(len(ok), len(sel), z)
             causes = failure_causes(sel)
+            # rows journalled before the check existed carry no flag: counted as reachable
+            reach = [r for r in sel if not r.get("unreachable")]
             out.append({"algorithm": a, "n": n, "episodes": len(sel),
                         "success_rate": len(ok) / len(sel) if sel else None, "ci_low": lo, "ci_high": hi,
-                        "k_mean": k_mean, "k_std": k_std,
+                        "k_mean": k_mean, "k_std": k_std, "reachable": len(reach),
+                        "success_reachable": sum(r["success"] for r in reach) / len(reach) if reach else None,
                         "planning_median_s": quantile([r["planning_time_s"] for r in sel], 0.5),
                         "perception_median_s": quantile([r["perception_time_s"] for r in sel], 0.5),
                         "wall_median_s": quantile([r["wall_time_s"] for r in sel], 0.5),
@@ -112,6 +121,11 @@ def table(s: Sweep) -> str:
     text = markdown_table(header, rows)
     text += (f"\n\nSuccess with its {s.settings['confidence'] * 100:.0f} % Wilson interval; K mean (std) over "
              f"successful episodes; perception: {s.settings['perception']}.")
+    reach = [f"{e['algorithm']} N={e['n']}: {fmt(e['success_reachable'], 0, 100, '%')} of {e['reachable']}"
+             for e in s.summary if e["reachable"] < e["episodes"]]
+    if reach:
+        text += ("\n\nSuccess where the arm can take the target at all (alone in the shelf, at its true pose): "
+                 + ", ".join(reach) + ".")
     return text + cause_lines(s.summary)
 
 

@@ -12,3 +12,5 @@ robust:
   max_extra_removals: 0           # a margin may cost this many removals beyond the plain optimum
   min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small
   max_looks: 3                    # perceptions tried before robust gives up on a step
+  drop_arm_margin: true           # when the arm's σ margin (sim.motion.sigma_margin_k) leaves no plan,
+                                  # plan the same perception without it before looking again

@@ -53,7 +53,7 @@ class CollisionChecker:
         # a world built from a perceived scene knows each object only to within its pose_sigma:
         # the arm keeps sigma_margin_k σ from it, except from the object being grasped, whose
         # uncertainty the pre-shaped opening absorbs
-        k, cap = world.config.sim.motion.sigma_margin_k, world.config.sim.motion.sigma_margin_cap
+        k, cap = world.sigma_margin_k, world.config.sim.motion.sigma_margin_cap
         self.uncertain = {}
         for o in world.scene.objects:
             b = world.bodies.get(o.id)

@@ -58,6 +58,8 @@ class SimWorld:
         self.robot = self._load_robot()
         self.steps = 0
         self.frame_hook = None
+        # σ multiple the arm keeps from perceived objects (collision.py); a planner may lower it
+        self.sigma_margin_k = self.sim.motion.sigma_margin_k
         self.settle(self.sim.physics.settle_steps)
         self.start_poses = {oid: self.pose(oid) for oid in self.bodies}
 

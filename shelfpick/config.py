@@ -485,6 +485,7 @@ class RobustConfig(_Strict):
     max_extra_removals: int = Field(ge=0)
     min_clearance: float = Field(ge=0)
     max_looks: int = Field(ge=1)
+    drop_arm_margin: bool
 
 
 class PipelineConfig(_Strict):

@@ -138,6 +138,9 @@ def test_arm_keeps_k_sigma_from_a_perceived_object(config):
             assert checker.free(q) is free
             if not free:
                 assert checker.describe(q) == "n"
+                # robust's fallback when the margin leaves no plan: the same world without it
+                w.sigma_margin_k = 0.0
+                assert CollisionChecker(w, margin).free(q)
 
 
 def test_three_object_retrieval(config):

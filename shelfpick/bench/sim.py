@@ -14,7 +14,8 @@ from tqdm import tqdm
 
 from shelfpick.bench.planners import scene_seed
 from shelfpick.bench.plots import plot_vs_n, write_results
-from shelfpick.bench.stats import cause_lines, failure_causes, fmt, markdown_table, mean_std, quantile
+from shelfpick.bench.stats import (cause_lines, failure_causes, fmt, markdown_table, mean_std, quantile,
+                                   success_where_reachable)
 from shelfpick.config import Config
 
 
@@ -60,11 +61,10 @@ def run(ns: list[int], instances: int, seed: int, algorithms: list[str], config:
             ok = [r for r in sel if r["success"]]
             k_mean, k_std = mean_std([r["removed"] for r in ok])
             causes = failure_causes(sel)
-            solvable = [r for r in sel if r["arm_solvable"]]
+            solvable, rate_solvable = success_where_reachable(sel, lambda r: r["arm_solvable"])
             summary.append({
                 "algorithm": a, "n": n, "episodes": len(sel), "success_rate": len(ok) / len(sel) if sel else None,
-                "arm_solvable": len(solvable),
-                "success_rate_solvable": len(ok) / len(solvable) if solvable else None,
+                "arm_solvable": solvable, "success_rate_solvable": rate_solvable,
                 "k_mean": k_mean, "k_std": k_std,
                 "planning_median_s": quantile([r["planning_time_s"] for r in sel], 0.5),
                 "motion_per_grasp_median_s": quantile([r["motion_per_grasp_s"] for r in sel

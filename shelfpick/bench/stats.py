@@ -40,6 +40,15 @@ def failure_causes(rows: list[dict]) -> dict[str, int]:
     return causes
 
 
+def success_where_reachable(rows: list[dict], reachable) -> tuple[int, float | None]:
+    """(episodes whose scene the arm can take the target in at all, success rate over those).
+
+    `reachable(row)` says so per episode; benchmarks check it only after a failure (a success
+    proves it), with the target alone in the shelf at its true pose."""
+    sel = [r for r in rows if reachable(r)]
+    return len(sel), (sum(bool(r["success"]) for r in sel) / len(sel) if sel else None)
+
+
 def cause_lines(summary: list[dict]) -> str:
     """The 'Failure causes' list under a table, one line per (algorithm, N) that had failures."""
     lines = [f"- {s['algorithm']} N={s['n']}: " + ", ".join(f"{k} ({v})" for k, v in s["failure_causes"].items())

@@ -17,7 +17,8 @@ from tqdm import tqdm
 
 from shelfpick.bench.planners import scene_seed
 from shelfpick.bench.plots import write_results
-from shelfpick.bench.stats import cause_lines, failure_causes, fmt, markdown_table, mean_std, quantile
+from shelfpick.bench.stats import (cause_lines, failure_causes, fmt, markdown_table, mean_std, quantile,
+                                   success_where_reachable)
 from shelfpick.config import Config
 from shelfpick.eval.executors import run_jobs
 from shelfpick.eval.journal import Journal, episode_key
@@ -73,11 +74,10 @@ def summarise(rows: list[dict], ns: list[int], algos: list[str], z: float) -> li
             lo, hi = wilson(len(ok), len(sel), z)
             causes = failure_causes(sel)
             # rows journalled before the check existed carry no flag: counted as reachable
-            reach = [r for r in sel if not r.get("unreachable")]
+            reach, rate_reach = success_where_reachable(sel, lambda r: not r.get("unreachable"))
             out.append({"algorithm": a, "n": n, "episodes": len(sel),
                         "success_rate": len(ok) / len(sel) if sel else None, "ci_low": lo, "ci_high": hi,
-                        "k_mean": k_mean, "k_std": k_std, "reachable": len(reach),
-                        "success_reachable": sum(r["success"] for r in reach) / len(reach) if reach else None,
+                        "k_mean": k_mean, "k_std": k_std, "reachable": reach, "success_reachable": rate_reach,
                         "planning_median_s": quantile([r["planning_time_s"] for r in sel], 0.5),
                         "perception_median_s": quantile([r["perception_time_s"] for r in sel], 0.5),
                         "wall_median_s": quantile([r["wall_time_s"] for r in sel], 0.5),

@@ -52,12 +52,13 @@ class CollisionChecker:
         self.checks = 0
         # a world built from a perceived scene knows each object only to within its pose_sigma:
         # the arm keeps sigma_margin_k σ from it, except from the object being grasped, whose
-        # uncertainty the pre-shaped opening absorbs
+        # uncertainty the pre-shaped opening absorbs, and from the one in the hand
         k, cap = world.sigma_margin_k, world.config.sim.motion.sigma_margin_cap
+        exempt = self.ignore | ({held.body} if held is not None else set())
         self.uncertain = {}
         for o in world.scene.objects:
             b = world.bodies.get(o.id)
-            if o.pose_sigma is not None and b is not None and b not in self.ignore:
+            if o.pose_sigma is not None and b is not None and b not in exempt:
                 self.uncertain[b] = min(cap, k * max(o.pose_sigma.x, o.pose_sigma.y))
 
     def place_held(self) -> None:

@@ -155,6 +155,17 @@ def test_three_object_retrieval(config):
     assert r.motion_time_s > 0 and r.sim_time_s > 0
 
 
+def test_a_perceived_scene_file_is_retrieved(config):
+    """A scene file from perception carries pose_sigma: the σ margin must not count the object
+    in the hand against itself when it is lifted and pulled out."""
+    from shelfpick.scene import PoseSigma
+
+    sigma = PoseSigma(0.002, 0.002, 0.0)
+    scene = make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15).moved(pose_sigma=sigma)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    r = run_episode(scene, "optimal", config, seed=0)
+    assert r.success, r.cause
+
+
 _EPISODE_IN_A_PROCESS = """
 import json, sys
 from shelfpick.config import load_config

@@ -141,21 +141,19 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     if d_max is None:
                         m0 = GraspModel(belief, config)
                         d_max = m0.farthest(m0.target)
-                    # robust keeps the arm σ-margin from what it perceived while that leaves a
-                    # plan, and acts without it rather than give up on this perception
-                    margins = [bw.sigma_margin_k]
-                    if algorithm == "robust" and config.pipeline.robust.drop_arm_margin and bw.sigma_margin_k > 0:
-                        margins.append(0.0)
-                    for margin_k in margins:
-                        if margin_k != bw.sigma_margin_k:
-                            result.motion_time_s += hook.motion_time_s
-                            bw.sigma_margin_k = margin_k
-                            hook = MotionFeasibility(bw, config, seed)
+                    t0 = time.perf_counter()
+                    bid, why = _decide(belief, algorithm, config, hook, d_max)
+                    decide_s += time.perf_counter() - t0 - hook.motion_time_s
+                    if (bid is None and algorithm == "robust" and config.pipeline.robust.drop_arm_margin
+                            and bw.sigma_margin_k > 0):
+                        # robust keeps the arm's σ margin from what it perceived while that leaves
+                        # a plan, and acts without it rather than give up on this perception
+                        result.motion_time_s += hook.motion_time_s
+                        bw.sigma_margin_k = 0.0
+                        hook = MotionFeasibility(bw, config, seed)
                         t0 = time.perf_counter()
                         bid, why = _decide(belief, algorithm, config, hook, d_max)
                         decide_s += time.perf_counter() - t0 - hook.motion_time_s
-                        if bid is not None:
-                            break
                     if bid is not None:
                         break
                     # robust looks again: a fresh perception may see a way the last one did not

@@ -64,4 +64,5 @@ fit:                              # perception/shape_fit.py, fit_box.py, fit_rou
 fuse:                             # perception/fuse.py: several views of one still scene
   border_px: 3                    # an instance this close to the image border is cut off by the frame:
                                   # its fit is only kept when no other view is fused with it
-  min_new_visible: 0.25           # an object only a later view shows must be covered at least this much
+  min_new_visible: 0.25           # an object only a later view shows, covered less than this and reaching
+  fragment_overlap: 0.01          # m farther than this into an object already found, is a piece of that one

@@ -14,3 +14,5 @@ robust:
   max_looks: 3                    # perceptions tried before robust gives up on a step
   drop_arm_margin: true           # when the arm's σ margin (sim.motion.sigma_margin_k) leaves no plan,
                                   # plan the same perception without it before looking again
+  extent_doubt_k: 2.0             # with no plan at all, plan again with every grip width this many
+                                  # extent σ narrower (an object seen just too wide may fit); 0: off

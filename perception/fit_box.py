@@ -314,12 +314,15 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     if yaw_c <= -0.25 * math.pi:
         yaw_c += 0.5 * math.pi
         k -= 1
+    sig_a, sig_b = math.hypot(snu, sfu), math.hypot(snv, sfv)
     if k % 2:
         a, b = b, a
+        sig_a, sig_b = sig_b, sig_a
     yaw_c = _wrap(yaw_c)
 
     resid_d = _box_distance(*_to_local(p, centre, yaw_c), 0.5 * a, 0.5 * b, 0.0, h, bottom=False)
     residual = _trimmed_rms(resid_d, residual_trim)
     visible = min(seen_len / (2.0 * (a + b)), 1.0) if a + b > 0 else 0.0
     return ShapeFit("box", float(centre[0] + origin[0]), float(centre[1] + origin[1]), yaw_c,
-                    (float(a), float(b), float(h)), None, None, residual, visible, float(sigma_xy), float(sigma_yaw))
+                    (float(a), float(b), float(h)), None, None, residual, visible, float(sigma_xy), float(sigma_yaw),
+                    sigma_extent=(float(sig_a), float(sig_b)))

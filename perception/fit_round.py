@@ -323,6 +323,7 @@ class _Round:
     arc: float                  # radians covered by the inliers
     tol: float                  # the caller's inlier band floor (m)
     noise: float                # the wall's noise sigma, from the points inside it (m)
+    sigma_r: float = 0.0        # the radius's, from the same covariance as sigma_xy
 
 
 def _round_from(p, cam, h0, side_idx, *, top_band, min_top_points, tol, max_radius, init=None,
@@ -362,13 +363,14 @@ def _round_from(p, cam, h0, side_idx, *, top_band, min_top_points, tol, max_radi
     try:
         cov = rms * rms * np.linalg.inv(JtJ)
         sigma_xy = float(math.sqrt(max(np.linalg.eigvalsh(cov[:2, :2])[-1], 0.0)))
+        sigma_r = float(math.sqrt(max(cov[2, 2], 0.0)))
     except np.linalg.LinAlgError:
-        sigma_xy = math.inf
+        sigma_xy = sigma_r = math.inf
     arc = _arc_coverage(xy[mask], c, cam[:2])
     top_idx = np.flatnonzero(p[:, 2] >= h0 - top_band)
     inside = np.hypot(p[top_idx, 0] - c[0], p[top_idx, 1] - c[1]) < r - max(tol, 3.0 * rms)
     h = _top_height(p[top_idx, 2], inside, h0, min_top_points)
-    return _Round(p, cam, h0, c, r, h, side_idx, mask, rms, sigma_xy, arc, tol, noise)
+    return _Round(p, cam, h0, c, r, h, side_idx, mask, rms, sigma_xy, arc, tol, noise, sigma_r)
 
 
 def _fit_round(points, camera_xyz, *, min_points, height_percentile, top_band, min_top_points,
@@ -381,10 +383,15 @@ def _fit_round(points, camera_xyz, *, min_points, height_percentile, top_band, m
                        tol=tol, max_radius=max_radius, refine=refine)
 
 
+def _diameter_sigma(rd: _Round) -> tuple[float, float]:
+    return (2.0 * rd.sigma_r, 2.0 * rd.sigma_r)
+
+
 def _cylinder_from_round(rd: _Round, residual_trim: float) -> ShapeFit:
     resid = _trimmed_rms(_cylinder_distance(rd.p, rd.centre, rd.radius, rd.height), residual_trim)
     return ShapeFit("cylinder", float(rd.centre[0]), float(rd.centre[1]), 0.0, None, rd.radius, rd.height,
-                    resid, min(rd.arc / (2.0 * math.pi), 1.0), rd.sigma_xy, UNKNOWN_YAW_SIGMA)
+                    resid, min(rd.arc / (2.0 * math.pi), 1.0), rd.sigma_xy, UNKNOWN_YAW_SIGMA,
+                    sigma_extent=_diameter_sigma(rd))
 
 
 def fit_cylinder(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
@@ -475,7 +482,8 @@ def _round_with_handle(rd: _Round, *, top_band, min_top_points, max_radius, hand
                            tol=rd.tol, max_radius=max_radius, init=(rd.centre, rd.radius)), idx
     # the handle is looked for among all wall points again, around the refitted body
     full = _Round(body.p, body.cam, body.h0, body.centre, body.radius, body.height, rd.side_idx,
-                  np.ones(len(rd.side_idx), dtype=bool), body.rms, body.sigma_xy, body.arc, body.tol, body.noise)
+                  np.ones(len(rd.side_idx), dtype=bool), body.rms, body.sigma_xy, body.arc, body.tol, body.noise,
+                  body.sigma_r)
     idx2 = _find_handle(full, handle_margin, handle_min_points, handle_max_halfangle)
     return body, (idx2 if idx2 is not None else idx)
 
@@ -516,7 +524,7 @@ def _cup_from_round(rd: _Round, handle_idx, *, edge_quantile: float, residual_tr
         yaw = math.atan2(c[1] - rd.cam[1], c[0] - rd.cam[0])
         return ShapeFit("cup", float(c[0]), float(c[1]), _wrap(yaw), None, r, h,
                         _trimmed_rms(body, residual_trim), coverage, rd.sigma_xy,
-                        float(unseen_handle_sigma_yaw), handle_seen=False), None
+                        float(unseen_handle_sigma_yaw), handle_seen=False, sigma_extent=_diameter_sigma(rd)), None
     hp = rd.p[handle_idx]
     off = hp[:, :2] - c
     cen = off.mean(axis=0)
@@ -547,7 +555,8 @@ def _cup_from_round(rd: _Round, handle_idx, *, edge_quantile: float, residual_tr
     # bounds how far an unseen side face can have moved the direction
     sigma_yaw = math.hypot(rd.sigma_xy, float(lateral.std())) / rho_h
     return ShapeFit("cup", float(c[0]), float(c[1]), _wrap(yaw), None, r, h, resid, coverage,
-                    rd.sigma_xy, sigma_yaw, handle_seen=True, handle_length=length, handle_width=width), box
+                    rd.sigma_xy, sigma_yaw, handle_seen=True, handle_length=length, handle_width=width,
+                    sigma_extent=_diameter_sigma(rd)), box
 
 
 def fit_cup(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,

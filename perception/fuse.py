@@ -16,6 +16,7 @@ import math
 
 from shelfpick.config import FuseConfig
 from shelfpick.perception.perceive import Detection, ViewDetections
+from shelfpick.geometry import footprint, footprints_overlap
 from shelfpick.scene import SceneObject
 
 
@@ -29,6 +30,13 @@ def core_radius(obj: SceneObject) -> float:
 def _quality(det: Detection, obj: SceneObject) -> tuple[float, float]:
     s = obj.pose_sigma
     return det.fit.visible_fraction, -(max(s.x, s.y) if s is not None else 0.0)
+
+
+def _fragment(obj: SceneObject, found: list[SceneObject], fc: FuseConfig) -> bool:
+    """The new fit reaches into an object already found by more than fit errors explain: it is
+    a piece of that object (a sliver seen past an occluder), not an object of its own."""
+    mine = footprint(obj)
+    return any(footprints_overlap(mine, footprint(o), fc.fragment_overlap) for o in found)
 
 
 def same_object(a: SceneObject, b: SceneObject) -> bool:
@@ -52,8 +60,9 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
                 continue
             match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
             if match is None:
-                if k > 0 and det.fit.visible_fraction < fc.min_new_visible:
-                    rejected.append(f"view {k}: a sliver ({det.fit.visible_fraction:.2f} covered) matching nothing")
+                if k > 0 and det.fit.visible_fraction < fc.min_new_visible and _fragment(obj, objects, fc):
+                    rejected.append(f"view {k}: a sliver ({det.fit.visible_fraction:.2f} covered) of an object "
+                                    "already found")
                     continue
                 detections.append(det)
                 objects.append(obj)

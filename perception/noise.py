@@ -18,7 +18,8 @@ def _noisy(obj: SceneObject, rng: np.random.Generator, xy: float, yaw: float, si
            min_size: float) -> SceneObject:
     dx, dy = rng.normal(0.0, xy, 2)
     dyaw = rng.normal(0.0, yaw)
-    sigma = PoseSigma(xy, xy, yaw)
+    # a box's extents get σ = size each; a round object's radius gets size / 2, so its diameter size
+    sigma = PoseSigma(xy, xy, yaw, (size, size))
     if obj.shape == "box":
         dims = tuple(max(min_size, float(v + rng.normal(0.0, size))) for v in obj.size)
         return obj.moved(x=obj.x + dx, y=obj.y + dy, yaw=obj.yaw + dyaw, size=dims, pose_sigma=sigma)

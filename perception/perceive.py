@@ -78,7 +78,7 @@ def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: Occlusion
     sxy = float(fit.sigma_xy)
     if occluded > occ.min_fraction:
         sxy = max(sxy, occ.sigma_xy)
-    sigma = PoseSigma(sxy, sxy, float(fit.sigma_yaw))
+    sigma = PoseSigma(sxy, sxy, float(fit.sigma_yaw), tuple(float(v) for v in fit.sigma_extent))
     col = tuple(float(c) for c in np.clip(color, 0.0, 1.0))
     if fit.shape == "box":
         return SceneObject("?", "box", fit.x, fit.y, fit.yaw, size=tuple(float(v) for v in fit.size),

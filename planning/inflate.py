@@ -24,6 +24,22 @@ def inflated(obj: SceneObject, k: float, floor: float) -> SceneObject:
     return obj.moved(radius=obj.radius + grow)
 
 
+def resized(obj: SceneObject, k: float) -> SceneObject:
+    """The object with each footprint extent moved by k of its σ (k < 0: smaller), never below
+    half its perceived size."""
+    s = obj.pose_sigma
+    if s is None or not any(s.extent):
+        return obj
+    if obj.shape == "box":
+        a, b, h = obj.size
+        return obj.moved(size=(max(a + k * s.extent[0], a / 2), max(b + k * s.extent[1], b / 2), h))
+    return obj.moved(radius=max(obj.radius + k * s.extent[0] / 2, obj.radius / 2))
+
+
+def resized_scene(scene: Scene, k: float) -> Scene:
+    return Scene(scene.workspace, scene.robot_base, scene.target, tuple(resized(o, k) for o in scene.objects))
+
+
 def inflated_scene(scene: Scene, k: float, floor: float, keep: set[str] = frozenset()) -> Scene:
     """Every object grown, except those in `keep` (the object being grasped keeps its true
     size, or its grip width would grow past the stroke)."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from shelfpick.config import Config
 from shelfpick.planning.feasibility import Feasibility
-from shelfpick.planning.inflate import inflated_scene
+from shelfpick.planning.inflate import inflated_scene, resized_scene
 from shelfpick.planning.plan import PlanResult
 from shelfpick.planning.runner import plan_scene
 from shelfpick.scene import Scene
@@ -23,10 +23,29 @@ def plan_with_margin(scene: Scene, config: Config, feasible: Feasibility | None 
     r = config.pipeline.robust
     plain = plan_scene(scene, "optimal", config, feasible=feasible, reference=False)
     if not plain.valid:
-        return plain, 0.0
+        return _benefit_of_doubt(scene, plain, config, feasible), 0.0
     for k in sorted(r.sigma_levels, reverse=True):
         grown = inflated_scene(scene, k, r.min_clearance)
         plan = plan_scene(scene, "optimal", config, feasible=feasible, reference=False, obstacles=grown)
         if plan.valid and plan.removed <= plain.removed + r.max_extra_removals:
             return plan, k
     return plain, 0.0
+
+
+def _benefit_of_doubt(scene: Scene, plain: PlanResult, config: Config, feasible: Feasibility | None) -> PlanResult:
+    """With no plan on what was seen, the plan on the same scene with every object's footprint
+    extents `extent_doubt_k` σ smaller where the grip width is concerned (obstacles keep their
+    size), or `plain` when that has none either.
+
+    Why: an object seen a few millimetres wider than the stroke allows is, within its extent
+    σ, as likely one that fits; refusing it outright ends the episode, while trying it costs at
+    worst a refused grasp and a fresh look.
+    """
+    k = config.pipeline.robust.extent_doubt_k
+    if k <= 0:
+        return plain
+    shrunk = resized_scene(scene, -k)
+    if shrunk == scene:
+        return plain
+    plan = plan_scene(shrunk, "optimal", config, feasible=feasible, reference=False, obstacles=scene)
+    return plan if plan.valid else plain

@@ -458,6 +458,7 @@ class LayoutConfig(_Strict):
 class FuseConfig(_Strict):
     border_px: int = Field(ge=0)
     min_new_visible: float = Field(ge=0, le=1)
+    fragment_overlap: float = Field(ge=0)
 
 
 class PerceptionConfig(_Strict):
@@ -486,6 +487,7 @@ class RobustConfig(_Strict):
     min_clearance: float = Field(ge=0)
     max_looks: int = Field(ge=1)
     drop_arm_margin: bool
+    extent_doubt_k: float = Field(ge=0, le=5)
 
 
 class PipelineConfig(_Strict):

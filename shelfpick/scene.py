@@ -22,11 +22,17 @@ DEFAULT_HANDLE_WIDTH = 0.01
 
 @dataclass(frozen=True)
 class PoseSigma:
-    """Per-object pose uncertainty (standard deviations), written by perception."""
+    """Per-object pose uncertainty (standard deviations), written by perception.
+
+    `extent` is the σ of the footprint's two extents (a box's a and b; a round object's
+    diameter, twice): the grip width a face offers is one of them, so a planner that wants
+    a grasp to fit the stroke for sure needs it as well as the position's σ.
+    """
 
     x: float
     y: float
     yaw: float
+    extent: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)

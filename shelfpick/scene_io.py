@@ -117,11 +117,18 @@ def _object(data: Any, where: str) -> SceneObject:
     if "mass" in data:
         fields["mass"] = _number(data["mass"], f"{where}.mass", positive=True)
     if "pose_sigma" in data:
-        ps = _mapping(data["pose_sigma"], f"{where}.pose_sigma", {"x", "y", "yaw"})
-        fields["pose_sigma"] = PoseSigma(*(
-            _number(_required(ps, k, f"{where}.pose_sigma"), f"{where}.pose_sigma.{k}", nonneg=True)
-            for k in ("x", "y", "yaw")))
+        ps = _mapping(data["pose_sigma"], f"{where}.pose_sigma", {"x", "y", "yaw", "extent"})
+        pose = (_number(_required(ps, k, f"{where}.pose_sigma"), f"{where}.pose_sigma.{k}", nonneg=True)
+                for k in ("x", "y", "yaw"))
+        fields["pose_sigma"] = PoseSigma(*pose, _extent_sigma(ps.get("extent", [0.0, 0.0]),
+                                                              f"{where}.pose_sigma.extent"))
     return SceneObject(**fields)
+
+
+def _extent_sigma(value: Any, where: str) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise SceneError(where, "must be a list of 2 numbers")
+    return tuple(_number(v, f"{where}[{i}]", nonneg=True) for i, v in enumerate(value))
 
 
 def _check_layout(scene: Scene, eps: float) -> None:
@@ -203,6 +210,8 @@ def object_to_dict(o: SceneObject) -> dict[str, Any]:
         out["mass"] = o.mass
     if o.pose_sigma is not None:
         out["pose_sigma"] = {"x": o.pose_sigma.x, "y": o.pose_sigma.y, "yaw": o.pose_sigma.yaw}
+        if any(o.pose_sigma.extent):
+            out["pose_sigma"]["extent"] = list(o.pose_sigma.extent)
     return out
 
 

@@ -272,14 +272,18 @@ def test_fusing_views_keeps_the_fuller_fit_and_adds_what_one_view_missed(config)
     assert fuse_views([_view((a1, 0.4)), _view((a2, 0.4))], FC).objects == [a2]
 
 
-def test_fusing_leaves_out_what_the_frame_cut_off_and_new_slivers(config):
+def test_fusing_leaves_out_what_the_frame_cut_off_and_slivers_of_found_objects(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views
 
     a = _sig(cyl("?", 0.0, 0.2, r=0.03), 0.002)
     cut = _sig(box("?", 0.04, 0.25, 0.03, 0.02), 0.001)          # a's fit from a frame that cut a off
-    sliver = _sig(box("?", -0.2, 0.3, 0.02, 0.02), 0.001)
+    # a sliver reaching 1.7 cm into a (its centre 3.3 cm from a's, outside both cores): a piece of a
+    sliver = _sig(box("?", 0.033, 0.2, 0.04, 0.02), 0.001)
     assert fuse_views([_view((a, 0.3)), _view((cut, 0.9, True), (sliver, FC.min_new_visible / 2))], FC).objects == [a]
+    # the same sliver standing clear of everything found is an object only the later view shows
+    apart = sliver.moved(x=-0.2, y=0.3)
+    assert fuse_views([_view((a, 0.3)), _view((apart, FC.min_new_visible / 2))], FC).objects == [a, apart]
     # one view alone is that view, border and all: nothing else can stand in for it
     assert fuse_views([_view((a, 0.3), (cut, 0.9, True))], FC).objects == [a, cut]
 

@@ -44,7 +44,8 @@ def test_noise_is_seeded_valid_and_carries_its_sigma(config):
     assert a == b
     assert a != _noisy(truth, config, 2)
     scene_from_dict(scene_to_dict(a))          # a valid scene file
-    assert all(o.pose_sigma == PoseSigma(0.005, 0.005, 0.05) for o in a.objects)
+    # a box's sides get σ = size, a round object's diameter too (its radius gets size / 2)
+    assert all(o.pose_sigma == PoseSigma(0.005, 0.005, 0.05, (0.003, 0.003)) for o in a.objects)
     shifts = [math.hypot(o.x - t.x, o.y - t.y) for o, t in zip(a.objects, truth.objects)]
     assert 0 < np.median(shifts) < 0.02
 
@@ -214,6 +215,30 @@ def _gate(sigma):
     s = PoseSigma(sigma, sigma, 0.0)
     return make_scene([cyl("t", 0.0, 0.30, r=0.03), cyl("a", 0.095, 0.15, r=0.02).moved(pose_sigma=s),
                        cyl("b", -0.095, 0.15, r=0.02).moved(pose_sigma=s)], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+def _too_wide_gate(extent_sigma):
+    """Worked by hand: t (r 3 cm) at y = 30 cm behind o (r 3.85 cm) at y = 15 cm, both on the
+    axis to the base. t's corridor (half-width 7 cm) at θ off the axis passes o's centre at
+    0.15·sin θ, under 7 + 3.85 cm for every θ of the ±45° sector, so o blocks every bin; and o
+    is 7.7 cm across, over W_max = 7.5 cm, so it can never be removed."""
+    o = cyl("o", 0.0, 0.15, r=0.0385).moved(pose_sigma=PoseSigma(0.0, 0.0, 0.0, (extent_sigma, extent_sigma)))
+    return make_scene([cyl("t", 0.0, 0.30, r=0.03), o], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+def test_robust_gives_an_object_seen_just_too_wide_the_benefit_of_its_extent_sigma(tmp_path, config):
+    from shelfpick.planning.margin_plan import plan_with_margin
+
+    # 3 mm σ on the diameter: 2 σ narrower it is 7.1 cm, within the stroke
+    plan, _ = plan_with_margin(_too_wide_gate(0.003), config)
+    assert plan.valid and plan.sequence == ["o", "t"]
+    # the same scene known exactly, or with the fallback off, has no plan
+    plan, _ = plan_with_margin(_too_wide_gate(0.0), config)
+    assert not plan.valid and plan.status == "infeasible"
+    off = cfg_with(tmp_path, pipeline={"robust": {"extent_doubt_k": 0.0}})
+    assert not plan_with_margin(_too_wide_gate(0.003), off)[0].valid
+    # 0.5 mm σ: 2 σ narrower is 7.6 cm, still too wide, so still no plan
+    assert not plan_with_margin(_too_wide_gate(0.0005), config)[0].valid
 
 
 def test_robust_buys_a_margin_only_within_the_optimum(tmp_path, config):

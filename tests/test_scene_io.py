@@ -30,7 +30,10 @@ def test_round_trip_is_exact(tmp_path):
     data["objects"][1]["color"] = [0.1, 0.2, 0.3]
     data["objects"][1]["mass"] = 0.2
     data["objects"][1]["pose_sigma"] = {"x": 0.002, "y": 0.003, "yaw": 0.01}
+    data["objects"][0]["pose_sigma"] = {"x": 0.002, "y": 0.003, "yaw": 0.01, "extent": [0.001, 0.02]}
     scene = scene_from_dict(data)
+    assert scene.get("target").pose_sigma.extent == (0.001, 0.02)
+    assert scene.get("o1").pose_sigma.extent == (0.0, 0.0)        # absent: the extents are known
     path = tmp_path / "out.json"
     save_scene(scene, path)
     again = load_scene(path)
@@ -70,6 +73,11 @@ REJECTIONS = [
     ("bad colour", lambda d: d["objects"][1].update(color=[2, 0, 0]), "objects[1].color"),
     ("bad pose sigma", lambda d: d["objects"][1].update(pose_sigma={"x": -1, "y": 0, "yaw": 0}),
      "objects[1].pose_sigma.x"),
+    ("pose sigma extent length", lambda d: d["objects"][1].update(pose_sigma={"x": 0, "y": 0, "yaw": 0, "extent": [0.01]}),
+     "objects[1].pose_sigma.extent"),
+    ("negative pose sigma extent",
+     lambda d: d["objects"][1].update(pose_sigma={"x": 0, "y": 0, "yaw": 0, "extent": [0.01, -0.01]}),
+     "objects[1].pose_sigma.extent[1]"),
 ]
 
 

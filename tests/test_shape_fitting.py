@@ -258,6 +258,7 @@ def test_box_at_yaw_30_degrees():
     assert centre_error(fit, obj) < 0.003
     ta, tb = size_in_frame(fit.yaw, obj["yaw"], 0.10, 0.06)
     assert abs(fit.size[0] - ta) < 0.004 and abs(fit.size[1] - tb) < 0.004
+    assert max(fit.sigma_extent) < BOX["prior_depth_sigma"] / 2    # both faces seen: both extents measured
     assert fit.visible_fraction == pytest.approx(0.5, abs=0.02)  # two faces: half the perimeter
 
 
@@ -282,8 +283,12 @@ def test_box_depth_falls_back_to_the_prior_when_nothing_shows_it():
     assert fit.y == pytest.approx(front + BOX["prior_depth"] / 2, abs=0.003)
     assert abs(fit.x - obj["x"]) < 0.003
     assert fit.sigma_xy >= BOX["prior_depth_sigma"] / 2
+    # the width is measured (both its ends from the front face's span), the depth is the prior's
+    assert fit.sigma_extent[0] < BOX["prior_depth_sigma"] / 2
+    assert fit.sigma_extent[1] == pytest.approx(BOX["prior_depth_sigma"], rel=0.1)
     seen = fit_box(render(obj, np.random.default_rng(3))[0], CAMERA, **BOX)
     assert seen.sigma_xy < fit.sigma_xy / 3
+    assert max(seen.sigma_extent) < BOX["prior_depth_sigma"] / 2   # the top spans the depth in the higher view
 
 
 def test_box_top_cut_short_by_the_grazing_limit_only_bounds_the_depth():
@@ -326,6 +331,8 @@ def test_cylinder_seen_over_150_degrees():
     assert fit.visible_fraction == pytest.approx(150.0 / 360.0, abs=0.03)
     assert fit.yaw == 0.0 and fit.sigma_yaw == UNKNOWN_YAW_SIGMA
     assert fit.size is None
+    # the diameter's sigma: small for 150° of wall, but there, and the same on both axes
+    assert 0.0 < fit.sigma_extent[0] == fit.sigma_extent[1] < 0.002
 
 
 def test_cylinder_from_a_ray_cast_view_with_stray_pixels():

@@ -18,6 +18,8 @@ cloud:
   plane_band: 0.02                # the board's RANSAC plane is fitted to points within this of z = 0
   plane_distance: 0.003           # RANSAC inlier distance
   median_px: 5                    # median filter on depth before differencing neighbours
+  fit_window_px: 7                # fits see each pixel's depth averaged over this many pixels of its
+                                  # image column inside its own instance (odd; 1: as read)
   seed: 0                         # RANSAC's sampling
 segment:
   depth_jump: 0.008               # m between neighbouring points that cuts two instances ...

@@ -15,7 +15,7 @@ import numpy as np
 
 from shelfpick.config import Config, OcclusionConfig
 from shelfpick.perception.classify import classify_and_fit
-from shelfpick.perception.cloud import shelf_cloud
+from shelfpick.perception.cloud import instance_points, shelf_cloud
 from shelfpick.perception.frame import Frame
 from shelfpick.perception.scene_build import PerceptionError, build_scene, choose_target, make_valid
 from shelfpick.perception.segment import Instance, instances
@@ -113,7 +113,7 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
     for inst in parts:
         # a few thousand points pin a shape down as well as twenty thousand, at a fraction of the time
         stride = max(1, -(-len(inst.points) // p.max_fit_points))
-        pts = inst.points[::stride].astype(np.float64)
+        pts = instance_points(frame, inst.pixels, p.cloud.fit_window_px)[::stride].astype(np.float64)
         pts[:, 2] -= cloud.board_z
         occluded, hidden = occlusion(depth, inst.pixels, occ.ring_px, occ.jump)
         try:

@@ -389,12 +389,15 @@ class CloudConfig(_Strict):
     plane_band: float = Field(gt=0)
     plane_distance: float = Field(gt=0)
     median_px: int = Field(ge=1)
+    fit_window_px: int = Field(ge=1, le=9)
     seed: int = Field(ge=0)
 
     @model_validator(mode="after")
     def _odd(self) -> "CloudConfig":
         if self.median_px > 1 and (self.median_px % 2 == 0 or self.median_px > 5):
             raise ValueError("median_px must be 1, 3 or 5 (OpenCV's median filter on 16-bit depth)")
+        if self.fit_window_px % 2 == 0:
+            raise ValueError("fit_window_px must be odd (a window centred on its pixel)")
         return self
 
 

@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from shelfpick.cli.main import cli
 from shelfpick.execution import camera as cam
-from shelfpick.perception.cloud import world_points
+from shelfpick.perception.cloud import instance_points, world_points
 from shelfpick.perception.frame import Frame, Intrinsics
 from shelfpick.perception.scene_build import PerceptionError, choose_target, make_valid
 from shelfpick.perception.segment import instances
@@ -62,6 +62,27 @@ def test_world_points_back_project_a_flat_wall():
     # one pixel to the right is fx pixels per metre of x at 1 m
     assert pts[24, 33, 0] - pts[24, 32, 0] == pytest.approx(1 / K.fx, rel=1e-5)
     assert pts[0, 32, 2] > 0.5                                         # image row 0 is up
+
+
+def test_instance_points_average_the_noise_down_the_column_and_never_mix_in_a_neighbour():
+    # a noisy wall 1 m ahead (σ 5 mm), the top 12 rows of the image covered by a box 20 cm nearer
+    pose = cam.look_at([0, -1, 0.5], [0, 0, 0.5])
+    rng = np.random.default_rng(3)
+    depth = np.round(1000 + rng.normal(0, 5, (K.height, K.width))).astype(np.uint16)
+    depth[:12] = 800
+    frame = Frame(np.zeros((K.height, K.width, 3), np.uint8), depth, K, pose, 0)
+    rows, cols = np.mgrid[12:K.height, 0:K.width]
+    wall = np.stack([rows.ravel(), cols.ravel()], 1)
+    raw = instance_points(frame, wall, 1)
+    avg = instance_points(frame, wall, 7)
+    assert np.allclose(raw, world_points(frame, 1)[0][rows, cols].reshape(-1, 3), atol=1e-6)
+    # a plane stays a plane; seven independent readings average to σ/√7 away from the ends
+    assert abs(float(np.mean(avg[:, 1]))) < 1e-3
+    inner = (wall[:, 0] >= 15) & (wall[:, 0] < K.height - 3)
+    ratio = np.std(avg[inner, 1]) / np.std(raw[inner, 1])
+    assert ratio == pytest.approx(1 / math.sqrt(7), rel=0.15)
+    # the wall's first row, right under the box: the box's 0.8 m never leaks in (it is not in the mask)
+    assert np.all(np.abs(avg[wall[:, 0] == 12, 1]) < 0.02)
 
 
 def test_depth_noise_grows_with_range_squared_and_nothing_is_read_too_close(config):

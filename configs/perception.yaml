@@ -61,7 +61,8 @@ fit:                              # perception/shape_fit.py, fit_box.py, fit_rou
   handle_min_points: 15
   handle_max_halfangle: 0.436     # rad (25°): a handle is compact around its direction
   unseen_handle_sigma_yaw: 1.047  # rad (60°): yaw uncertainty of a cup whose handle is hidden
-  min_arc: 1.571                  # rad (90°) of wall a round fit must cover to be believed
+  min_arc: 1.309                  # rad (75°) of wall a round fit must cover to be believed (90° lost walls
+                                  # cut by an occluder that fitted 15 times better than the box)
   round_residual_ratio: 1.0       # a round fit wins over the box when its along-ray residual is at most this x the box's
 fuse:                             # perception/fuse.py: several views of one still scene
   border_px: 3                    # an instance this close to the image border is cut off by the frame:

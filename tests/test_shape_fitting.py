@@ -406,6 +406,23 @@ def test_classify_by_hand(obj, shape):
     assert centre_error(fit, obj) < 0.004
 
 
+def test_a_cylinder_cut_to_80_degrees_of_wall_is_a_cylinder_above_min_arc_and_a_box_below():
+    """An occluder in front leaves 80° of a cylinder's wall (1 mm noise, as the averaged depth
+    gives at the back of the shelf): within the configured 75° it is the round fit it plainly
+    is; with 90° it has to be the box."""
+    rng = np.random.default_rng(12)
+    x, y, r, h = 0.05, 0.2, 0.03, 0.12
+    phi = math.atan2(CAMERA[1] - y, CAMERA[0] - x) + np.radians(rng.uniform(-40.0, 40.0, 1500))
+    rho = r + rng.normal(0.0, 0.001, len(phi))
+    side = np.column_stack([x + rho * np.cos(phi), y + rho * np.sin(phi), rng.uniform(0.0, h, len(phi))])
+    disc = r * np.sqrt(rng.uniform(0.0, 1.0, 300)), rng.uniform(-np.pi, np.pi, 300)
+    top = np.column_stack([x + disc[0] * np.cos(disc[1]), y + disc[0] * np.sin(disc[1]), np.full(300, h)])
+    pts = np.vstack([side, top])
+    fit = classify_and_fit(pts, CAMERA, **dict(ALL, min_arc=math.radians(75.0)))
+    assert fit.shape == "cylinder" and abs(fit.radius - r) < 0.002
+    assert classify_and_fit(pts, CAMERA, **ALL).shape == "box"
+
+
 # --------------------------------------------------------------------------- properties
 
 cams = st.tuples(st.floats(-0.08, 0.08), st.floats(-0.03, 0.03), st.floats(-0.03, 0.02))

@@ -11,7 +11,7 @@ sim:                    # shelfpick bench sim
 perception:             # shelfpick bench perception
   n: [5, 8, 10]
   instances: 30
-  cameras: [fixed]          # the views recorded and fused per scene, in order ([fixed, wrist]: a look-around)
+  cameras: [fixed, fixed_right]   # the views recorded and fused per scene, in order (both tripods)
   min_visible: 0.3      # recall counts objects the camera sees at least this much of (vs. seen alone)
   match_distance: 0.03  # m: a detection farther than this from its object's true centre is a miss
 eval:                   # shelfpick eval (closed loop)

@@ -10,6 +10,10 @@ fixed:                            # on a tripod at the shelf's front left corner
   eye: [-0.3, -0.36, 0.34]
   target: [0.02, 0.2, 0.0]
   arm_park: [-1.6, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]   # the arm swung aside (towards the tub) for the shot
+fixed_right:                      # a second tripod, at the front right corner (the first one mirrored): it sees
+  eye: [0.3, -0.36, 0.34]         # the right and back of what hides behind others from the left
+  target: [-0.02, 0.2, 0.0]
+  arm_park: [-1.6, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]   # the same arm park: out of both tripods' view
 wrist:                            # optical frame in the wrist_camera link (the URDF's mount)
   position: [0.0, 0.0, 0.0]
   rpy: [0.0, 0.0, 0.0]

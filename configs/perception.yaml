@@ -69,3 +69,6 @@ fuse:                             # perception/fuse.py: several views of one sti
                                   # its fit is only kept when no other view is fused with it
   min_new_visible: 0.25           # an object only a later view shows, covered less than this and reaching
   fragment_overlap: 0.01          # m farther than this into an object already found, is a piece of that one
+  max_axis_gap_deg: 10.0          # two box fits of one object whose axes agree this well are merged axis by axis:
+  guessed_extent_sigma: 0.01      # m; the better fit's extents with at least this sigma (guessed, as the
+                                  # prior depth's 2 cm) are taken from the other fit where it measured them

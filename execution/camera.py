@@ -142,5 +142,6 @@ def wrist_pose(client: int, robot_body: int, camera_link: int, cam: CameraConfig
     return link @ offset
 
 
-def fixed_pose(cam: CameraConfig) -> np.ndarray:
-    return look_at(cam.fixed.eye, cam.fixed.target)
+def tripod_pose(mount) -> np.ndarray:
+    """World from camera of a tripod mount (FixedMount)."""
+    return look_at(mount.eye, mount.target)

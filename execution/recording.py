@@ -15,7 +15,7 @@ import numpy as np
 import pybullet as pb
 from scipy.spatial.transform import Rotation
 
-from shelfpick.config import Config
+from shelfpick.config import CAMERA_MOUNTS, TRIPODS, Config
 from shelfpick.execution import camera as cam
 from shelfpick.execution.collision import CollisionChecker, preserved
 from shelfpick.execution.feasibility import AWAY
@@ -25,7 +25,7 @@ from shelfpick.perception.frame import Frame, Recording
 from shelfpick.scene import Scene
 from shelfpick.scene_io import scene_to_dict
 
-MOUNTS = ("fixed", "wrist")
+MOUNTS = CAMERA_MOUNTS
 NS = 1_000_000_000
 
 
@@ -38,10 +38,12 @@ def capture(world: SimWorld, mount: str, config: Config, rng: np.random.Generato
     """One frame now (stamped with simulated time, plus `later_s` for the later views of a
     look-around) and the segmentation for evaluation."""
     stamp = int(round((world.sim_time + later_s) * NS))
-    if mount == "fixed":
+    if mount in TRIPODS:
+        tripod = getattr(config.camera, mount)
         with preserved(world):
-            world.set_arm(config.camera.fixed.arm_park)
-            return cam.render(world.client, cam.fixed_pose(config.camera), config.camera, rng, stamp, mount)
+            world.set_arm(tripod.arm_park)
+            # in a bag every tripod is a "fixed" camera: its pose is static, which is all that tells it apart
+            return cam.render(world.client, cam.tripod_pose(tripod), config.camera, rng, stamp, "fixed")
     if mount == "wrist":
         pose = cam.wrist_pose(world.client, world.robot.body, world.robot.camera, config.camera)
         return cam.render(world.client, pose, config.camera, rng, stamp, mount)

@@ -8,16 +8,27 @@ by the fitting error (millimetres). Of a matched pair the fit that saw more of t
 the smaller pose_sigma breaking ties. Not the sigma first: a view that sees a box face-on pins
 its front face down to a millimetre and says so, yet it measures the box's depth from a sliver
 of its top, which the sigma of the front face does not show; the view that saw two faces does.
+
+Two box fits of one object whose axes agree (within `max_axis_gap_deg`, modulo a quarter turn)
+are merged axis by axis instead: along an axis where the better fit only guessed the extent (its
+σ there at least `guessed_extent_sigma`, as the prior's is) and the other measured it more
+surely, the extent and the centre's coordinate along that axis come from the other. The two
+tripods at the shelf's front corners each see a different side face, so each measures the
+depth the other could only take from the prior; a fit kept whole keeps one of the guesses.
+Measured extents are not traded for smaller sigmas: a sliver seen past an occluder gives a
+tight σ on a span that is cut short.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from shelfpick.config import FuseConfig
 from shelfpick.perception.perceive import Detection, ViewDetections
 from shelfpick.geometry import footprint, footprints_overlap
-from shelfpick.scene import SceneObject
+from shelfpick.scene import PoseSigma, SceneObject
 
 
 def core_radius(obj: SceneObject) -> float:
@@ -43,6 +54,33 @@ def same_object(a: SceneObject, b: SceneObject) -> bool:
     return math.hypot(a.x - b.x, a.y - b.y) < max(core_radius(a), core_radius(b))
 
 
+def merged_box(a: SceneObject, b: SceneObject, max_axis_gap: float, guessed: float) -> SceneObject | None:
+    """The better fit `a` with the axes it guessed (extent σ ≥ `guessed`, m) taken from `b` where
+    b measured them more surely, in a's axes (see the module); None when their axes disagree by
+    more than `max_axis_gap` (rad) or either has no sigma."""
+    sa, sb = a.pose_sigma, b.pose_sigma
+    if sa is None or sb is None:
+        return None
+    quarter = 0.5 * math.pi
+    turns = round((b.yaw - a.yaw) / quarter)
+    gap = b.yaw - a.yaw - turns * quarter
+    if abs(gap) > max_axis_gap:
+        return None
+    # b's extents and their sigmas along a's axes (a quarter turn swaps them)
+    b_ext, b_sig = (b.size[:2], sb.extent) if turns % 2 == 0 else ((b.size[1], b.size[0]), sb.extent[::-1])
+    yaw = a.yaw if sa.yaw <= sb.yaw else a.yaw + gap
+    ext, sig, centre, sxy = [], [], np.zeros(2), 0.0
+    for i, axis in enumerate((np.array([math.cos(yaw), math.sin(yaw)]), np.array([-math.sin(yaw), math.cos(yaw)]))):
+        take_b = sa.extent[i] >= guessed and b_sig[i] < sa.extent[i]
+        src, s = (b, sb) if take_b else (a, sa)
+        ext.append(b_ext[i] if take_b else a.size[i])
+        sig.append(b_sig[i] if take_b else sa.extent[i])
+        centre += (np.array([src.x, src.y]) @ axis) * axis
+        sxy = max(sxy, s.x, s.y)
+    sigma = PoseSigma(sxy, sxy, min(sa.yaw, sb.yaw), (sig[0], sig[1]))
+    return a.moved(x=float(centre[0]), y=float(centre[1]), yaw=yaw, size=(ext[0], ext[1], a.size[2]), pose_sigma=sigma)
+
+
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
@@ -66,6 +104,11 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
                     continue
                 detections.append(det)
                 objects.append(obj)
-            elif _quality(det, obj) > _quality(detections[match], objects[match]):
-                detections[match], objects[match] = det, obj
+            else:
+                best, other = (det, obj), (detections[match], objects[match])
+                if _quality(det, obj) <= _quality(*other):
+                    best, other = other, best
+                both = merged_box(best[1], other[1], math.radians(fc.max_axis_gap_deg), fc.guessed_extent_sigma) \
+                    if best[1].shape == other[1].shape == "box" else None
+                detections[match], objects[match] = best[0], both or best[1]
     return ViewDetections(detections, objects, rejected)

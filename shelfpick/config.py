@@ -156,10 +156,17 @@ class SimBenchConfig(_Strict):
     algorithms: list[Literal["local", "global", "global-heuristic", "optimal"]]
 
 
+# Camera mounts: two tripods in front of the shelf (its front left and front right corners) and the
+# wrist. A tripod's frames are "fixed" frames in a bag (their pose on tf_static), the wrist's not.
+CAMERA_MOUNTS = ("fixed", "fixed_right", "wrist")
+TRIPODS = ("fixed", "fixed_right")
+Mount = Literal[CAMERA_MOUNTS]
+
+
 class PerceptionBenchConfig(_Strict):
     n: list[int]
     instances: int = Field(gt=0)
-    cameras: list[Literal["fixed", "wrist"]] = Field(min_length=1)
+    cameras: list[Mount] = Field(min_length=1)
     min_visible: float = Field(ge=0, le=1)
     match_distance: float = Field(gt=0)
 
@@ -353,6 +360,7 @@ class CameraConfig(_Strict):
     grazing_deg: float = Field(gt=0, le=90)
     edge_jump: float = Field(gt=0)
     fixed: FixedMount
+    fixed_right: FixedMount
     wrist: WristMount
     look_period_s: float = Field(gt=0)
     frame_ids: FrameIds
@@ -462,6 +470,8 @@ class FuseConfig(_Strict):
     border_px: int = Field(ge=0)
     min_new_visible: float = Field(ge=0, le=1)
     fragment_overlap: float = Field(ge=0)
+    max_axis_gap_deg: float = Field(ge=0, le=45)
+    guessed_extent_sigma: float = Field(gt=0)
 
 
 class PerceptionConfig(_Strict):
@@ -494,7 +504,7 @@ class RobustConfig(_Strict):
 
 
 class PipelineConfig(_Strict):
-    cameras: list[Literal["fixed", "wrist"]] = Field(min_length=1)
+    cameras: list[Mount] = Field(min_length=1)
     grasp_sigma_k: float = Field(ge=0)
     noise: NoiseConfig
     robust: RobustConfig

@@ -16,7 +16,7 @@ from shelfpick.perception.cloud import instance_points, world_points
 from shelfpick.perception.frame import Frame, Intrinsics
 from shelfpick.perception.scene_build import PerceptionError, choose_target, make_valid
 from shelfpick.perception.segment import instances
-from shelfpick.scene import Workspace
+from shelfpick.scene import PoseSigma, Workspace
 from shelfpick.scene_io import load_scene, save_scene
 
 from conftest import box, cyl, make_scene
@@ -342,6 +342,52 @@ def test_a_look_around_bag_is_perceived_as_one_scene(tmp_path, three_objects, co
         assert math.hypot(nearest.x - o.x, nearest.y - o.y) < 0.01 and nearest.shape == o.shape
     r = run("perceive", bag, "--fuse", "--frame", 1, "--out", tmp_path / "x.json")
     assert r.exit_code == 2 and "--fuse" in r.output and not (tmp_path / "x.json").exists()
+
+
+def test_two_tripods_record_as_two_fixed_poses_and_fuse_into_one_scene(tmp_path, three_objects, config):
+    from shelfpick.datasets.rosbag_io import read_bag
+    from shelfpick.execution.camera import tripod_pose
+
+    truth, path = three_objects
+    bag = tmp_path / "tripods"
+    r = run("record", path, "--out", bag, "--camera", "fixed", "--camera", "fixed_right")
+    assert r.exit_code == 0, r.output
+    rec = read_bag(bag, config.perception.topics, config.camera.frame_ids)
+    # both are static cameras in the bag, told apart by their poses only
+    assert [f.camera for f in rec.frames] == ["fixed", "fixed"]
+    for frame, mount in zip(rec.frames, (config.camera.fixed, config.camera.fixed_right)):
+        assert np.allclose(frame.world_from_camera, tripod_pose(mount), atol=1e-6)
+    # the right tripod is the left one mirrored in x = 0
+    assert rec.frames[1].world_from_camera[0, 3] == pytest.approx(-rec.frames[0].world_from_camera[0, 3])
+    out = tmp_path / "seen.json"
+    assert run("perceive", bag, "--fuse", "--out", out).exit_code == 0
+    seen = load_scene(out)
+    assert len(seen) == 3
+    for o in truth.objects:
+        nearest = min(seen.objects, key=lambda q: math.hypot(q.x - o.x, q.y - o.y))
+        assert math.hypot(nearest.x - o.x, nearest.y - o.y) < 0.01 and nearest.shape == o.shape
+
+
+def test_two_box_fits_merge_axis_by_axis_where_each_measured_best():
+    from shelfpick.perception.fuse import merged_box
+
+    # the left view measured the 8 cm width and took the depth from the prior (6 cm, σ 2 cm); the
+    # right view, turned a quarter and 2° (its local x is the box's depth), measured the 4.5 cm
+    # depth and saw the width less well
+    left = box("?", 0.0, 0.2, 0.08, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, 0.02)))
+    right = box("?", 0.003, 0.19, 0.045, 0.079, yaw=math.radians(92.0)).moved(
+        pose_sigma=PoseSigma(0.002, 0.002, 0.02, (0.002, 0.003)))
+    m = merged_box(left, right, math.radians(10.0), 0.01)
+    assert m.size[:2] == pytest.approx((0.08, 0.045))
+    assert m.yaw == left.yaw                                  # the left yaw had the smaller sigma
+    # along the width (x) the left fit's centre, along the depth (y) the right one's
+    assert (m.x, m.y) == pytest.approx((0.0, 0.19))
+    assert m.pose_sigma.extent == pytest.approx((0.002, 0.002))
+    # axes 20° apart are not two views of one pose
+    assert merged_box(left, right.moved(yaw=math.radians(110.0)), math.radians(10.0), 0.01) is None
+    # a width the left fit measured is kept even against a tighter sigma: that may be a cut-off sliver
+    sliver = right.moved(size=(0.045, 0.03), pose_sigma=PoseSigma(0.002, 0.002, 0.02, (0.002, 0.0003)))
+    assert merged_box(left, sliver, math.radians(10.0), 0.01).size[:2] == pytest.approx((0.08, 0.045))
 
 
 def test_bench_perception_fuses_the_configured_views(tmp_path):

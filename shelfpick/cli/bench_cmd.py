@@ -8,6 +8,7 @@ import click
 
 from shelfpick.bench import planners as planner_bench
 from shelfpick.cli.common import ListOption, config_option, get_config, reports_errors
+from shelfpick.config import CAMERA_MOUNTS
 from shelfpick.planning.algorithms.registry import ALGORITHMS
 
 
@@ -70,7 +71,7 @@ def sim(ns, instances, seed, algos, workers, out, config_path) -> None:
 @click.option("--format", "fmt_bag", type=click.Choice(["ros2", "ros2-mcap", "ros1"]), default="ros2", show_default=True,
               help="Bag format each scene is recorded to and read back from.")
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Processes (default: every core).")
-@click.option("--camera", "cameras", type=click.Choice(["fixed", "wrist"]), multiple=True,
+@click.option("--camera", "cameras", type=click.Choice(CAMERA_MOUNTS), multiple=True,
               help="Views recorded and fused per scene, repeatable (default: configs/bench.yaml).")
 @click.option("--out", type=click.Path(file_okay=False), default="out/bench-perception", show_default=True)
 @config_option

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from shelfpick.cli.common import config_option, get_config, read_scene, reports_errors
+from shelfpick.config import CAMERA_MOUNTS
 from shelfpick.errors import InputError
 
 FORMATS = ("ros2", "ros2-mcap", "ros1")
@@ -15,7 +16,7 @@ FORMATS = ("ros2", "ros2-mcap", "ros1")
 @click.option("--out", "out", required=True, type=click.Path(), help="Bag to write (a directory for ROS2, a .bag for ROS1).")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="ros2", show_default=True,
               help="ROS2 (sqlite3 or mcap storage) or ROS1.")
-@click.option("--camera", "cameras", type=click.Choice(["fixed", "wrist"]), multiple=True, default=("fixed",),
+@click.option("--camera", "cameras", type=click.Choice(CAMERA_MOUNTS), multiple=True, default=("fixed",),
               show_default=True, help="Repeat for a look-around: one frame per view, in this order "
                                       "(`perceive --fuse` reads them together).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seeds the depth noise.")

@@ -10,6 +10,7 @@ from pathlib import Path
 import click
 
 from shelfpick.cli.common import config_option, get_config, read_scene, reports_errors
+from shelfpick.config import CAMERA_MOUNTS
 from shelfpick.errors import EXIT_NO_PLAN, EXIT_OK, InputError
 
 
@@ -29,7 +30,7 @@ def _describe_step(step) -> str:
               help="Seeds IK restarts and OMPL (once per process).")
 @click.option("--record", "record_path", type=click.Path(), default=None,
               help="Write the episode as a bag: a frame before each removal and after the last.")
-@click.option("--camera", type=click.Choice(["fixed", "wrist"]), default="fixed", show_default=True,
+@click.option("--camera", type=click.Choice(CAMERA_MOUNTS), default="fixed", show_default=True,
               help="Which camera --record uses.")
 @click.option("--format", "fmt", type=click.Choice(["ros2", "ros2-mcap", "ros1"]), default="ros2", show_default=True,
               help="Bag format for --record.")

@@ -16,7 +16,8 @@ surely, the extent and the centre's coordinate along that axis come from the oth
 tripods at the shelf's front corners each see a different side face, so each measures the
 depth the other could only take from the prior; a fit kept whole keeps one of the guesses.
 Measured extents are not traded for smaller sigmas: a sliver seen past an occluder gives a
-tight σ on a span that is cut short.
+tight σ on a span that is cut short. Of a cup and a cylinder fitted to one object, the cup is
+kept: a handle one view saw is there, the other view just had it behind the body.
 """
 
 from __future__ import annotations
@@ -107,6 +108,8 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             else:
                 best, other = (det, obj), (detections[match], objects[match])
                 if _quality(det, obj) <= _quality(*other):
+                    best, other = other, best
+                if {best[1].shape, other[1].shape} == {"cup", "cylinder"} and other[1].shape == "cup":
                     best, other = other, best
                 both = merged_box(best[1], other[1], math.radians(fc.max_axis_gap_deg), fc.guessed_extent_sigma) \
                     if best[1].shape == other[1].shape == "box" else None

@@ -19,7 +19,7 @@ from shelfpick.perception.segment import instances
 from shelfpick.scene import PoseSigma, Workspace
 from shelfpick.scene_io import load_scene, save_scene
 
-from conftest import box, cyl, make_scene
+from conftest import box, cup, cyl, make_scene
 
 K = Intrinsics(64, 48, 61.0, 61.0, 32.0, 24.0)
 
@@ -307,6 +307,19 @@ def test_fusing_leaves_out_what_the_frame_cut_off_and_slivers_of_found_objects(c
     assert fuse_views([_view((a, 0.3)), _view((apart, FC.min_new_visible / 2))], FC).objects == [a, apart]
     # one view alone is that view, border and all: nothing else can stand in for it
     assert fuse_views([_view((a, 0.3), (cut, 0.9, True))], FC).objects == [a, cut]
+
+
+def test_a_handle_one_view_saw_survives_fusion_with_a_fuller_view_that_had_it_hidden(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+
+    body = _sig(cyl("?", 0.0, 0.2, r=0.033), 0.001)                 # 60 % of the wall, no handle seen
+    handled = _sig(cup("?", 0.002, 0.201, 2.4, r=0.033), 0.002)     # 40 %, the handle showing
+    for views in ([_view((body, 0.6)), _view((handled, 0.4))], [_view((handled, 0.4)), _view((body, 0.6))]):
+        assert fuse_views(views, FC).objects == [handled]
+    # between two cylinders the fuller one still wins
+    thin = _sig(cyl("?", 0.002, 0.201, r=0.031), 0.001)
+    assert fuse_views([_view((thin, 0.4)), _view((body, 0.6))], FC).objects == [body]
 
 
 def test_touching_objects_from_two_views_stay_two(config):

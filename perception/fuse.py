@@ -44,11 +44,13 @@ def _quality(det: Detection, obj: SceneObject) -> tuple[float, float]:
     return det.fit.visible_fraction, -(max(s.x, s.y) if s is not None else 0.0)
 
 
-def _fragment(obj: SceneObject, found: list[SceneObject], fc: FuseConfig) -> bool:
-    """The new fit reaches into an object already found by more than fit errors explain: it is
-    a piece of that object (a sliver seen past an occluder), not an object of its own."""
+def _fragment(obj: SceneObject, found: list[SceneObject], fc: FuseConfig) -> int | None:
+    """Index of an object already found that the new fit reaches into by more than fit errors
+    explain (`fragment_overlap`), or None. Solid objects do not interpenetrate, so the two are
+    fits of one object: a sliver of it seen past an occluder, or a fit that completed the
+    hidden part wrongly and landed centimetres off."""
     mine = footprint(obj)
-    return any(footprints_overlap(mine, footprint(o), fc.fragment_overlap) for o in found)
+    return next((i for i, o in enumerate(found) if footprints_overlap(mine, footprint(o), fc.fragment_overlap)), None)
 
 
 def same_object(a: SceneObject, b: SceneObject) -> bool:
@@ -85,9 +87,10 @@ def merged_box(a: SceneObject, b: SceneObject, max_axis_gap: float, guessed: flo
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
-    off, and would stand beside the object's full fit from another view), and an object only a
-    later view shows must be covered at least `min_new_visible` (a sliver is more often a
-    fragment of an object already found than a new one)."""
+    off, and would stand beside the object's full fit from another view). A later view's fit
+    that reaches into an object already found (`_fragment`) is another fit of that object: a
+    sliver (covered under `min_new_visible`) is dropped, a fuller one competes with the fit
+    found before, and the one that covered more of the object stands."""
     if len(views) == 1:
         return views[0]
     detections, objects, rejected = [], [], []
@@ -99,12 +102,18 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
                 continue
             match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
             if match is None:
-                if k > 0 and det.fit.visible_fraction < fc.min_new_visible and _fragment(obj, objects, fc):
+                clash = _fragment(obj, objects, fc)
+                if clash is not None and det.fit.visible_fraction < fc.min_new_visible:
                     rejected.append(f"view {k}: a sliver ({det.fit.visible_fraction:.2f} covered) of an object "
                                     "already found")
                     continue
-                detections.append(det)
-                objects.append(obj)
+                if clash is None:
+                    detections.append(det)
+                    objects.append(obj)
+                elif _quality(det, obj) > _quality(detections[clash], objects[clash]):
+                    # two fits of one object, centimetres apart: the one that saw more stands
+                    detections[clash], objects[clash] = det, obj
+                continue
             else:
                 best, other = (det, obj), (detections[match], objects[match])
                 if _quality(det, obj) <= _quality(*other):

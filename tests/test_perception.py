@@ -305,6 +305,9 @@ def test_fusing_leaves_out_what_the_frame_cut_off_and_slivers_of_found_objects(c
     # the same sliver standing clear of everything found is an object only the later view shows
     apart = sliver.moved(x=-0.2, y=0.3)
     assert fuse_views([_view((a, 0.3)), _view((apart, FC.min_new_visible / 2))], FC).objects == [a, apart]
+    # a fuller fit reaching as far into a is a second fit of a, landed off: the one that saw more stands
+    assert fuse_views([_view((a, 0.3)), _view((sliver, 0.28))], FC).objects == [a]
+    assert fuse_views([_view((a, 0.3)), _view((sliver, 0.45))], FC).objects == [sliver]
     # one view alone is that view, border and all: nothing else can stand in for it
     assert fuse_views([_view((a, 0.3), (cut, 0.9, True))], FC).objects == [a, cut]
 

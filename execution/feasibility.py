@@ -4,12 +4,6 @@ Asked whether object q can come out of a hypothetical state, it first applies th
 check, then plans the real grasp motion in the simulated world with the objects of that
 state: those already planned out are moved aside, the arm starts from home. Answers are
 cached per (object, state, directions tried), and the time spent is reported separately from tree search.
-
-`robust` asks about one state through several models (plain, footprints grown by 2 σ and 1 σ),
-whose direction lists differ but overlap: so each (object, state) also remembers the direction
-a motion was found for (a witness: asked again with it in the list, the answer is yes without
-planning) and the directions that failed (not tried again). On one N = 8 episode a quarter of
-the motion-planning time had gone into directions already planned.
 """
 
 from __future__ import annotations
@@ -114,8 +108,6 @@ class MotionFeasibility:
         self.seed = seed
         self.stats = PlanStats()
         self.cache: dict[tuple[str, frozenset, tuple], str | None] = {}
-        self.witness: dict[tuple[str, frozenset], float] = {}       # a direction a motion was found for
-        self.failed: dict[tuple[str, frozenset], dict[float, str]] = {}   # direction -> why not
         self.motion_time_s = 0.0
         self.calls = 0
 
@@ -128,17 +120,6 @@ class MotionFeasibility:
         key = (model.ids[q], gone, tuple(directions))
         if key in self.cache:
             return self.cache[key]
-        state = (model.ids[q], gone)
-        if self.witness.get(state) in directions:
-            self.cache[key] = None
-            return None
-        failed = self.failed.setdefault(state, {})
-        todo = [phi for phi in directions if phi not in failed]
-        if not todo:
-            answer = f"no motion for {model.ids[q]!r}: {failed[directions[-1]]}" if directions else \
-                f"no motion for {model.ids[q]!r}: no free graspable direction"
-            self.cache[key] = answer
-            return answer
         self.calls += 1
         start = time.perf_counter()
         w = self.world
@@ -150,15 +131,10 @@ class MotionFeasibility:
                     pb.resetBasePositionAndOrientation(w.bodies[oid], AWAY, (0, 0, 0, 1), physicsClientId=w.client)
             w.set_arm(self.config.sim.robot.home)
             try:
-                grasp = plan_any_direction(w, model, q, remaining, np.array(self.config.sim.robot.home), self.config,
-                                           query_rng(self.seed, model.ids[q], gone), self.stats, todo)
-                self.witness[state] = grasp.phi
-                for phi in todo[:todo.index(grasp.phi)]:
-                    failed[phi] = "no motion in this direction"
+                plan_any_direction(w, model, q, remaining, np.array(self.config.sim.robot.home), self.config,
+                                   query_rng(self.seed, model.ids[q], gone), self.stats, directions)
                 answer = None
             except MotionError as exc:
-                for phi in todo:
-                    failed[phi] = str(exc)
                 answer = f"no motion for {model.ids[q]!r}: {exc}"
         self.motion_time_s += time.perf_counter() - start
         self.cache[key] = answer

@@ -286,37 +286,6 @@ def test_direction_tries_keep_a_margin_first(tmp_path, sigma, margin):
     assert 0 < _line_clearance(t, first, a, 0.07) < want
 
 
-def test_the_hook_plans_a_state_once_across_models_with_overlapping_directions(config):
-    """robust asks about one state through a plain and a grown model: their direction lists
-    differ, so the answers are cached apart, but a direction a motion was found for answers
-    the second question without planning again, and directions that failed are not retried."""
-    from shelfpick.execution.feasibility import MotionFeasibility, direction_tries
-    from shelfpick.planning.inflate import inflated_scene
-    from shelfpick.planning.model import GraspModel
-    from shelfpick.scene import PoseSigma
-
-    sigma = PoseSigma(0.004, 0.004, 0.0)
-    scene = make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15).moved(pose_sigma=sigma),
-                        cyl("a", 0.11, 0.15, r=0.03, h=0.14).moved(pose_sigma=sigma)], x=(-0.3, 0.3), y=(0.0, 0.4))
-    plain = GraspModel(scene, config)
-    grown = GraspModel(scene, config, inflated_scene(scene, 4.0, 0.002))     # wider than the hook's own 1 cm
-    q = scene.index("t")
-    with SimWorld(scene, config) as w:
-        hook = MotionFeasibility(w, config, seed=0)
-        assert hook(plain, plain.all, q) is None
-        witness = hook.witness[("t", frozenset())]
-        assert witness in direction_tries(plain, q, plain.all, config)
-        tries = direction_tries(grown, q, grown.all, config)
-        assert tries != direction_tries(plain, q, plain.all, config)      # two keys in the answer cache
-        assert witness in tries                  # the most frontal free bin: free in both models
-        planned = hook.calls
-        assert hook(grown, grown.all, q) is None and hook.calls == planned    # answered by the witness
-        # a state whose every direction failed before is refused without planning
-        hook.failed[("a", frozenset())] = {phi: "blocked in a test" for phi in direction_tries(plain, 1, plain.all, config)}
-        before = hook.calls
-        assert "blocked in a test" in hook(plain, plain.all, 1) and hook.calls == before
-
-
 def test_rrt_paths_repeat_for_a_seed_whatever_ran_before(world, config):
     """An episode's motions depend on its seed only, not on what the process planned before it
     (a pool worker runs many episodes): OMPL is re-seeded per query from (seed, query index)."""

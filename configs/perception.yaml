@@ -67,8 +67,11 @@ fit:                              # perception/shape_fit.py, fit_box.py, fit_rou
 fuse:                             # perception/fuse.py: several views of one still scene
   border_px: 3                    # an instance this close to the image border is cut off by the frame:
                                   # its fit is only kept when no other view is fused with it
-  min_new_visible: 0.25           # an object only a later view shows, covered less than this and reaching
-  fragment_overlap: 0.01          # m farther than this into an object already found, is a piece of that one
+  fragment_overlap: 0.01          # m: a later view's fit reaching farther than this into an object already
+                                  # found is another fit of it; the fuller one stands ...
+  min_new_visible: 0.25           # ... and one covered less than this is dropped outright (a sliver)
+  same_color_tol: 0.05            # two fits from different views this close in chromaticity (L1) ...
+  same_color_gap: 0.03            # ... with footprints this close (m) are one object too
   max_axis_gap_deg: 10.0          # two box fits of one object whose axes agree this well are merged axis by axis:
   guessed_extent_sigma: 0.01      # m; the better fit's extents with at least this sigma (guessed, as the
                                   # prior depth's 2 cm) are taken from the other fit where it measured them

@@ -28,7 +28,7 @@ import numpy as np
 
 from shelfpick.config import FuseConfig
 from shelfpick.perception.perceive import Detection, ViewDetections
-from shelfpick.geometry import footprint, footprints_overlap
+from shelfpick.geometry import footprint, footprint_distance, footprints_overlap
 from shelfpick.scene import PoseSigma, SceneObject
 
 
@@ -55,6 +55,19 @@ def _fragment(obj: SceneObject, found: list[SceneObject], fc: FuseConfig) -> int
 
 def same_object(a: SceneObject, b: SceneObject) -> bool:
     return math.hypot(a.x - b.x, a.y - b.y) < max(core_radius(a), core_radius(b))
+
+
+def same_colour_nearby(a: SceneObject, b: SceneObject, fc: FuseConfig) -> bool:
+    """Two fits of one colour whose footprints come within `same_color_gap`: one object, one of
+    the fits completed wrongly (neighbours on a shelf are told apart by colour too; the target
+    must not be found twice)."""
+    if a.color is None or b.color is None:
+        return False
+    ca, cb = np.array(a.color), np.array(b.color)
+    ca, cb = ca / max(float(ca.sum()), 1e-6), cb / max(float(cb.sum()), 1e-6)
+    if float(np.abs(ca - cb).sum()) > fc.same_color_tol:
+        return False
+    return footprint_distance(footprint(a), footprint(b)) < fc.same_color_gap
 
 
 def merged_box(a: SceneObject, b: SceneObject, max_axis_gap: float, guessed: float) -> SceneObject | None:
@@ -101,6 +114,12 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
                 rejected.append(f"view {k}: an instance cut off by the image border")
                 continue
             match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
+            if match is None:
+                near = next((i for i, o in enumerate(objects) if same_colour_nearby(o, obj, fc)), None)
+                if near is not None:
+                    if _quality(det, obj) > _quality(detections[near], objects[near]):
+                        detections[near], objects[near] = det, obj
+                    continue
             if match is None:
                 clash = _fragment(obj, objects, fc)
                 if clash is not None and det.fit.visible_fraction < fc.min_new_visible:

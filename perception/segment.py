@@ -87,6 +87,35 @@ def _join_split_parts(parts: list[Instance], color_tol: float, join_gap: float) 
     return out
 
 
+def _reclaim_boundary(labels: np.ndarray, free: np.ndarray, fit_points: np.ndarray, chroma: np.ndarray,
+                      depth_jump: float, depth_jump_per_m: float, color_jump: float) -> None:
+    """Give each boundary pixel (cut, in the shelf volume, in no instance) to a 4-neighbour's
+    instance when its raw point lies within the jump limit of that neighbour's and its colour
+    matches, in place.
+
+    Why: a jump cuts the pixels on both of its sides, so every instance loses its outermost
+    pixel at each silhouette, and a box face seen to its end reads a pixel short (1.3 mm at
+    0.77 m) on top of the pixel the sensor itself leaves without depth there. On the raw depth
+    the object's own boundary pixel is as close to its neighbour as any two pixels of the face.
+    """
+    h, w = labels.shape
+    rows, cols = np.nonzero(free & (labels == 0))
+    for dr, dc in ((0, -1), (0, 1), (-1, 0), (1, 0)):
+        open_ = labels[rows, cols] == 0
+        r, c = rows[open_], cols[open_]
+        nr, nc = r + dr, c + dc
+        inside = (nr >= 0) & (nr < h) & (nc >= 0) & (nc < w)
+        r, c, nr, nc = r[inside], c[inside], nr[inside], nc[inside]
+        nb = labels[nr, nc]
+        p, q = fit_points[r, c], fit_points[nr, nc]
+        with np.errstate(invalid="ignore"):
+            limit = depth_jump + depth_jump_per_m * np.fmin(np.linalg.norm(p, axis=1), np.linalg.norm(q, axis=1))
+            near = np.linalg.norm(p - q, axis=1) <= limit
+        same = np.abs(chroma[r, c] - chroma[nr, nc]).sum(axis=1) <= color_jump
+        take = (nb > 0) & near & same
+        labels[r[take], c[take]] = nb[take]
+
+
 def instances(points: np.ndarray, rgb: np.ndarray, mask: np.ndarray, *, depth_jump: float,
               depth_jump_per_m: float, color_jump: float, min_pixels: int, color_tol: float,
               join_gap: float, fit_points: np.ndarray | None = None) -> list[Instance]:
@@ -95,6 +124,7 @@ def instances(points: np.ndarray, rgb: np.ndarray, mask: np.ndarray, *, depth_ju
     cut = edges(points, rgb, depth_jump, depth_jump_per_m, color_jump)
     keep = (mask & ~cut).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(keep, connectivity=4)
+    _reclaim_boundary(labels, mask & cut, fit_points, chromaticity(rgb), depth_jump, depth_jump_per_m, color_jump)
     parts = []
     for lab in range(1, count):
         if stats[lab, cv2.CC_STAT_AREA] < min_pixels:

@@ -472,6 +472,8 @@ class FuseConfig(_Strict):
     fragment_overlap: float = Field(ge=0)
     max_axis_gap_deg: float = Field(ge=0, le=45)
     guessed_extent_sigma: float = Field(gt=0)
+    same_color_tol: float = Field(ge=0)
+    same_color_gap: float = Field(ge=0)
 
 
 class PerceptionConfig(_Strict):

@@ -140,7 +140,31 @@ def test_touching_objects_of_different_colour_are_two_instances():
     parts = instances(pts, rgb, np.ones((h, w), bool), depth_jump=0.008, depth_jump_per_m=0.01, color_jump=0.06,
                       min_pixels=20, color_tol=0.05, join_gap=0.03)
     assert len(parts) == 2
-    assert sorted(len(p.points) for p in parts) == [29 * 40, 29 * 40]   # the boundary columns are cut
+    # the colour change cuts the columns on both sides of it; each goes back to its own colour
+    assert sorted(len(p.points) for p in parts) == [30 * 40, 30 * 40]
+    for p in parts:
+        assert np.ptp(rgb[p.pixels[:, 0], p.pixels[:, 1]], axis=0).max() == 0
+
+
+def test_a_silhouette_keeps_its_last_pixel_and_takes_none_of_the_background():
+    # a face 0.3 m into the shelf in the left half, the back wall at 0.6 m in the right, one colour:
+    # the jump cuts the columns on both sides; each is given back to the surface it lies on
+    h, w = 40, 60
+    pts = np.zeros((h, w, 3), np.float32)
+    v, u = np.mgrid[0:h, 0:w]
+    pts[..., 0], pts[..., 1], pts[..., 2] = u * 0.001, 0.3, (h - v) * 0.001
+    pts[:, 30:, 1] = 0.6
+    rgb = np.full((h, w, 3), (40, 90, 200), np.uint8)
+    parts = instances(pts, rgb, np.ones((h, w), bool), depth_jump=0.008, depth_jump_per_m=0.01, color_jump=0.06,
+                      min_pixels=20, color_tol=0.05, join_gap=0.03)
+    assert sorted(len(p.points) for p in parts) == [30 * 40, 30 * 40]
+    for p in parts:
+        assert np.ptp(p.points[:, 1]) == 0                      # all on one surface
+    # a pixel with no depth (NaN) between them is given to neither
+    pts[:, 30] = np.nan
+    parts = instances(pts, rgb, np.ones((h, w), bool), depth_jump=0.008, depth_jump_per_m=0.01, color_jump=0.06,
+                      min_pixels=20, color_tol=0.05, join_gap=0.03)
+    assert sorted(len(p.points) for p in parts) == [29 * 40, 30 * 40]
 
 
 def test_one_object_split_by_an_occluder_is_joined_again():
@@ -323,6 +347,21 @@ def test_a_handle_one_view_saw_survives_fusion_with_a_fuller_view_that_had_it_hi
     # between two cylinders the fuller one still wins
     thin = _sig(cyl("?", 0.002, 0.201, r=0.031), 0.001)
     assert fuse_views([_view((thin, 0.4)), _view((body, 0.6))], FC).objects == [body]
+
+
+def test_two_fits_of_one_colour_a_few_cm_apart_are_one_object(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+
+    orange, blue = (0.95, 0.45, 0.1), (0.3, 0.55, 0.85)
+    # 6 cm boxes 7 cm apart: footprints 1 cm apart, neither centre in the other's core, no overlap
+    seen = _sig(box("?", 0.0, 0.2, 0.06, 0.06), 0.002).moved(color=orange)
+    off = _sig(box("?", 0.07, 0.2, 0.06, 0.06), 0.01).moved(color=orange)
+    assert fuse_views([_view((seen, 0.5)), _view((off, 0.25))], FC).objects == [seen]
+    assert fuse_views([_view((seen, 0.3)), _view((off, 0.5))], FC).objects == [off]
+    # another colour there is another object
+    other = off.moved(color=blue)
+    assert fuse_views([_view((seen, 0.5)), _view((other, 0.25))], FC).objects == [seen, other]
 
 
 def test_touching_objects_from_two_views_stay_two(config):

@@ -28,6 +28,7 @@ import numpy as np
 
 from shelfpick.config import FuseConfig
 from shelfpick.perception.perceive import Detection, ViewDetections
+from shelfpick.perception.segment import colour_chromaticity
 from shelfpick.geometry import footprint, footprint_distance, footprints_overlap
 from shelfpick.scene import PoseSigma, SceneObject
 
@@ -63,9 +64,7 @@ def same_colour_nearby(a: SceneObject, b: SceneObject, fc: FuseConfig) -> bool:
     must not be found twice)."""
     if a.color is None or b.color is None:
         return False
-    ca, cb = np.array(a.color), np.array(b.color)
-    ca, cb = ca / max(float(ca.sum()), 1e-6), cb / max(float(cb.sum()), 1e-6)
-    if float(np.abs(ca - cb).sum()) > fc.same_color_tol:
+    if float(np.abs(colour_chromaticity(a.color) - colour_chromaticity(b.color)).sum()) > fc.same_color_tol:
         return False
     return footprint_distance(footprint(a), footprint(b)) < fc.same_color_gap
 
@@ -97,13 +96,28 @@ def merged_box(a: SceneObject, b: SceneObject, max_axis_gap: float, guessed: flo
     return a.moved(x=float(centre[0]), y=float(centre[1]), yaw=yaw, size=(ext[0], ext[1], a.size[2]), pose_sigma=sigma)
 
 
+def _one_object(new: tuple[Detection, SceneObject], old: tuple[Detection, SceneObject],
+                fc: FuseConfig) -> tuple[Detection, SceneObject]:
+    """Two detections matched as one object: the fuller fit, a cup over a cylinder, two boxes
+    merged axis by axis (see the module)."""
+    best, other = new, old
+    if _quality(*new) <= _quality(*old):
+        best, other = old, new
+    if {best[1].shape, other[1].shape} == {"cup", "cylinder"} and other[1].shape == "cup":
+        best, other = other, best
+    both = merged_box(best[1], other[1], math.radians(fc.max_axis_gap_deg), fc.guessed_extent_sigma) \
+        if best[1].shape == other[1].shape == "box" else None
+    return best[0], both or best[1]
+
+
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
     off, and would stand beside the object's full fit from another view). A later view's fit
-    that reaches into an object already found (`_fragment`) is another fit of that object: a
-    sliver (covered under `min_new_visible`) is dropped, a fuller one competes with the fit
-    found before, and the one that covered more of the object stands."""
+    that is of one colour with an object already found and close to it (`same_colour_nearby`),
+    or reaches into one (`_fragment`), is another fit of that object: a sliver of the latter
+    kind (covered under `min_new_visible`) is dropped, otherwise the one that covered more of
+    the object stands."""
     if len(views) == 1:
         return views[0]
     detections, objects, rejected = [], [], []
@@ -114,32 +128,20 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
                 rejected.append(f"view {k}: an instance cut off by the image border")
                 continue
             match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
-            if match is None:
-                near = next((i for i, o in enumerate(objects) if same_colour_nearby(o, obj, fc)), None)
-                if near is not None:
-                    if _quality(det, obj) > _quality(detections[near], objects[near]):
-                        detections[near], objects[near] = det, obj
-                    continue
-            if match is None:
-                clash = _fragment(obj, objects, fc)
-                if clash is not None and det.fit.visible_fraction < fc.min_new_visible:
+            if match is not None:
+                detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)
+                continue
+            other = next((i for i, o in enumerate(objects) if same_colour_nearby(o, obj, fc)), None)
+            if other is None:
+                other = _fragment(obj, objects, fc)
+                if other is not None and det.fit.visible_fraction < fc.min_new_visible:
                     rejected.append(f"view {k}: a sliver ({det.fit.visible_fraction:.2f} covered) of an object "
                                     "already found")
                     continue
-                if clash is None:
-                    detections.append(det)
-                    objects.append(obj)
-                elif _quality(det, obj) > _quality(detections[clash], objects[clash]):
-                    # two fits of one object, centimetres apart: the one that saw more stands
-                    detections[clash], objects[clash] = det, obj
-                continue
-            else:
-                best, other = (det, obj), (detections[match], objects[match])
-                if _quality(det, obj) <= _quality(*other):
-                    best, other = other, best
-                if {best[1].shape, other[1].shape} == {"cup", "cylinder"} and other[1].shape == "cup":
-                    best, other = other, best
-                both = merged_box(best[1], other[1], math.radians(fc.max_axis_gap_deg), fc.guessed_extent_sigma) \
-                    if best[1].shape == other[1].shape == "box" else None
-                detections[match], objects[match] = best[0], both or best[1]
+            if other is None:
+                detections.append(det)
+                objects.append(obj)
+            elif _quality(det, obj) > _quality(detections[other], objects[other]):
+                # two fits of one object, centimetres apart: the one that saw more stands
+                detections[other], objects[other] = det, obj
     return ViewDetections(detections, objects, rejected)

@@ -28,6 +28,12 @@ def chromaticity(rgb: np.ndarray) -> np.ndarray:
     return f / np.maximum(f.sum(axis=-1, keepdims=True), 1.0)
 
 
+def colour_chromaticity(color) -> np.ndarray:
+    """An instance's mean colour (0..1) as chromaticity: shading changes brightness, not this."""
+    c = np.asarray(color, dtype=float)
+    return c / max(float(c.sum()), 1e-6)
+
+
 def edges(points: np.ndarray, rgb: np.ndarray, depth_jump: float, depth_jump_per_m: float,
           color_jump: float) -> np.ndarray:
     """Pixels on a boundary: a 3-D jump or a chromaticity change to the right or below neighbour."""
@@ -61,7 +67,7 @@ def _join_split_parts(parts: list[Instance], color_tol: float, join_gap: float) 
             i = parent[i]
         return i
 
-    chroma = [p.color / max(float(p.color.sum()), 1e-6) for p in parts]
+    chroma = [colour_chromaticity(p.color) for p in parts]
     for i in range(n):
         for j in range(i + 1, n):
             if np.abs(chroma[i] - chroma[j]).sum() > color_tol:

@@ -66,17 +66,20 @@ def instance_points(frame: Frame, pixels: np.ndarray, window_px: int) -> np.ndar
     0.6 mm for the depth as read; both cut cups' handle-direction error from 5° to 1.5°.
     """
     rows, cols = pixels[:, 0], pixels[:, 1]
-    depth = frame.depth_mm.astype(np.float32) / 1000.0
-    z = depth[rows, cols]
+    # the instance's bounding box is all the window can see of it: outside, the mask is empty
+    r0, c0 = int(rows.min()), int(cols.min())
+    depth = frame.depth_mm[r0:int(rows.max()) + 1, c0:int(cols.max()) + 1].astype(np.float32) / 1000.0
+    lr, lc = rows - r0, cols - c0
+    z = depth[lr, lc]
     if window_px > 1:
         mask = np.zeros(depth.shape, np.float32)
-        mask[rows, cols] = 1.0
+        mask[lr, lc] = 1.0
         mask *= depth > 0
         # (width, height): a column of window_px pixels
         total = cv2.blur(depth * mask, (1, window_px), borderType=cv2.BORDER_CONSTANT)
         count = cv2.blur(mask, (1, window_px), borderType=cv2.BORDER_CONSTANT)
-        z = total[rows, cols] / np.maximum(count[rows, cols], 1e-12)
-    z = np.where(depth[rows, cols] > 0, z, np.nan)
+        z = total[lr, lc] / np.maximum(count[lr, lc], 1e-12)
+    z = np.where(depth[lr, lc] > 0, z, np.nan)
     return _to_world(frame, rows.astype(np.float32), cols.astype(np.float32), z.astype(np.float32))
 
 

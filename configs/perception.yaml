@@ -64,6 +64,9 @@ fit:                              # perception/shape_fit.py, fit_box.py, fit_rou
   min_arc: 1.309                  # rad (75°) of wall a round fit must cover to be believed (90° lost walls
                                   # cut by an occluder that fitted 15 times better than the box)
   round_residual_ratio: 1.0       # a round fit wins over the box when its along-ray residual is at most this x the box's
+  edge_loss_px: 1.5               # pixels a box's silhouette ends short of its edges; span ends move out by as
+                                  # much at the object's range (measured extents read 1.9 mm short, median,
+                                  # without it; -0.2 mm with 1.5, on 60 stored two-tripod frames)
 fuse:                             # perception/fuse.py: several views of one still scene
   border_px: 3                    # an instance this close to the image border is cut off by the frame:
                                   # its fit is only kept when no other view is fused with it

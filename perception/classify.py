@@ -97,7 +97,8 @@ def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: 
                      trusted_incidence: float, prior_depth: float, prior_depth_sigma: float, residual_trim: float,
                      handle_margin: float, handle_min_points: int, handle_max_halfangle: float,
                      unseen_handle_sigma_yaw: float, max_radius: float, min_radius: float, min_arc: float,
-                     round_residual_ratio: float, occluded=None) -> ShapeFit:
+                     round_residual_ratio: float, edge_loss_px: float, pixel_angle: float,
+                     occluded=None) -> ShapeFit:
     """Box, cylinder or cup, whichever explains the points best.
 
     Rule: the round fit (a cup when the cylinder leaves a compact cluster of points outside
@@ -119,7 +120,8 @@ def classify_and_fit(points, camera_xyz, *, min_points: int, height_percentile: 
                   top_band=top_band, inlier_tol=inlier_tol, edge_quantile=edge_quantile,
                   min_face_points=min_face_points, min_top_points=min_top_points,
                   trusted_incidence=trusted_incidence, prior_depth=prior_depth,
-                  prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim, occluded=occluded)
+                  prior_depth_sigma=prior_depth_sigma, residual_trim=residual_trim, edge_loss_px=edge_loss_px,
+                  pixel_angle=pixel_angle, occluded=occluded)
     try:
         rd = _fit_round(points, camera_xyz, min_points=min_points, height_percentile=height_percentile,
                         top_band=top_band, min_top_points=min_top_points, inlier_tol=inlier_tol,

@@ -45,11 +45,12 @@ _L_MAX_POINTS = 1000
 _L_ITERATIONS = 6
 
 
-def _span_ends(vals: np.ndarray, q: float) -> tuple[float, float]:
+def _span_ends(vals: np.ndarray, q: float, lost: float) -> tuple[float, float]:
     """Ends of a span from its q and 1-q quantiles (robust to a few stray points), corrected
-    for the q·length by which those quantiles of a uniformly covered span sit inside it."""
+    for the q·length by which those quantiles of a uniformly covered span sit inside it, and
+    for the `lost` (m) the silhouette gives up at each end."""
     lo, hi = np.quantile(vals, [q, 1.0 - q])
-    pad = q * (hi - lo) / (1.0 - 2.0 * q)
+    pad = q * (hi - lo) / (1.0 - 2.0 * q) + lost
     return float(lo - pad), float(hi + pad)
 
 
@@ -172,7 +173,8 @@ def _fit_l(side: np.ndarray, cam_xy: np.ndarray, theta: float, *, tol: float, q:
 def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, top_band: float,
             inlier_tol: float, edge_quantile: float, min_face_points: int, min_top_points: int,
             trusted_incidence: float, prior_depth: float,
-            prior_depth_sigma: float, residual_trim: float, occluded=None) -> ShapeFit:
+            prior_depth_sigma: float, residual_trim: float, edge_loss_px: float, pixel_angle: float,
+            occluded=None) -> ShapeFit:
     """Amodal upright box from its visible faces.
 
     Yaw comes from the vertical faces (closeness search, then a joint fit of two perpendicular
@@ -190,7 +192,11 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
     (face or top) whose far end is seen more obliquely than this may be cut short by the
     sensor's grazing limit and only bounds the depth from below (set it a few degrees under the
     sensor's limit). prior_depth, prior_depth_sigma: m; depth assumed for an axis whose far face
-    nothing reliable reveals, and its 1-σ uncertainty. occluded: optional bool per point, True
+    nothing reliable reveals, and its 1-σ uncertainty. edge_loss_px, pixel_angle: a depth
+    image's silhouette of an object ends short of its true edge (the last pixel's centre lies
+    inside it, and the sensor and the segmenter drop edge pixels), by `edge_loss_px` pixels of
+    `pixel_angle` rad (1/fx) each at the object's range; every span end found from points is
+    moved out by that much (0 for points not from an image). occluded: optional bool per point, True
     where a nearer surface stands right beside it in the image; a span whose far end has such
     points runs on behind the occluder, so it too only bounds the depth from below.
     """
@@ -213,6 +219,7 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
         side, side_occ = xy, flags  # seen from above only: the top's outline has to stand in for the walls
     q = edge_quantile
     cam_xy = cam[:2]
+    lost = float(edge_loss_px) * float(pixel_angle) * float(np.linalg.norm(cam - np.median(p, axis=0)))
     # the closeness floor is the noise σ, which inlier_tol is 3 of
     theta = _coarse_yaw(side, tol / 3.0, q)
     theta, e1, e2, f1, f2, b1, b2, o1, o2, band = _fit_l(side, cam_xy, theta, tol=tol, q=q,
@@ -259,14 +266,14 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
             near = float(np.median(near_vals))
             sig_near = s_perp / math.sqrt(len(near_vals))
         else:
-            near = _span_ends(span if len(span) else near_vals, q)[0]
+            near = _span_ends(span if len(span) else near_vals, q, lost)[0]
             sig_near = s_perp
         trusted, bounds = [], []
         for vals, occ, at, normal in ((face_vals, face_occ, lambda f: ek * f + ej * oj, np.append(-ej, 0.0)),
                                       (top_vals, top_occ, lambda f: ek * f + ej * top_mid, np.array([0.0, 0.0, 1.0]))):
             if not len(vals):
                 continue
-            end = _span_ends(vals, q)[1]
+            end = _span_ends(vals, q, lost)[1]
             z = 0.5 * h if normal[2] == 0.0 else h
             if incidence(np.append(at(end), z), normal) <= trusted_incidence and not cut_off(vals, occ, end):
                 trusted.append(vals)
@@ -274,7 +281,7 @@ def fit_box(points, camera_xyz, *, min_points: int, height_percentile: float, to
                 bounds.append(end)
         if trusted:
             vals = np.concatenate(trusted)
-            far = _span_ends(vals, q)[1]
+            far = _span_ends(vals, q, lost)[1]
             if far > near:
                 sig_far = math.hypot(s_perp, (far - near) * math.sqrt(q * (1.0 - q) / len(vals)))
                 return near, far, sig_near, sig_far

@@ -117,7 +117,8 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
         pts[:, 2] -= cloud.board_z
         occluded, hidden = occlusion(depth, inst.pixels, occ.ring_px, occ.jump)
         try:
-            fit = classify_and_fit(pts, camera_xyz, occluded=hidden[::stride], **p.fit.model_dump())
+            fit = classify_and_fit(pts, camera_xyz, occluded=hidden[::stride], pixel_angle=1.0 / frame.intrinsics.fx,
+                                   **p.fit.model_dump())
         except ValueError as exc:
             rejected.append(f"instance of {len(pts)} points: {exc}")
             continue

@@ -452,6 +452,7 @@ class FitConfig(_Strict):
     unseen_handle_sigma_yaw: float = Field(ge=0)
     min_arc: float = Field(gt=0, le=2 * math.pi)
     round_residual_ratio: float = Field(gt=0)
+    edge_loss_px: float = Field(ge=0)
 
 
 class OcclusionConfig(_Strict):

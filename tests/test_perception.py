@@ -445,6 +445,21 @@ def test_two_box_fits_merge_axis_by_axis_where_each_measured_best():
     assert merged_box(left, sliver, math.radians(10.0), 0.01).size[:2] == pytest.approx((0.08, 0.045))
 
 
+def test_of_two_measured_spans_the_longer_stands():
+    from shelfpick.perception.fuse import merged_box
+
+    # both views measured the width; the left one read it 4 mm short (its far end seen past an
+    # occluder), the right one, centred 2 mm farther along x, read the full 8.4 cm
+    left = box("?", 0.0, 0.2, 0.08, 0.045).moved(pose_sigma=PoseSigma(0.002, 0.002, 0.01, (0.001, 0.002)))
+    right = box("?", 0.002, 0.2, 0.084, 0.044).moved(pose_sigma=PoseSigma(0.003, 0.003, 0.02, (0.003, 0.002)))
+    m = merged_box(left, right, math.radians(10.0), 0.01)
+    assert m.size[:2] == pytest.approx((0.084, 0.045))
+    assert (m.x, m.y) == pytest.approx((0.002, 0.2))
+    assert m.pose_sigma.extent == pytest.approx((0.003, 0.002))
+    # and the order of the two does not matter for the spans
+    assert merged_box(right, left, math.radians(10.0), 0.01).size[:2] == pytest.approx((0.084, 0.045))
+
+
 def test_bench_perception_fuses_the_configured_views(tmp_path):
     out = tmp_path / "bench"
     r = run("bench", "perception", "--n", 3, "--instances", 1, "--workers", 1, "--camera", "fixed",

@@ -31,7 +31,7 @@ GRAZING_DEG = 78.0
 COMMON = {"min_points": 10, "height_percentile": 98.0, "top_band": 0.005, "min_top_points": 30,
           "inlier_tol": 0.006, "residual_trim": 0.05}
 BOX = dict(COMMON, edge_quantile=0.02, min_face_points=30, trusted_incidence=math.radians(GRAZING_DEG - 4.0),
-           prior_depth=0.06, prior_depth_sigma=0.02)
+           prior_depth=0.06, prior_depth_sigma=0.02, edge_loss_px=0.0, pixel_angle=PIXEL_RAD)
 CYL = dict(COMMON, max_radius=0.08)
 CUP = dict(CYL, edge_quantile=0.02, handle_margin=0.005, handle_min_points=15,
            handle_max_halfangle=math.radians(25.0), unseen_handle_sigma_yaw=math.radians(60.0))
@@ -248,6 +248,30 @@ def test_axis_aligned_box_seen_from_the_front():
     # only the front face (a long) of the perimeter 2 (a + b) is seen
     assert fit.visible_fraction == pytest.approx(0.10 / 0.32, abs=0.02)
     assert fit.sigma_xy < 0.003 and fit.sigma_yaw < math.radians(1.0)
+
+
+def test_silhouette_edge_loss_is_given_back_at_each_span_end():
+    # a 10 cm × 6 cm box at 30°, both side faces and the top seen, with the 1.5 mm next to every
+    # vertical edge missing (what the sensor's edge dropout and the segmenter's cut take in a
+    # depth image). Each axis's near end is a seen face's plane, which that does not move; its
+    # far end is a span's end and sits 1.5 mm inside, so both extents read 1.5 mm short
+    obj = box_obj(0.05, 0.2, math.radians(30.0), 0.10, 0.06, 0.15)
+    pts, _ = render(obj, np.random.default_rng(12), sigma=1e-4)
+    c, s = math.cos(obj["yaw"]), math.sin(obj["yaw"])
+    lu = (pts[:, 0] - obj["x"]) * c + (pts[:, 1] - obj["y"]) * s
+    lv = -(pts[:, 0] - obj["x"]) * s + (pts[:, 1] - obj["y"]) * c
+    lost = 0.0015
+    on_u, on_v = np.abs(np.abs(lu) - 0.05) < 5e-4, np.abs(np.abs(lv) - 0.03) < 5e-4   # on a side face
+    pts = pts[~((~on_u & (np.abs(lu) > 0.05 - lost)) | (~on_v & (np.abs(lv) > 0.03 - lost)))]
+    told = 1.5 * PIXEL_RAD * float(np.linalg.norm(CAMERA - np.median(pts, axis=0)))
+    # a pixel angle at which 1.5 pixels are the 1.5 mm lost, at the object's range
+    angle = lost / told * PIXEL_RAD
+    blind = fit_box(pts, CAMERA, **BOX)
+    fit = fit_box(pts, CAMERA, **dict(BOX, edge_loss_px=1.5, pixel_angle=angle))
+    ta, tb = size_in_frame(fit.yaw, obj["yaw"], 0.10, 0.06)
+    assert blind.size[0] - ta < -0.001 and blind.size[1] - tb < -0.001
+    assert fit.size[0] == pytest.approx(ta, abs=0.0005) and fit.size[1] == pytest.approx(tb, abs=0.0005)
+    assert centre_error(fit, obj) < centre_error(blind, obj)
 
 
 def test_box_at_yaw_30_degrees():

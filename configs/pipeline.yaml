@@ -16,3 +16,5 @@ robust:
                                   # plan the same perception without it before looking again
   extent_doubt_k: 2.0             # with no plan at all, plan again with every grip width this many
                                   # extent σ narrower (an object seen just too wide may fit); 0: off
+  yaw_doubt_k: 2.0                # ... and a direction reachable when it is so with the object turned by up to
+                                  # this many yaw σ either way (a cup seen 4° turned lost its 4 directions); 0: off

@@ -36,6 +36,18 @@ def resized(obj: SceneObject, k: float) -> SceneObject:
     return obj.moved(radius=max(obj.radius + k * s.extent[0] / 2, obj.radius / 2))
 
 
+def turned(obj: SceneObject, k: float) -> SceneObject:
+    """The object turned by k of its yaw σ (a cylinder's yaw means nothing and stays)."""
+    s = obj.pose_sigma
+    if obj.shape == "cylinder" or s is None or s.yaw <= 0:
+        return obj
+    return obj.moved(yaw=obj.yaw + k * s.yaw)
+
+
+def turned_scene(scene: Scene, k: float) -> Scene:
+    return Scene(scene.workspace, scene.robot_base, scene.target, tuple(turned(o, k) for o in scene.objects))
+
+
 def resized_scene(scene: Scene, k: float) -> Scene:
     return Scene(scene.workspace, scene.robot_base, scene.target, tuple(resized(o, k) for o in scene.objects))
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from shelfpick.config import Config
 from shelfpick.planning.feasibility import Feasibility
-from shelfpick.planning.inflate import inflated_scene, resized_scene
+from shelfpick.planning.inflate import inflated_scene, resized_scene, turned_scene
 from shelfpick.planning.plan import PlanResult
 from shelfpick.planning.runner import plan_scene
 from shelfpick.scene import Scene
@@ -34,18 +34,22 @@ def plan_with_margin(scene: Scene, config: Config, feasible: Feasibility | None 
 
 def _benefit_of_doubt(scene: Scene, plain: PlanResult, config: Config, feasible: Feasibility | None) -> PlanResult:
     """With no plan on what was seen, the plan on the same scene with every object's footprint
-    extents `extent_doubt_k` σ smaller where the grip width is concerned (obstacles keep their
-    size), or `plain` when that has none either.
+    extents `extent_doubt_k` σ smaller where the grip width is concerned, and a direction
+    counted reachable when it is so with the object turned by up to `yaw_doubt_k` yaw σ either
+    way (obstacles keep their size and pose); or `plain` when that has none either.
 
     Why: an object seen a few millimetres wider than the stroke allows is, within its extent
-    σ, as likely one that fits; refusing it outright ends the episode, while trying it costs at
-    worst a refused grasp and a fresh look.
+    σ, as likely one that fits; a cup with a few graspable directions beside its handle, seen
+    2° turned, may have lost all of them. Refusing such an object outright ends the episode,
+    while trying it costs at worst a refused grasp and a fresh look.
     """
-    k = config.pipeline.robust.extent_doubt_k
-    if k <= 0:
+    r = config.pipeline.robust
+    shrunk = resized_scene(scene, -r.extent_doubt_k) if r.extent_doubt_k > 0 else scene
+    steps = (-1.0, -0.5, 0.5, 1.0)
+    turns = [t for t in (turned_scene(shrunk, f * r.yaw_doubt_k) for f in steps) if t != shrunk] \
+        if r.yaw_doubt_k > 0 else []
+    if shrunk == scene and not turns:
         return plain
-    shrunk = resized_scene(scene, -k)
-    if shrunk == scene:
-        return plain
-    plan = plan_scene(shrunk, "optimal", config, feasible=feasible, reference=False, obstacles=scene)
+    plan = plan_scene(shrunk, "optimal", config, feasible=feasible, reference=False, obstacles=scene,
+                      also_reach=turns)
     return plan if plan.valid else plain

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Sequence
 from itertools import accumulate
 from operator import or_
 
@@ -66,12 +67,19 @@ def _minimal(masks: set[int]) -> list[int]:
 class GraspModel:
     """The planar model of one scene: bins, reachability, corridors and blocking sets."""
 
-    def __init__(self, scene: Scene, config: Config, obstacles: Scene | None = None):
+    def __init__(self, scene: Scene, config: Config, obstacles: Scene | None = None,
+                 also_reach: Sequence[Scene] = ()):
         """`obstacles`, when given, is the same scene with footprints grown (planning with a
         clearance margin): corridors are tested against its footprints, while grip widths and
-        reachable directions still come from the objects' own sizes."""
+        reachable directions still come from the objects' own sizes. `also_reach`: the same
+        objects at other yaws (within their pose doubt); a direction reachable in any of them
+        counts as reachable, so an object whose few graspable directions a yaw error turned
+        away is not taken for one that can never be grasped."""
         if obstacles is not None and obstacles.ids != scene.ids:
             raise ValueError("obstacles must list the scene's objects in the same order")
+        places = [o.position for o in scene.objects]
+        if any(o.ids != scene.ids or [x.position for x in o.objects] != places for o in also_reach):
+            raise ValueError("also_reach must list the scene's objects in the same order and places")
         self.scene = scene
         self.obstacles = obstacles or scene
         self.config = config
@@ -92,6 +100,8 @@ class GraspModel:
 
         objects = list(scene.objects)
         self.reach = reachable_table(objects, self.phi, gripper, model)   # (n, B)
+        for other in also_reach:
+            self.reach |= reachable_table(list(other.objects), self.phi, gripper, model)
         width = corridor_widths(objects, self.phi, model)
         self.half_width = width / 2 + gripper.finger + gripper.safety
         self._prints = [footprint(o, model.footprint) for o in self.obstacles.objects]

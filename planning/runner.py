@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 
 from shelfpick.config import Config
 from shelfpick.errors import InputError
@@ -32,14 +33,16 @@ def reference_optimum(model: GraspModel, config: Config) -> SearchOutcome:
 
 
 def plan_scene(scene: Scene, algorithm: str, config: Config, feasible: Feasibility | None = None,
-               reference: SearchOutcome | None | bool = True, obstacles: Scene | None = None) -> PlanResult:
+               reference: SearchOutcome | None | bool = True, obstacles: Scene | None = None,
+               also_reach: Sequence[Scene] = ()) -> PlanResult:
     """Plan with `algorithm`; `reference` is a precomputed optimum, True to compute it, False to
-    skip; `obstacles` grows the footprints that block corridors (GraspModel)."""
+    skip; `obstacles` grows the footprints that block corridors, `also_reach` widens the
+    reachable directions (GraspModel)."""
     check_algorithm(algorithm)
     feasible = feasible or ModelFeasibility()
     motion_before = feasible.motion_time_s
     start = time.perf_counter()
-    model = GraspModel(scene, config, obstacles)
+    model = GraspModel(scene, config, obstacles, also_reach)
     outcome = ALGORITHMS[algorithm](model, feasible, config.planner)
     elapsed = time.perf_counter() - start
 

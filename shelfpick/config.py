@@ -504,6 +504,7 @@ class RobustConfig(_Strict):
     max_looks: int = Field(ge=1)
     drop_arm_margin: bool
     extent_doubt_k: float = Field(ge=0, le=5)
+    yaw_doubt_k: float = Field(ge=0, le=5)
 
 
 class PipelineConfig(_Strict):

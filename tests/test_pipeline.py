@@ -23,7 +23,7 @@ from shelfpick.planning.model import GraspModel
 from shelfpick.scene import PoseSigma
 from shelfpick.scene_io import save_scene, scene_from_dict, scene_to_dict
 
-from conftest import box, cfg_with, cyl, make_scene
+from conftest import box, cfg_with, cup, cyl, make_scene
 
 
 def run(*args):
@@ -239,6 +239,39 @@ def test_robust_gives_an_object_seen_just_too_wide_the_benefit_of_its_extent_sig
     assert not plan_with_margin(_too_wide_gate(0.003), off)[0].valid
     # 0.5 mm σ: 2 σ narrower is 7.6 cm, still too wide, so still no plan
     assert not plan_with_margin(_too_wide_gate(0.0005), config)[0].valid
+
+
+def _turned_away_cup(yaw_sigma_deg):
+    """Worked by hand: t (r 3 cm) at y = 30 cm behind cup o (r 3 cm) at y = 20 cm, both on the
+    axis to the base at (0, -0.3). t's corridor (half-width 7 cm) at θ off the axis passes o's
+    centre at 0.10·sin θ ≤ 7.1 cm, under 7 + 3 cm, so o blocks every bin. o's free side (yaw + π)
+    points at -11.5°; the sector's bins lie in [-135°, -45°], the nearest centre (-45.5°) 34° from
+    it, beyond the 30° a cup allows: o can never be grasped. Turned 6° clockwise it could be,
+    from the bins centred at -45.5° to -47.5°."""
+    o = cup("o", 0.0, 0.20, math.radians(168.5)).moved(
+        pose_sigma=PoseSigma(0.0, 0.0, math.radians(yaw_sigma_deg)))
+    return make_scene([cyl("t", 0.0, 0.30, r=0.03), o], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+def test_robust_gives_a_cup_seen_turned_away_the_benefit_of_its_yaw_sigma(tmp_path, config):
+    from shelfpick.planning.margin_plan import plan_with_margin
+
+    # 3° σ on the yaw: turned by 2 σ (6°) its free side reaches the sector
+    plan, _ = plan_with_margin(_turned_away_cup(3.0), config)
+    assert plan.valid and plan.sequence == ["o", "t"]
+    plan, _ = plan_with_margin(_turned_away_cup(0.0), config)
+    assert not plan.valid and plan.status == "infeasible"
+    off = cfg_with(tmp_path, pipeline={"robust": {"yaw_doubt_k": 0.0}})
+    assert not plan_with_margin(_turned_away_cup(3.0), off)[0].valid
+    # 0.5° σ: 1° is not enough
+    assert not plan_with_margin(_turned_away_cup(0.5), config)[0].valid
+    # the extra poses only turn objects: moved ones are refused, not silently mixed in
+    from shelfpick.planning.model import GraspModel
+
+    scene = _turned_away_cup(3.0)
+    moved = make_scene([cyl("t", 0.0, 0.30, r=0.03), scene.get("o").moved(x=0.01)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    with pytest.raises(ValueError, match="same order and places"):
+        GraspModel(scene, config, also_reach=[moved])
 
 
 def test_robust_buys_a_margin_only_within_the_optimum(tmp_path, config):

@@ -174,3 +174,55 @@ def test_optimal_is_never_beaten_on_larger_scenes(n):
         r = plan_scene(scene, algo, BASE)
         if r.valid:
             assert r.removed >= best.removed
+
+
+class _FussyArm:
+    """A stand-in for the motion planner: refuses a fixed, arbitrary quarter of (object, state)
+    queries, the same answer whatever order it is asked in."""
+
+    motion_time_s = 0.0
+
+    def __init__(self, salt: int):
+        self.salt = salt
+        self.calls = 0
+
+    def __call__(self, model, remaining, q):
+        import zlib
+
+        if not model.graspable(q, remaining):
+            return "not graspable"
+        self.calls += 1
+        key = f"{self.salt}:{model.ids[q]}:{remaining}".encode()
+        return "arm refused" if zlib.crc32(key) % 4 == 0 else None
+
+
+def _margin_plan_in_plain_order(scene, cfg, feasible):
+    """robust's margin choice as first written: the checked plain optimum, then each level."""
+    from shelfpick.planning.inflate import inflated_scene
+
+    r = cfg.pipeline.robust
+    plain = plan_scene(scene, "optimal", cfg, feasible=feasible, reference=False)
+    if not plain.valid:
+        return None
+    for k in sorted(r.sigma_levels, reverse=True):
+        plan = plan_scene(scene, "optimal", cfg, feasible=feasible, reference=False,
+                          obstacles=inflated_scene(scene, k, r.min_clearance))
+        if plan.valid and plan.removed <= plain.removed + r.max_extra_removals:
+            return plan, k
+    return plain, 0.0
+
+
+@PROPS
+@given(st.integers(4, 8), st.integers(0, 10**6), st.sampled_from([0.001, 0.003, 0.006]), st.integers(0, 3))
+def test_margin_choice_with_motion_checks_matches_the_plain_order(n, seed, sigma, salt):
+    # the hook-saving order must pick what checking the plain optimum first picks
+    from shelfpick.planning.margin_plan import plan_with_margin
+    from shelfpick.scene import PoseSigma, Scene
+
+    base = scene_for(n, seed, LOOSE)
+    scene = Scene(base.workspace, base.robot_base, base.target,
+                  tuple(o.moved(pose_sigma=PoseSigma(sigma, sigma, 0.01)) for o in base.objects))
+    ref = _margin_plan_in_plain_order(scene, LOOSE, _FussyArm(salt))
+    assume(ref is not None)          # no checked plain optimum: the doubt fallback decides
+    plan, k = plan_with_margin(scene, LOOSE, _FussyArm(salt))
+    assert (plan.valid, plan.sequence, k) == (ref[0].valid, ref[0].sequence, ref[1])

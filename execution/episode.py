@@ -89,7 +89,8 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     """Plan and execute the removal of one object; raises EpisodeFailure naming the cause.
 
     Each removal starts from the home configuration, as the feasibility hook assumed, and
-    draws its IK restarts from the same per-query generator, so it finds the grasp the hook found.
+    draws its IK restarts from the same per-query and angle generators, so it finds the grasp
+    the hook found.
     """
     sim = config.sim
     scene = world.current_scene(present)
@@ -100,7 +101,7 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     t0 = time.perf_counter()
     with preserved(world):
         try:
-            grasp = plan_any_direction(world, model, q, model.all, world.arm_q(), config, rng, stats)
+            grasp = plan_any_direction(world, model, q, model.all, world.arm_q(), config, seed, gone, stats)
         except MotionError as exc:
             raise EpisodeFailure(f"{oid}: {exc}") from None
         finally:

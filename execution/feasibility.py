@@ -3,7 +3,7 @@
 Asked whether object q can come out of a hypothetical state, it first applies the full-model
 check, then plans the real grasp motion in the simulated world with the objects of that
 state: those already planned out are moved aside, the arm starts from home. Answers are
-cached per (object, state, directions tried), and the time spent is reported separately from tree search.
+cached per (object, state, approach angle), and the time spent is reported separately from tree search.
 """
 
 from __future__ import annotations
@@ -72,16 +72,22 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     return [float(model.phi[q, k]) for k in picks]
 
 
-def query_rng(seed: int, oid: str, gone) -> np.random.Generator:
-    """One generator per (episode seed, object, state): the hook and the execution that follows it
-    then draw the same IK restarts and find the same grasp."""
-    words = [seed, *(oid + "|" + ",".join(sorted(gone))).encode()]
-    return np.random.default_rng(words)
+def query_rng(seed: int, oid: str, gone, phi: float | None = None) -> np.random.Generator:
+    """One generator per (episode seed, object, state), and per approach angle when `phi` is
+    given: the hook and the execution that follows it then draw the same IK restarts and find
+    the same grasp, and a direction's answer does not depend on which directions were tried
+    before it (so it can be cached per direction)."""
+    key = oid + "|" + ",".join(sorted(gone)) + ("" if phi is None else f"|{phi:.12g}")
+    return np.random.default_rng([seed, *key.encode()])
 
 
 def plan_any_direction(world: SimWorld, model: GraspModel, q: int, remaining: int, q_start, config: Config,
-                       rng: np.random.Generator, stats: PlanStats, directions: list[float] | None = None) -> GraspMotion:
-    """The first of `directions` (default: `direction_tries`) whose grasp motion can be planned."""
+                       seed: int, gone, stats: PlanStats, directions: list[float] | None = None,
+                       known: dict[float, str | None] | None = None) -> GraspMotion:
+    """The first of `directions` (default: `direction_tries`) whose grasp motion can be planned,
+    each planned with its own generator (`query_rng` of seed, the object, `gone`, the angle).
+    `known`: answers already found for some angles (None: a motion exists, else why not),
+    which are not planned again; the answers found here are added to it."""
     obj = world.scene.get(model.ids[q]) if model.ids[q] in world.bodies else None
     if obj is None:
         raise MotionError(f"{model.ids[q]!r} is not in the simulated world")
@@ -90,12 +96,21 @@ def plan_any_direction(world: SimWorld, model: GraspModel, q: int, remaining: in
         directions = direction_tries(model, q, remaining, config)
     if not directions:
         raise MotionError(f"{obj.id!r} has no free graspable direction")
+    known = {} if known is None else known
     last: MotionError | None = None
     for phi in directions:
+        if phi in known and known[phi] is not None:
+            last = MotionError(known[phi])
+            continue
         try:
-            return plan_grasp(world, obj, phi, q_start, config, rng, stats, must_exit=q == model.target)
+            grasp = plan_grasp(world, obj, phi, q_start, config, query_rng(seed, obj.id, gone, phi), stats,
+                               must_exit=q == model.target)
         except MotionError as exc:
+            known[phi] = str(exc)
             last = exc
+            continue
+        known[phi] = None
+        return grasp
     raise last
 
 
@@ -107,7 +122,8 @@ class MotionFeasibility:
         self.config = config
         self.seed = seed
         self.stats = PlanStats()
-        self.cache: dict[tuple[str, frozenset, tuple], str | None] = {}
+        # (object, objects gone) -> {approach angle: None (a motion exists) or why not}
+        self.cache: dict[tuple[str, frozenset], dict[float, str | None]] = {}
         self.motion_time_s = 0.0
         self.calls = 0
 
@@ -115,11 +131,15 @@ class MotionFeasibility:
         if not model.graspable(q, remaining):
             return f"{model.ids[q]!r} is not graspable in this state"
         gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)
-        # the directions tried decide the answer, and they differ between a plain and a grown model
+        # the directions tried differ between a plain and a grown model; each angle's answer is
+        # its own (own generator), so answers are kept per (object, state) and angle
         directions = direction_tries(model, q, remaining, self.config)
-        key = (model.ids[q], gone, tuple(directions))
-        if key in self.cache:
-            return self.cache[key]
+        known = self.cache.setdefault((model.ids[q], gone), {})
+        for phi in directions:
+            if known.get(phi, "") is None:
+                return None
+        if directions and all(phi in known for phi in directions):
+            return f"no motion for {model.ids[q]!r}: {known[directions[-1]]}"
         self.calls += 1
         start = time.perf_counter()
         w = self.world
@@ -132,12 +152,11 @@ class MotionFeasibility:
             w.set_arm(self.config.sim.robot.home)
             try:
                 plan_any_direction(w, model, q, remaining, np.array(self.config.sim.robot.home), self.config,
-                                   query_rng(self.seed, model.ids[q], gone), self.stats, directions)
+                                   self.seed, gone, self.stats, directions, known)
                 answer = None
             except MotionError as exc:
                 answer = f"no motion for {model.ids[q]!r}: {exc}"
         self.motion_time_s += time.perf_counter() - start
-        self.cache[key] = answer
         return answer
 
 

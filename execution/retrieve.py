@@ -173,7 +173,7 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     t0 = time.perf_counter()
                     try:
                         with preserved(bw):
-                            grasp = plan_any_direction(bw, model, q, model.all, truth.arm_q(), config, rng, stats)
+                            grasp = plan_any_direction(bw, model, q, model.all, truth.arm_q(), config, seed, [], stats)
                     except MotionError as exc:
                         raise EpisodeFailure(f"{bid}: {exc}") from None
                     finally:

@@ -22,13 +22,13 @@ from shelfpick.config import Config
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.episode import (EpisodeFailure, EpisodeResult, StepReport, _judge, close_step,
                                          execute_removal)
-from shelfpick.execution.feasibility import MotionFeasibility, plan_any_direction, query_rng
+from shelfpick.execution.feasibility import MotionFeasibility, free_bins, plan_any_direction, query_rng
 from shelfpick.execution.gif import GifRecorder
 from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
 from shelfpick.execution.world import SimWorld
 from shelfpick.perception.scene_build import PerceptionError
 from shelfpick.planning.algorithms.local import next_removal
-from shelfpick.planning.margin_plan import plan_with_margin
+from shelfpick.planning.margin_plan import doubt_model, plan_with_margin
 from shelfpick.planning.model import GraspModel
 from shelfpick.planning.runner import plan_scene
 from shelfpick.scene import Scene
@@ -168,6 +168,9 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     is_target = bid == belief.target
                     model = GraspModel(belief, config)
                     q = belief.index(bid)
+                    if algorithm == "robust" and not free_bins(model, q, model.all):
+                        # only the benefit of the doubt saw a way to take it: go the way it saw
+                        model = doubt_model(belief, config)
                     # the belief holds only what is still there: its state is "nothing gone"
                     rng = query_rng(seed, bid, [])
                     t0 = time.perf_counter()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from shelfpick.config import Config
 from shelfpick.planning.feasibility import Feasibility
+from shelfpick.planning.model import GraspModel
 from shelfpick.planning.inflate import inflated_scene, resized_scene, turned_scene
 from shelfpick.planning.plan import PlanResult
 from shelfpick.planning.runner import plan_scene
@@ -80,6 +81,23 @@ def _margin_plan_checked(scene: Scene, config: Config, feasible: Feasibility) ->
     return plain, 0.0
 
 
+def doubt_scenes(scene: Scene, config: Config) -> tuple[Scene, list[Scene]]:
+    """What the benefit of the doubt plans on: the scene with every footprint extent
+    `extent_doubt_k` σ smaller, and that scene turned by ±1 and ±½ of `yaw_doubt_k` yaw σ."""
+    r = config.pipeline.robust
+    shrunk = resized_scene(scene, -r.extent_doubt_k) if r.extent_doubt_k > 0 else scene
+    steps = (-1.0, -0.5, 0.5, 1.0)
+    turns = [t for t in (turned_scene(shrunk, f * r.yaw_doubt_k) for f in steps) if t != shrunk] \
+        if r.yaw_doubt_k > 0 else []
+    return shrunk, turns
+
+
+def doubt_model(scene: Scene, config: Config) -> GraspModel:
+    """The model the benefit of the doubt planned on, for executing a removal it chose."""
+    shrunk, turns = doubt_scenes(scene, config)
+    return GraspModel(shrunk, config, scene, turns)
+
+
 def _benefit_of_doubt(scene: Scene, plain: PlanResult, config: Config, feasible: Feasibility | None) -> PlanResult:
     """With no plan on what was seen, the plan on the same scene with every object's footprint
     extents `extent_doubt_k` σ smaller where the grip width is concerned, and a direction
@@ -91,11 +109,7 @@ def _benefit_of_doubt(scene: Scene, plain: PlanResult, config: Config, feasible:
     2° turned, may have lost all of them. Refusing such an object outright ends the episode,
     while trying it costs at worst a refused grasp and a fresh look.
     """
-    r = config.pipeline.robust
-    shrunk = resized_scene(scene, -r.extent_doubt_k) if r.extent_doubt_k > 0 else scene
-    steps = (-1.0, -0.5, 0.5, 1.0)
-    turns = [t for t in (turned_scene(shrunk, f * r.yaw_doubt_k) for f in steps) if t != shrunk] \
-        if r.yaw_doubt_k > 0 else []
+    shrunk, turns = doubt_scenes(scene, config)
     if shrunk == scene and not turns:
         return plain
     plan = plan_scene(shrunk, "optimal", config, feasible=feasible, reference=False, obstacles=scene,

@@ -274,6 +274,17 @@ def test_robust_gives_a_cup_seen_turned_away_the_benefit_of_its_yaw_sigma(tmp_pa
         GraspModel(scene, config, also_reach=[moved])
 
 
+def test_robust_takes_a_removal_the_way_its_benefit_of_the_doubt_saw(tmp_path):
+    # the cup has no free direction in the plain model; the robot must approach it from the
+    # directions the turned model found, not give up at execution
+    path = tmp_path / "cup.json"
+    save_scene(_turned_away_cup(3.0), path)
+    r = run("retrieve", path, "--algo", "robust", "--perception", "truth", "--json")
+    out = json.loads(r.output.strip().splitlines()[-1])
+    assert r.exit_code == 0 and out["success"], out["cause"]
+    assert [s["object"] for s in out["steps"]] == ["o", "t"]
+
+
 def test_robust_buys_a_margin_only_within_the_optimum(tmp_path, config):
     from shelfpick.planning.margin_plan import plan_with_margin
 

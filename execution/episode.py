@@ -109,6 +109,21 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
     execute_removal(world, grasp, oid, config, rng, stats, is_target)
 
 
+def _planned_way_out(grasp, checker: CollisionChecker):
+    """The lift and retreat planned with the grasp, when every waypoint is free here (with the
+    object held), else None.
+
+    Why: the pads closing leave the arm a little off the planned grasp configuration, and a
+    straight line seeded from there can run into a joint limit or a wrist flip that the line
+    from the planned configuration, a few millimetres away, does not.
+    """
+    if grasp.lift is None or grasp.back is None:
+        return None
+    if not all(checker.free(q) for q in grasp.lift.waypoints + grasp.back.waypoints):
+        return None
+    return grasp.lift, grasp.back
+
+
 def execute_removal(world: SimWorld, grasp, oid: str, config: Config, rng, stats: PlanStats,
                     is_target: bool, blind_pullout: bool = False) -> None:
     """Carry out a planned grasp of `oid` in `world` and take the object out: to the tub, or
@@ -136,7 +151,10 @@ def execute_removal(world: SimWorld, grasp, oid: str, config: Config, rng, stats
             lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)
             retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, grasp.orn, sim.motion, stats)
         except MotionError as exc:
-            raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
+            planned = _planned_way_out(grasp, checker)
+            if planned is None:
+                raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
+            lift, retreat = planned
     _drive_checked(world, lift, config, f"lifting {oid}")
     _drive_checked(world, retreat, config, f"pulling {oid} out")
     if ctl.pads_touching(world, held.body) < sim.gripper.min_contact_pads and not _near_pinch(world, held, config):

@@ -32,6 +32,11 @@ class GraspMotion:
     to_pre: JointPath
     approach: JointPath
     finger_travel: float       # the pre-shaped opening, as travel of each finger from fully open
+    # the way out as planned from the grasp configuration: lifted, then back to the pre-grasp
+    # point lifted (what execution falls back on when the arm's actual configuration has no
+    # continuous IK along it)
+    lift: JointPath | None = None
+    back: JointPath | None = None
 
 
 def grasp_height(obj: SceneObject, config: Config) -> float:
@@ -137,5 +142,5 @@ def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: C
                 last = exc
                 continue
             approach = JointPath(out.waypoints[::-1], "line", out.planning_time_s)
-            return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach, travel)
+            return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach, travel, lift, back)
     raise last

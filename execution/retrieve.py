@@ -22,7 +22,8 @@ from shelfpick.config import Config
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.episode import (EpisodeFailure, EpisodeResult, StepReport, _judge, close_step,
                                          execute_removal)
-from shelfpick.execution.feasibility import MotionFeasibility, free_bins, plan_any_direction, query_rng
+from shelfpick.execution.feasibility import (MotionFeasibility, direction_tries, free_bins, plan_any_direction,
+                                             query_rng)
 from shelfpick.execution.gif import GifRecorder
 from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
 from shelfpick.execution.world import SimWorld
@@ -176,7 +177,14 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     t0 = time.perf_counter()
                     try:
                         with preserved(bw):
-                            grasp = plan_any_direction(bw, model, q, model.all, truth.arm_q(), config, seed, [], stats)
+                            # planned as the hook checked it: from home (where the arm rests between
+                            # removals), the angles it found a motion for first
+                            verified = [phi for phi, why in hook.cache.get((bid, frozenset()), {}).items()
+                                        if why is None]
+                            tries = verified + [phi for phi in direction_tries(model, q, model.all, config)
+                                                if phi not in verified]
+                            grasp = plan_any_direction(bw, model, q, model.all, np.array(config.sim.robot.home),
+                                                       config, seed, [], stats, tries)
                     except MotionError as exc:
                         raise EpisodeFailure(f"{bid}: {exc}") from None
                     finally:

@@ -328,3 +328,21 @@ def test_pullout_slides_past_a_neighbour_a_hair_away(tmp_path, gap, margin):
         assert r.removed == [] and np.hypot(*(np.array(r.final_positions["b"][:2]) - (0.0, 0.3055 + gap - 0.0005))) < 0.002
     else:
         assert not r.success and r.cause.startswith("t: cannot pull it out: straight segment collides with b")
+
+
+def test_pull_out_falls_back_on_the_planned_way_out_only_where_it_is_free():
+    from types import SimpleNamespace
+
+    from shelfpick.execution.episode import _planned_way_out
+    from shelfpick.execution.motion import JointPath
+
+    lift = JointPath([np.zeros(7), np.full(7, 0.01)], "line")
+    back = JointPath([np.full(7, 0.01), np.full(7, 0.02), np.full(7, 0.03)], "line")
+    grasp = SimpleNamespace(lift=lift, back=back)
+    free_everywhere = SimpleNamespace(free=lambda q: True)
+    assert _planned_way_out(grasp, free_everywhere) == (lift, back)
+    # one waypoint where the held object (or the arm) would meet something here: not taken
+    blocked = SimpleNamespace(free=lambda q: not np.allclose(q, 0.02))
+    assert _planned_way_out(grasp, blocked) is None
+    # a grasp planned without them (older callers) has nothing to fall back on
+    assert _planned_way_out(SimpleNamespace(lift=None, back=back), free_everywhere) is None

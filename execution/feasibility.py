@@ -135,9 +135,8 @@ class MotionFeasibility:
         # its own (own generator), so answers are kept per (object, state) and angle
         directions = direction_tries(model, q, remaining, self.config)
         known = self.cache.setdefault((model.ids[q], gone), {})
-        for phi in directions:
-            if known.get(phi, "") is None:
-                return None
+        if any(phi in known and known[phi] is None for phi in directions):
+            return None
         if directions and all(phi in known for phi in directions):
             return f"no motion for {model.ids[q]!r}: {known[directions[-1]]}"
         self.calls += 1
@@ -158,6 +157,12 @@ class MotionFeasibility:
                 answer = f"no motion for {model.ids[q]!r}: {exc}"
         self.motion_time_s += time.perf_counter() - start
         return answer
+
+    def verified_angles(self, oid: str, gone=()) -> list[float]:
+        """The approach angles a motion was found for, for `oid` with `gone` out, in the order
+        they were found."""
+        known = self.cache.get((oid, frozenset(gone)), {})
+        return [phi for phi, why in known.items() if why is None]
 
 
 def target_alone_refusal(scene, config: Config, seed: int) -> str | None:

@@ -179,8 +179,7 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                         with preserved(bw):
                             # planned as the hook checked it: from home (where the arm rests between
                             # removals), the angles it found a motion for first
-                            verified = [phi for phi, why in hook.cache.get((bid, frozenset()), {}).items()
-                                        if why is None]
+                            verified = hook.verified_angles(bid)
                             tries = verified + [phi for phi in direction_tries(model, q, model.all, config)
                                                 if phi not in verified]
                             grasp = plan_any_direction(bw, model, q, model.all, np.array(config.sim.robot.home),

@@ -34,6 +34,17 @@ def colour_chromaticity(color) -> np.ndarray:
     return c / max(float(c.sum()), 1e-6)
 
 
+def _joined(p: np.ndarray, q: np.ndarray, range_p: np.ndarray, range_q: np.ndarray, chroma_p: np.ndarray,
+            chroma_q: np.ndarray, depth_jump: float, depth_jump_per_m: float, color_jump: float) -> np.ndarray:
+    """Neighbouring pixels on one surface: world points (p, q, last axis xyz; ranges given) within
+    the jump limit at the nearer range, and chromaticities within `color_jump`. A point without
+    depth (NaN) joins nothing."""
+    with np.errstate(invalid="ignore"):
+        limit = depth_jump + depth_jump_per_m * np.fmin(range_p, range_q)
+        near = np.linalg.norm(p - q, axis=-1) <= limit
+    return near & (np.abs(chroma_p - chroma_q).sum(axis=-1) <= color_jump)
+
+
 def edges(points: np.ndarray, rgb: np.ndarray, depth_jump: float, depth_jump_per_m: float,
           color_jump: float) -> np.ndarray:
     """Pixels on a boundary: a 3-D jump or a chromaticity change to the right or below neighbour."""
@@ -45,12 +56,9 @@ def edges(points: np.ndarray, rgb: np.ndarray, depth_jump: float, depth_jump_per
         b = [slice(None)] * 2
         a[axis], b[axis] = slice(None, -1), slice(1, None)
         a, b = tuple(a), tuple(b)
-        with np.errstate(invalid="ignore"):
-            gap = np.linalg.norm(points[a] - points[b], axis=2)
-            limit = depth_jump + depth_jump_per_m * np.fmin(rng[a], rng[b])
-            jump = ~(gap <= limit)      # NaN (no depth on one side) cuts too
-        hue = np.abs(chroma[a] - chroma[b]).sum(axis=2) > color_jump
-        c = jump | hue
+        # a jump (NaN: no depth on one side cuts too) or a change of colour
+        c = ~_joined(points[a], points[b], rng[a], rng[b], chroma[a], chroma[b], depth_jump, depth_jump_per_m,
+                     color_jump)
         cut[a] |= c
         cut[b] |= c
     return cut
@@ -114,11 +122,8 @@ def _reclaim_boundary(labels: np.ndarray, free: np.ndarray, fit_points: np.ndarr
         r, c, nr, nc = r[inside], c[inside], nr[inside], nc[inside]
         nb = labels[nr, nc]
         p, q = fit_points[r, c], fit_points[nr, nc]
-        with np.errstate(invalid="ignore"):
-            limit = depth_jump + depth_jump_per_m * np.fmin(np.linalg.norm(p, axis=1), np.linalg.norm(q, axis=1))
-            near = np.linalg.norm(p - q, axis=1) <= limit
-        same = np.abs(chroma[r, c] - chroma[nr, nc]).sum(axis=1) <= color_jump
-        take = (nb > 0) & near & same
+        take = (nb > 0) & _joined(p, q, np.linalg.norm(p, axis=1), np.linalg.norm(q, axis=1), chroma[r, c],
+                                  chroma[nr, nc], depth_jump, depth_jump_per_m, color_jump)
         labels[r[take], c[take]] = nb[take]
 
 

@@ -20,38 +20,21 @@ from shelfpick.scene import Scene
 
 
 def plan_with_margin(scene: Scene, config: Config, feasible: Feasibility | None = None) -> tuple[PlanResult, float]:
-    """The plan, and the σ multiple its footprints were grown by (0 when no margin fitted in K*)."""
-    if feasible is None:
-        return _margin_plan(scene, config)
-    return _margin_plan_checked(scene, config, feasible)
+    """The plan, and the σ multiple its footprints were grown by (0 when no margin fitted in K*).
 
-
-def _margin_plan(scene: Scene, config: Config) -> tuple[PlanResult, float]:
-    r = config.pipeline.robust
-    plain = plan_scene(scene, "optimal", config, reference=False)
-    if not plain.valid:
-        return _benefit_of_doubt(scene, plain, config, None), 0.0
-    for k in sorted(r.sigma_levels, reverse=True):
-        plan = plan_scene(scene, "optimal", config, reference=False, obstacles=inflated_scene(scene, k, r.min_clearance))
-        if plan.valid and plan.removed <= plain.removed + r.max_extra_removals:
-            return plan, k
-    return plain, 0.0
-
-
-def _margin_plan_checked(scene: Scene, config: Config, feasible: Feasibility) -> tuple[PlanResult, float]:
-    """The same choice with every plan's removals checked by `feasible` (motion planning), which
-    is what costs: the model's own optima are found first, and a margin level goes to the hook
-    only while the model says it could fit.
-
-    Why the order gives the same plans: the hook only refuses, so an optimum it checked removes at
-    least as many objects as the model's (K_model ≤ K_hook). A margin plan within K_model* +
-    `max_extra_removals` is therefore within K_hook* + that too and would have been chosen anyway,
-    without the plain optimum's own checks; only when none is does the hook's K* have to be
-    found, and a level whose model optimum already exceeds it is not checked at all. The hook's
-    answers depend on the query alone (its cache and per-query seeds), not on the order of calls.
-    One case differs: when the hook's refusal budget runs out on the plain scene (no checked
-    plain optimum), a margin plan already checked within K_model* stands, where the first order
-    fell back on the benefit of the doubt.
+    With `feasible` (motion planning), every plan's removals are checked by it, which is what
+    costs: the model's own optima are found first, and a margin level goes to the hook only
+    while the model says it could fit. Why the order gives the same plans as checking the plain
+    optimum first: the hook only refuses, so an optimum it checked removes at least as many
+    objects as the model's (K_model ≤ K_hook). A margin plan within K_model* +
+    `max_extra_removals` is therefore within K_hook* + that too and would have been chosen
+    anyway, without the plain optimum's own checks; only when none is does the hook's K* have to
+    be found, and a level whose model optimum already exceeds it is not checked at all. The
+    hook's answers depend on the query alone (its cache and per-query seeds), not on the order
+    of calls. One case differs: when the hook's refusal budget runs out on the plain scene (no
+    checked plain optimum), a margin plan already checked within K_model* stands, where the
+    first order fell back on the benefit of the doubt. Without `feasible` the model's optima
+    are the plans.
     """
     r = config.pipeline.robust
     free = plan_scene(scene, "optimal", config, reference=False)
@@ -61,24 +44,23 @@ def _margin_plan_checked(scene: Scene, config: Config, feasible: Feasibility) ->
     levels = sorted(r.sigma_levels, reverse=True)
     grown = {k: inflated_scene(scene, k, r.min_clearance) for k in levels}
     bound = {k: plan_scene(scene, "optimal", config, reference=False, obstacles=grown[k]) for k in levels}
-    checked: dict[float, PlanResult] = {}
-    for k in levels:
-        if bound[k].valid and bound[k].removed <= free.removed + r.max_extra_removals:
-            checked[k] = plan_scene(scene, "optimal", config, feasible=feasible, reference=False, obstacles=grown[k])
-            if checked[k].valid and checked[k].removed <= free.removed + r.max_extra_removals:
-                return checked[k], k
-    plain = plan_scene(scene, "optimal", config, feasible=feasible, reference=False)
-    if not plain.valid:
-        return _benefit_of_doubt(scene, plain, config, feasible), 0.0
-    limit = plain.removed + r.max_extra_removals
-    for k in levels:
+    checked: dict[float, PlanResult] = dict(bound) if feasible is None else {}
+
+    def fits(k: float, limit: int) -> bool:
         if not bound[k].valid or bound[k].removed > limit:
-            continue
+            return False
         if k not in checked:
             checked[k] = plan_scene(scene, "optimal", config, feasible=feasible, reference=False, obstacles=grown[k])
-        if checked[k].valid and checked[k].removed <= limit:
-            return checked[k], k
-    return plain, 0.0
+        return checked[k].valid and checked[k].removed <= limit
+
+    k = next((k for k in levels if fits(k, free.removed + r.max_extra_removals)), None)
+    if k is not None:
+        return checked[k], k
+    plain = free if feasible is None else plan_scene(scene, "optimal", config, feasible=feasible, reference=False)
+    if not plain.valid:
+        return _benefit_of_doubt(scene, plain, config, feasible), 0.0
+    k = next((k for k in levels if fits(k, plain.removed + r.max_extra_removals)), None)
+    return (checked[k], k) if k is not None else (plain, 0.0)
 
 
 def doubt_scenes(scene: Scene, config: Config) -> tuple[Scene, list[Scene]]:

@@ -226,21 +226,6 @@ def _too_wide_gate(extent_sigma):
     return make_scene([cyl("t", 0.0, 0.30, r=0.03), o], x=(-0.3, 0.3), y=(0.0, 0.4))
 
 
-def test_robust_gives_an_object_seen_just_too_wide_the_benefit_of_its_extent_sigma(tmp_path, config):
-    from shelfpick.planning.margin_plan import plan_with_margin
-
-    # 3 mm σ on the diameter: 2 σ narrower it is 7.1 cm, within the stroke
-    plan, _ = plan_with_margin(_too_wide_gate(0.003), config)
-    assert plan.valid and plan.sequence == ["o", "t"]
-    # the same scene known exactly, or with the fallback off, has no plan
-    plan, _ = plan_with_margin(_too_wide_gate(0.0), config)
-    assert not plan.valid and plan.status == "infeasible"
-    off = cfg_with(tmp_path, pipeline={"robust": {"extent_doubt_k": 0.0}})
-    assert not plan_with_margin(_too_wide_gate(0.003), off)[0].valid
-    # 0.5 mm σ: 2 σ narrower is 7.6 cm, still too wide, so still no plan
-    assert not plan_with_margin(_too_wide_gate(0.0005), config)[0].valid
-
-
 def _turned_away_cup(yaw_sigma_deg):
     """Worked by hand: t (r 3 cm) at y = 30 cm behind cup o (r 3 cm) at y = 20 cm, both on the
     axis to the base at (0, -0.3). t's corridor (half-width 7 cm) at θ off the axis passes o's
@@ -253,19 +238,27 @@ def _turned_away_cup(yaw_sigma_deg):
     return make_scene([cyl("t", 0.0, 0.30, r=0.03), o], x=(-0.3, 0.3), y=(0.0, 0.4))
 
 
-def test_robust_gives_a_cup_seen_turned_away_the_benefit_of_its_yaw_sigma(tmp_path, config):
+@pytest.mark.parametrize("worked, option, granted, too_small", [
+    # 3 mm σ on the diameter: 2 σ narrower it is 7.1 cm, within the stroke; 0.5 mm: 7.6 cm, still too wide
+    (_too_wide_gate, "extent_doubt_k", 0.003, 0.0005),
+    # 3° σ on the yaw: turned by 2 σ (6°) its free side reaches the sector; 0.5° (1°) is not enough
+    (_turned_away_cup, "yaw_doubt_k", 3.0, 0.5),
+], ids=["too-wide", "turned-away"])
+def test_robust_gives_an_object_the_benefit_of_its_sigma(tmp_path, config, worked, option, granted, too_small):
     from shelfpick.planning.margin_plan import plan_with_margin
 
-    # 3° σ on the yaw: turned by 2 σ (6°) its free side reaches the sector
-    plan, _ = plan_with_margin(_turned_away_cup(3.0), config)
+    plan, _ = plan_with_margin(worked(granted), config)
     assert plan.valid and plan.sequence == ["o", "t"]
-    plan, _ = plan_with_margin(_turned_away_cup(0.0), config)
+    # the same scene known exactly, or with the fallback off, has no plan
+    plan, _ = plan_with_margin(worked(0.0), config)
     assert not plan.valid and plan.status == "infeasible"
-    off = cfg_with(tmp_path, pipeline={"robust": {"yaw_doubt_k": 0.0}})
-    assert not plan_with_margin(_turned_away_cup(3.0), off)[0].valid
-    # 0.5° σ: 1° is not enough
-    assert not plan_with_margin(_turned_away_cup(0.5), config)[0].valid
-    # the extra poses only turn objects: moved ones are refused, not silently mixed in
+    off = cfg_with(tmp_path, pipeline={"robust": {option: 0.0}})
+    assert not plan_with_margin(worked(granted), off)[0].valid
+    assert not plan_with_margin(worked(too_small), config)[0].valid
+
+
+def test_extra_reachable_poses_may_only_turn_objects(config):
+    # moved objects are refused, not silently mixed in
     from shelfpick.planning.model import GraspModel
 
     scene = _turned_away_cup(3.0)

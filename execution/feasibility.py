@@ -44,12 +44,14 @@ _ROOMY: "WeakKeyDictionary[GraspModel, tuple[Config, GraspModel]]" = WeakKeyDict
 
 def _roomy_model(model: GraspModel, config: Config) -> GraspModel:
     """The model with every footprint grown by the direction margin, built once per model: the
-    hook asks for direction tries on every query of a search, cache hits included."""
+    hook asks for direction tries on every query of a search, cache hits included. It reaches
+    what the model reaches (its `also_reach` turns too): a direction only the benefit of the
+    doubt counts must still be one the hook tries."""
     known = _ROOMY.get(model)
     if known is not None and known[0] is config:
         return known[1]
     grown_scene = inflated_scene(model.scene, config.pipeline.grasp_sigma_k, config.sim.grasp.direction_margin)
-    roomy = GraspModel(model.scene, config, grown_scene)
+    roomy = GraspModel(model.scene, config, grown_scene, model.also_reach)
     _ROOMY[model] = (config, roomy)
     return roomy
 

@@ -82,6 +82,7 @@ class GraspModel:
             raise ValueError("also_reach must list the scene's objects in the same order and places")
         self.scene = scene
         self.obstacles = obstacles or scene
+        self.also_reach = tuple(also_reach)
         self.config = config
         gripper, model = config.gripper, config.model
         self.n = len(scene)

@@ -267,6 +267,21 @@ def test_extra_reachable_poses_may_only_turn_objects(config):
         GraspModel(scene, config, also_reach=[moved])
 
 
+def test_the_hook_tries_the_directions_the_benefit_of_the_doubt_counts(config):
+    # the hook ranks its tries by a model with every footprint grown; that model must reach what
+    # the doubt model reaches, or the turned cup's directions would rank behind every plain one
+    # and, with the try budget spent on those, never be planned
+    from shelfpick.execution.feasibility import _roomy_model
+    from shelfpick.planning.margin_plan import doubt_model
+
+    model = doubt_model(_turned_away_cup(3.0), config)
+    o = model.ids.index("o")
+    assert model.graspable_bins[o]                                    # the turns gave it directions
+    roomy = _roomy_model(model, config)
+    assert (roomy.reach == model.reach).all()
+    assert roomy.obstacles is not model.obstacles                     # ... and its footprints grew
+
+
 def test_robust_takes_a_removal_the_way_its_benefit_of_the_doubt_saw(tmp_path):
     # the cup has no free direction in the plain model; the robot must approach it from the
     # directions the turned model found, not give up at execution

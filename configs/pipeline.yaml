@@ -12,8 +12,9 @@ robust:
   max_extra_removals: 0           # a margin may cost this many removals beyond the plain optimum
   min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small
   max_looks: 3                    # perceptions tried before robust gives up on a step
-  drop_arm_margin: true           # when the arm's σ margin (sim.motion.sigma_margin_k) leaves no plan,
-                                  # plan the same perception without it before looking again
+  drop_arm_margin: true           # when the arm's σ margin (sim.motion.sigma_margin_k) leaves no plan, or only
+                                  # one removing more than the model's optimum, plan the same perception without
+                                  # it, and act on that plan if it removes fewer
   extent_doubt_k: 2.0             # with no plan at all, plan again with every grip width this many
                                   # extent σ narrower (an object seen just too wide may fit); 0: off
   yaw_doubt_k: 2.0                # ... and a direction reachable when it is so with the object turned by up to

@@ -76,16 +76,58 @@ def _intended_body(truth: SimWorld, present: list[str], x: float, y: float) -> s
     return min(present, key=lambda oid: float(np.hypot(*(truth.pose(oid)[0][:2] - (x, y)))))
 
 
-def _decide(belief: Scene, algorithm: str, config: Config, hook: MotionFeasibility, d_max) -> tuple[str | None, str]:
+def _decide(belief: Scene, algorithm: str, config: Config, hook: MotionFeasibility,
+            d_max) -> tuple[str | None, str, int | None]:
+    """The next removal, why there is none, and (robust) how many removals its plan makes."""
     model = GraspModel(belief, config)
     if algorithm == "local":
         idx, _ = next_removal(model, model.all, d_max, hook, config.planner)
-        return (None, "local: the chain found no removable object") if idx is None else (model.ids[idx], "")
+        return (None, "local: the chain found no removable object", None) if idx is None else (model.ids[idx], "", None)
     # robust: the exact optimum with the widest margin it affords, first step only
     plan, _ = plan_with_margin(belief, config, hook)
     if not plan.valid:
-        return None, f"robust: no plan ({plan.reason})"
-    return plan.sequence[0], ""
+        return None, f"robust: no plan ({plan.reason})", None
+    return plan.sequence[0], "", plan.removed
+
+
+def _costs_removals(removed: int | None, belief: Scene, config: Config) -> bool:
+    """Whether a robust plan (None: no plan) removes more than the model's optimum on what was
+    seen, i.e. whether the arm's σ margin in the motion checks cost removals."""
+    if removed is None:
+        return True
+    free = plan_scene(belief, "optimal", config, reference=False)
+    return free.valid and removed > free.removed
+
+
+def _choose(bw: SimWorld, belief: Scene, algorithm: str, config: Config, seed: int, d_max,
+            result: EpisodeResult) -> tuple[MotionFeasibility, str | None, str, float]:
+    """An online decision on one perception: the hook it was checked with, the removal (or
+    None and why), and the time spent deciding outside motion checks.
+
+    robust keeps the arm's σ margin from what it perceived only where it is free, as it does
+    its footprint margin: when the margin leaves no plan, or only one removing more than the
+    model's optimum, the same perception is planned without it, and that plan is taken if it
+    has one removing fewer. The motion time of a discarded hook still counts."""
+    def decide():
+        hook = MotionFeasibility(bw, config, seed)
+        t0 = time.perf_counter()
+        answer = _decide(belief, algorithm, config, hook, d_max)
+        return hook, *answer, time.perf_counter() - t0 - hook.motion_time_s
+
+    hook, bid, why, removed, spent = decide()
+    if not (algorithm == "robust" and config.pipeline.robust.drop_arm_margin and bw.sigma_margin_k > 0
+            and _costs_removals(removed, belief, config)):
+        return hook, bid, why, spent
+    k_arm = bw.sigma_margin_k
+    bw.sigma_margin_k = 0.0
+    bare, bare_bid, bare_why, bare_removed, bare_spent = decide()
+    spent += bare_spent
+    if bare_bid is not None and (bid is None or bare_removed < removed):
+        result.motion_time_s += hook.motion_time_s
+        return bare, bare_bid, bare_why, spent
+    result.motion_time_s += bare.motion_time_s
+    bw.sigma_margin_k = k_arm
+    return hook, bid, why, spent
 
 
 def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed: int = 0,
@@ -142,19 +184,7 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                     if d_max is None:
                         m0 = GraspModel(belief, config)
                         d_max = m0.farthest(m0.target)
-                    t0 = time.perf_counter()
-                    bid, why = _decide(belief, algorithm, config, hook, d_max)
-                    decide_s += time.perf_counter() - t0 - hook.motion_time_s
-                    if (bid is None and algorithm == "robust" and config.pipeline.robust.drop_arm_margin
-                            and bw.sigma_margin_k > 0):
-                        # robust keeps the arm's σ margin from what it perceived while that leaves
-                        # a plan, and acts without it rather than give up on this perception
-                        result.motion_time_s += hook.motion_time_s
-                        bw.sigma_margin_k = 0.0
-                        hook = MotionFeasibility(bw, config, seed)
-                        t0 = time.perf_counter()
-                        bid, why = _decide(belief, algorithm, config, hook, d_max)
-                        decide_s += time.perf_counter() - t0 - hook.motion_time_s
+                    hook, bid, why, decide_s = _choose(bw, belief, algorithm, config, seed, d_max, result)
                     if bid is not None:
                         break
                     # robust looks again: a fresh perception may see a way the last one did not

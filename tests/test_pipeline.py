@@ -293,6 +293,37 @@ def test_robust_takes_a_removal_the_way_its_benefit_of_the_doubt_saw(tmp_path):
     assert [s["object"] for s in out["steps"]] == ["o", "t"]
 
 
+@pytest.mark.parametrize("with_margin, without, taken", [
+    ((None, "no plan", None), ("a", "", 1), "bare"),      # no plan with the margin: plan without it
+    (("b", "", 2), ("a", "", 1), "bare"),                 # the margin cost a removal: buy it back
+    (("b", "", 2), ("a", "", 2), "margin"),               # dropping it saves nothing: keep it
+    (("b", "", 2), (None, "no plan", None), "margin"),
+    (("b", "", 1), None, "margin"),                       # at the model's optimum: never asked again
+])
+def test_robust_keeps_the_arm_margin_only_where_it_costs_no_removal(monkeypatch, config, with_margin, without,
+                                                                     taken):
+    # one blocker in front of the target: the model's optimum on what was seen removes 1
+    import types
+
+    import shelfpick.execution.retrieve as retrieve_mod
+
+    scene = make_scene([cyl("t", 0.0, 0.30, r=0.03), cyl("o", 0.0, 0.20, r=0.035)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    asked = []
+
+    def decide(belief, algorithm, cfg, hook, d_max):
+        asked.append(hook.world.sigma_margin_k)
+        return with_margin if hook.world.sigma_margin_k > 0 else without
+
+    monkeypatch.setattr(retrieve_mod, "_decide", decide)
+    bw = types.SimpleNamespace(sigma_margin_k=2.0)
+    result = retrieve_mod.EpisodeResult(None, "robust", 0, False, None)
+    hook, bid, why, _ = retrieve_mod._choose(bw, scene, "robust", config, 0, None, result)
+    expected = with_margin if taken == "margin" else without
+    assert (bid, why) == expected[:2] and hook.world is bw
+    assert bw.sigma_margin_k == (2.0 if taken == "margin" else 0.0)     # the execution plans as checked
+    assert asked == ([2.0] if without is None else [2.0, 0.0])
+
+
 def test_robust_buys_a_margin_only_within_the_optimum(tmp_path, config):
     from shelfpick.planning.margin_plan import plan_with_margin
 

@@ -83,6 +83,9 @@ grasp:
   slip_distance: 0.1                # a held object farther than this from the pinch point has slipped
   direction_margin: 0.01            # m: approach lines that stay free with every other footprint grown
                                     # this much (or pipeline.grasp_sigma_k pose_sigma) are tried first
+  squaring_clearance: 0.005         # m: ... and, among those, directions whose closing turns a box square to the pads
+                                    # without bringing it this close to a neighbour (or closer than it stands)
+  squaring_step_deg: 2.0            # that turn followed in steps of at most this
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
   segment_check_step: 0.02          # rad of joint motion between collision checks on any path the arm drives

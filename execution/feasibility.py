@@ -18,6 +18,7 @@ from shelfpick.config import Config
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
+from shelfpick.execution.squaring import turns_into_neighbour
 from shelfpick.execution.world import SimWorld
 from shelfpick.planning.inflate import inflated_scene
 from shelfpick.planning.model import GraspModel
@@ -58,19 +59,23 @@ def _roomy_model(model: GraspModel, config: Config) -> GraspModel:
 
 def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -> list[float]:
     """The approach angles to try for q, at most `max_directions`: first those whose corridor
-    stays free with every footprint grown by a margin, then the rest of the free bins.
+    stays free with every footprint grown by a margin, then the rest of the free bins; within
+    each, first those along which the pads' closing does not turn q into a neighbour.
 
     A line at the edge of a free sector only just misses a neighbour; a pose a few millimetres
     off (perception noise, or an object nudged by an earlier removal) turns it into a collision.
     The margin is `direction_margin`, or `grasp_sigma_k` times an object's pose_sigma where that
-    is larger, so uncertain neighbours are given room in proportion to their uncertainty."""
+    is larger, so uncertain neighbours are given room in proportion to their uncertainty. A box
+    grasped off its face normal is turned square by the pads (`squaring`), and its corners sweep
+    through that turn."""
     free = free_bins(model, q, remaining)
     roomy = set(free_bins(_roomy_model(model, config), q, remaining))
-    first = [k for k in free if k in roomy]
-    rest = [k for k in free if k not in roomy]
+    sweeps = {k for k in free if turns_into_neighbour(model, q, remaining, float(model.phi[q, k]), config)}
     budget = config.sim.motion.max_directions
-    picks = _spread(first, budget)
-    picks += _spread(rest, budget - len(picks))
+    picks: list[int] = []
+    for in_room, clear in ((True, True), (True, False), (False, True), (False, False)):
+        tier = [k for k in free if (k in roomy) == in_room and (k not in sweeps) == clear]
+        picks += _spread(tier, budget - len(picks))
     return [float(model.phi[q, k]) for k in picks]
 
 

@@ -274,6 +274,8 @@ class GraspConfig(_Strict):
     fingertip_overhang: float = Field(ge=0)
     slip_distance: float = Field(gt=0)
     direction_margin: float = Field(ge=0)
+    squaring_clearance: float = Field(ge=0)
+    squaring_step_deg: float = Field(gt=0, le=45)
 
 
 class MotionConfig(_Strict):

@@ -286,6 +286,48 @@ def test_direction_tries_keep_a_margin_first(tmp_path, sigma, margin):
     assert 0 < _line_clearance(t, first, a, 0.07) < want
 
 
+@pytest.mark.parametrize("yaw_deg, phi_deg, turn_deg", [
+    (0.0, -80.0, 10.0), (0.0, -90.0, 0.0), (0.0, -100.0, -10.0), (30.0, -90.0, -30.0), (44.0, -90.0, 46.0 - 90.0),
+])
+def test_closing_pads_turn_a_box_square_by_hand(yaw_deg, phi_deg, turn_deg):
+    from shelfpick.execution.squaring import squaring_turn
+
+    b = box("b", 0.0, 0.3, 0.06, 0.06, yaw=math.radians(yaw_deg))
+    assert math.degrees(squaring_turn(b, math.radians(phi_deg))) == pytest.approx(turn_deg)
+    assert squaring_turn(cyl("c", 0.0, 0.3), math.radians(phi_deg)) == 0.0
+
+
+def _squaring_scene():
+    """Worked by hand: t, a 6 cm square box at (0, 0.30), yaw 0; c (r 2 cm) stands right above
+    t's back right corner, 6 mm from it, at (0.03, 0.356). Pads closing across φ = -80° turn t
+    by +10°: in t's frame c's centre moves to (0.0393, 0.0499), 2.0 mm from the turned box.
+    Across φ = -100° they turn it by -10°, and c ends at (0.0198, 0.0604), 10.4 mm away."""
+    return make_scene([box("t", 0.0, 0.30, 0.06, 0.06), cyl("c", 0.03, 0.356, r=0.02)], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+def test_a_turn_that_sweeps_a_neighbour_is_tried_last(config):
+    from shelfpick.execution.feasibility import direction_tries, free_bins
+    from shelfpick.execution.squaring import turns_into_neighbour
+    from shelfpick.planning.model import GraspModel
+
+    model = GraspModel(_squaring_scene(), config)
+    q = model.ids.index("t")
+    assert config.sim.grasp.squaring_clearance == 0.005
+    assert turns_into_neighbour(model, q, model.all, math.radians(-80.0), config)
+    assert not turns_into_neighbour(model, q, model.all, math.radians(-100.0), config)
+    assert not turns_into_neighbour(model, q, model.all, math.radians(-90.0), config)     # no turn
+    assert not turns_into_neighbour(model, q, 1 << q, math.radians(-80.0), config)        # c gone
+    # c stands behind t, outside every corridor: the margin cannot tell the bins apart, the turn can
+    # apart: the free bins are -97.5° to -82.5°, 6 of them on the sweeping side from -87.5°; by
+    # frontal order alone the 10 tries would include 5 of those, now they are left to the end
+    free = [float(model.phi[q, k]) for k in free_bins(model, q, model.all)]
+    sweeping = [phi for phi in free if turns_into_neighbour(model, q, model.all, phi, config)]
+    assert len(sweeping) == 6 and max(sweeping) == pytest.approx(math.radians(-82.5))
+    tries = direction_tries(model, q, model.all, config)
+    assert len(tries) == config.sim.motion.max_directions == len(free) - len(sweeping)
+    assert not set(tries) & set(sweeping)
+
+
 def test_rrt_paths_repeat_for_a_seed_whatever_ran_before(world, config):
     """An episode's motions depend on its seed only, not on what the process planned before it
     (a pool worker runs many episodes): OMPL is re-seeded per query from (seed, query index)."""

@@ -12,6 +12,8 @@ robust:
   max_extra_removals: 0           # a margin may cost this many removals beyond the plain optimum
   min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small
   max_looks: 3                    # perceptions tried before robust gives up on a step
+  look_again_cameras: [fixed, fixed_right]  # sim-camera: the views a look after a failed perception renders
+                                  # (a target hidden from one tripod may show from the other)
   drop_arm_margin: true           # when the arm's σ margin (sim.motion.sigma_margin_k) leaves no plan, or only
                                   # one removing more than the model's optimum, plan the same perception without
                                   # it, and act on that plan if it removes fewer

@@ -49,7 +49,9 @@ class Perceiver:
         self.rng = np.random.default_rng([seed, 0xBE11EF])
         self.time_s = 0.0
 
-    def __call__(self, truth: SimWorld, present: list[str]) -> Scene:
+    def __call__(self, truth: SimWorld, present: list[str], wide: bool = False) -> Scene:
+        """`wide`: a look after one that failed, rendered from `pipeline.robust.look_again_cameras`
+        (sim-camera only; the other modes have no views)."""
         t0 = time.perf_counter()
         try:
             if self.mode == "truth":
@@ -64,7 +66,8 @@ class Perceiver:
             from shelfpick.execution.recording import look_around
             from shelfpick.perception.perceive import perceive_views
 
-            frames = look_around(truth, self.config.pipeline.cameras, self.config, self.rng)
+            p = self.config.pipeline
+            frames = look_around(truth, p.robust.look_again_cameras if wide else p.cameras, self.config, self.rng)
             return perceive_views(frames, self.config).scene
         finally:
             self.time_s += time.perf_counter() - t0
@@ -152,7 +155,10 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
             try:
                 belief = perceiver(truth, present)
             except PerceptionError as exc:
-                raise EpisodeFailure(f"perception: {exc}") from None
+                # the plan-once algorithms act on this perception; the online ones perceive
+                # again at every step, and only theirs count
+                if algorithm not in ONLINE:
+                    raise EpisodeFailure(f"perception: {exc}") from None
             if algorithm not in ONLINE:
                 with SimWorld(belief, config) as bw:
                     hook = MotionFeasibility(bw, config, seed)
@@ -167,12 +173,14 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                 step_wall, step_sim = time.perf_counter(), truth.sim_time
                 stats, decide_s, hook_s = PlanStats(), 0.0, 0.0
                 looks = config.pipeline.robust.max_looks if algorithm == "robust" else 1
+                blind = False
                 for look in range(looks if queue is None else 1):
                     if queue is None:
                         try:
-                            belief = perceiver(truth, present)
+                            belief = perceiver(truth, present, wide=blind)
                         except PerceptionError as exc:
                             if look + 1 < looks:
+                                blind = True       # look again, from more views
                                 continue
                             raise EpisodeFailure(f"perception: {exc}") from None
                     bw = SimWorld(belief, config)

@@ -504,6 +504,7 @@ class RobustConfig(_Strict):
     max_extra_removals: int = Field(ge=0)
     min_clearance: float = Field(ge=0)
     max_looks: int = Field(ge=1)
+    look_again_cameras: list[Mount] = Field(min_length=1)
     drop_arm_margin: bool
     extent_doubt_k: float = Field(ge=0, le=5)
     yaw_doubt_k: float = Field(ge=0, le=5)

@@ -324,6 +324,58 @@ def test_robust_keeps_the_arm_margin_only_where_it_costs_no_removal(monkeypatch,
     assert asked == ([2.0] if without is None else [2.0, 0.0])
 
 
+class _BlindFromOneView:
+    """A perceiver that sees nothing unless it looks from more views (the target hidden from
+    the one tripod), recording each look's `wide`."""
+    looks: list[bool] = []
+
+    def __init__(self, mode, config, seed):
+        self.time_s = 0.0
+
+    def __call__(self, truth, present, wide=False):
+        from shelfpick.perception.scene_build import PerceptionError
+
+        type(self).looks.append(wide)
+        if not wide:
+            raise PerceptionError("no detected object has the target colour")
+        return truth.current_scene(present)
+
+
+@pytest.mark.parametrize("algo, max_looks, succeeds, looks", [
+    ("robust", 3, True, [False, False, True]),    # the offline perception's failure is not robust's
+    ("robust", 1, False, [False, False]),         # no second look
+    ("global", 3, False, [False]),                # plans once, on the first perception
+])
+def test_robust_looks_again_from_more_views_when_it_sees_no_target(monkeypatch, tmp_path, algo, max_looks,
+                                                                    succeeds, looks):
+    import shelfpick.execution.retrieve as retrieve_mod
+
+    monkeypatch.setattr(retrieve_mod, "Perceiver", _BlindFromOneView)
+    monkeypatch.setattr(_BlindFromOneView, "looks", [])
+    cfg = cfg_with(tmp_path, pipeline={"robust": {"max_looks": max_looks}})
+    r = retrieve_mod.retrieve(_gate(0.0), algo, "sim-camera", cfg, seed=1)
+    assert r.success == succeeds and _BlindFromOneView.looks == looks
+    if not succeeds:
+        assert r.cause == "perception: no detected object has the target colour"
+
+
+def test_a_wide_look_renders_the_look_again_views(monkeypatch, config):
+    import types
+
+    import shelfpick.execution.recording as recording
+    import shelfpick.perception.perceive as perceive
+    from shelfpick.execution.retrieve import Perceiver
+
+    rendered = []
+    monkeypatch.setattr(recording, "look_around", lambda truth, cams, cfg, rng: rendered.append(list(cams)) or [])
+    monkeypatch.setattr(perceive, "perceive_views", lambda frames, cfg: types.SimpleNamespace(scene=None))
+    look = Perceiver("sim-camera", config, 0)
+    look(None, [])
+    look(None, [], wide=True)
+    assert rendered == [list(config.pipeline.cameras), list(config.pipeline.robust.look_again_cameras)]
+    assert rendered[0] == ["fixed"] and rendered[1] == ["fixed", "fixed_right"]
+
+
 def test_robust_buys_a_margin_only_within_the_optimum(tmp_path, config):
     from shelfpick.planning.margin_plan import plan_with_margin
 

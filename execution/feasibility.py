@@ -18,7 +18,7 @@ from shelfpick.config import Config
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
-from shelfpick.execution.squaring import turns_into_neighbour
+from shelfpick.execution.squaring import bin_swept_masks
 from shelfpick.execution.world import SimWorld
 from shelfpick.planning.inflate import inflated_scene
 from shelfpick.planning.model import GraspModel
@@ -70,7 +70,8 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     through that turn."""
     free = free_bins(model, q, remaining)
     roomy = set(free_bins(_roomy_model(model, config), q, remaining))
-    sweeps = {k for k in free if turns_into_neighbour(model, q, remaining, float(model.phi[q, k]), config)}
+    swept = bin_swept_masks(model, q, config)
+    sweeps = {k for k in free if swept[k] & remaining}
     budget = config.sim.motion.max_directions
     picks: list[int] = []
     for in_room, clear in ((True, True), (True, False), (False, True), (False, False)):

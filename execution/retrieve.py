@@ -185,8 +185,8 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                             raise EpisodeFailure(f"perception: {exc}") from None
                     bw = SimWorld(belief, config)
                     bw.set_arm(truth.arm_q())
-                    hook = MotionFeasibility(bw, config, seed)
                     if queue is not None:
+                        hook = MotionFeasibility(bw, config, seed)    # none of its checks ran: times 0
                         bid = queue.pop(0)
                         break
                     if d_max is None:

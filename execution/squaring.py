@@ -11,10 +11,11 @@ keeps the box clear of its neighbours.
 from __future__ import annotations
 
 import math
+from weakref import WeakKeyDictionary
 
 from shelfpick.config import Config
 from shelfpick.geometry import footprint, footprint_distance
-from shelfpick.planning.model import GraspModel, bits
+from shelfpick.planning.model import GraspModel
 from shelfpick.scene import SceneObject
 
 QUARTER = math.pi / 2
@@ -30,25 +31,51 @@ def squaring_turn(obj: SceneObject, phi: float) -> float:
     return -off
 
 
-def turns_into_neighbour(model: GraspModel, q: int, remaining: int, phi: float, config: Config) -> bool:
-    """Whether q's turn while the pads close across φ brings it within `squaring_clearance` of
-    a remaining object, closer than it already stands (the turn is followed in steps of
-    `squaring_step_deg`)."""
-    g = config.sim.grasp
+def _sweeps(obj: SceneObject, turn: float, other: list, config: Config) -> bool:
+    """Whether `obj`'s footprint, turned by `turn` in steps of `squaring_step_deg`, comes within
+    `squaring_clearance` of the footprint `other`, closer than it already stands."""
+    g, mode = config.sim.grasp, config.model.footprint
+    steps = max(1, math.ceil(abs(math.degrees(turn)) / g.squaring_step_deg))
+    limit = min(g.squaring_clearance, footprint_distance(footprint(obj, mode), other))
+    for k in range(1, steps + 1):
+        turned = footprint(obj.moved(yaw=obj.yaw + turn * k / steps), mode)
+        if footprint_distance(turned, other) < limit - config.model.geometry_eps:
+            return True
+    return False
+
+
+def swept_mask(model: GraspModel, q: int, phi: float, config: Config) -> int:
+    """The objects (a bit mask over the model's objects, q never in it) that q's turn while the
+    pads close across φ brings within `squaring_clearance` of, closer than they stand."""
     obj = model.scene.objects[q]
     turn = squaring_turn(obj, phi)
     if turn == 0.0:
-        return False
+        return 0
     mode = config.model.footprint
-    others = [footprint(model.obstacles.objects[i], mode) for i in bits(remaining & ~(1 << q))]
-    if not others:
-        return False
-    steps = max(1, math.ceil(abs(math.degrees(turn)) / g.squaring_step_deg))
-    here = footprint(obj, mode)
-    for other in others:
-        limit = min(g.squaring_clearance, footprint_distance(here, other))
-        for k in range(1, steps + 1):
-            turned = footprint(obj.moved(yaw=obj.yaw + turn * k / steps), mode)
-            if footprint_distance(turned, other) < limit - config.model.geometry_eps:
-                return True
-    return False
+    return sum(1 << i for i in range(model.n)
+               if i != q and _sweeps(obj, turn, footprint(model.obstacles.objects[i], mode), config))
+
+
+def turns_into_neighbour(model: GraspModel, q: int, remaining: int, phi: float, config: Config) -> bool:
+    """Whether q's turn while the pads close across φ brings it within `squaring_clearance` of
+    a remaining object, closer than it already stands."""
+    return bool(swept_mask(model, q, phi, config) & remaining)
+
+
+_SWEPT: "WeakKeyDictionary[GraspModel, tuple[Config, dict[int, list[int]]]]" = WeakKeyDictionary()
+
+
+def bin_swept_masks(model: GraspModel, q: int, config: Config) -> list[int]:
+    """`swept_mask` for every bin of q, built once per model and object: the hook asks for its
+    direction tries on every query of a search, cache hits included, and what a turn sweeps
+    does not depend on which objects are still there (only which of them count)."""
+    known = _SWEPT.get(model)
+    if known is None or known[0] is not config:
+        known = (config, {})
+        _SWEPT[model] = known
+    rows = known[1]
+    if q not in rows:
+        graspable = set(model.graspable_bins[q])
+        rows[q] = [swept_mask(model, q, float(model.phi[q, k]), config) if k in graspable else 0
+                   for k in range(model.n_bins)]
+    return rows[q]

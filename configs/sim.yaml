@@ -88,9 +88,11 @@ grasp:
   squaring_step_deg: 2.0            # that turn followed in steps of at most this
 motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
-  segment_check_step: 0.02          # rad of joint motion between collision checks on any path the arm drives
+  segment_check_step: 0.005         # rad of joint motion between collision checks on any path the arm drives (0.02 let
+                                    # a hand cut the shelf board edge between checks, and the arm jammed on it)
+  home_escape_step: 0.02            # rad: above the tub, how far a straight move home may start inside the arm's own contact distance
   rrt_check_step: 0.06              # rad between checks while RRTConnect searches (OMPL's default 1 % of the extent is 0.13);
-                                    # its path is re-checked at segment_check_step and searched again at that step if it fails
+                                    # its path is re-checked at segment_check_step and, while that fails, searched again at half the step
   cartesian_step: 0.005             # m between IK waypoints of approach and retreat
   max_joint_step: 0.25              # rad; a bigger jump between waypoints means IK flipped
   collision_margin: 0.001           # closer than this to an obstacle counts as a collision
@@ -103,6 +105,11 @@ motion:
   ik_position_tol: 0.002
   ik_orientation_tol: 0.02          # rad
   ik_refine_fraction: 0.1           # a first IK answer off by more than this share of the tolerances is refined once more
+  line_ik_iterations: 4             # Newton steps from the last waypoint of a straight line before the full IK solve; 0: always the full solve
+  line_ik_position_tol: 0.00001     # m: a waypoint's Newton steps stop this close to the line ...
+  line_ik_orientation_tol: 0.0001   # rad: ... and this close to the tool orientation
+  line_ik_damping: 0.01             # damped least squares (m or rad): keeps a step bounded near a singularity
+  line_ik_fd_step: 0.00001          # rad: joint step of the finite-difference Jacobian
   simplify_rounds: 200               # cap on OMPL's simplification rounds per path (it converges in 25-90)
   max_directions: 10                # free approach directions tried per grasp before giving up
 judge:

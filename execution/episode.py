@@ -207,9 +207,10 @@ def _go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
             # Let go above the tub, the arm can rest a hair inside its own links' contact
             # distance; a straight joint move home that is free once under way is safe then.
             start_stuck = str(exc).startswith("the start configuration")
-            step = config.sim.motion.segment_check_step
+            m = config.sim.motion
+            step = m.home_escape_step
             away = q_now + (home - q_now) * min(1.0, step / max(float(np.max(np.abs(home - q_now))), step))
-            if not (start_stuck and checker.free_segment(away, home, step)):
+            if not (start_stuck and checker.free_segment(away, home, m.segment_check_step)):
                 raise EpisodeFailure(f"returning home: {exc}") from None
             path = JointPath([q_now, home], "line")
     _drive_checked(world, path, config, "home")

@@ -7,6 +7,8 @@ tolerances, and retried from random seeds (drawn from a seeded generator) when i
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pybullet as pb
 
@@ -33,6 +35,86 @@ def _solve_once(world: SimWorld, pos, orn, seed, iters: int) -> np.ndarray:
                                         residualThreshold=1e-6, physicsClientId=c)
     assert len(sol) == n_dof
     return np.clip(np.array(sol[:len(r.arm)]), r.lower, r.upper)
+
+
+def _rotation_vector(a, b) -> np.ndarray:
+    """The rotation taking quaternion a to b, as axis times angle (small rotations add like vectors)."""
+    x, y, z, w = pb.getDifferenceQuaternion(a, b)
+    v = np.array([x, y, z])
+    if w < 0:
+        v, w = -v, -w
+    s = float(np.linalg.norm(v))
+    return v if s < 1e-12 else v / s * (2.0 * math.atan2(s, w))
+
+
+def _pose_error(world: SimWorld, q, pos, orn) -> tuple[np.ndarray, tuple]:
+    world.set_arm(q)
+    p, o = world.pinch_pose()
+    return np.concatenate([np.asarray(pos) - p, _rotation_vector(o, orn)]), tuple(o)
+
+
+def _jacobian(world: SimWorld, q: np.ndarray, orn_at_q, step: float) -> np.ndarray:
+    """d(position, rotation)/dq by forward differences of the pinch pose.
+
+    PyBullet's calculateJacobian answers in another frame than its link states for this
+    mounted arm; differences of the pose the checks use cannot disagree with them."""
+    world.set_arm(q)
+    p0, _ = world.pinch_pose()
+    jac = np.empty((6, len(q)))
+    for i in range(len(q)):
+        dq = q.copy()
+        dq[i] += step
+        world.set_arm(dq)
+        p, o = world.pinch_pose()
+        jac[:3, i] = (p - p0) / step
+        jac[3:, i] = _rotation_vector(orn_at_q, o) / step
+    return jac
+
+
+def _bounded_step(q, jac, err, damp, lower, upper) -> np.ndarray:
+    """A damped least-squares step that leaves a joint at its limit out of the solve instead of
+    clipping it, so the other joints make up for it (clipping alone stalls the step there)."""
+    free = np.ones(len(q), dtype=bool)
+    for _ in range(len(q)):
+        J = jac * free
+        dq = J.T @ np.linalg.solve(J @ J.T + damp, err)
+        new = q + dq
+        over = free & ((new < lower) | (new > upper))
+        if not over.any():
+            return new
+        free &= ~over
+        q = np.where(over, np.clip(new, lower, upper), q)
+    return np.clip(q, lower, upper)
+
+
+def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list | None = None) -> np.ndarray | None:
+    """The configuration reaching the next waypoint of a straight line, by damped Newton
+    steps from the previous waypoint's, or None when they do not converge.
+
+    Waypoints are `cartesian_step` apart, so the previous configuration is already close: one
+    or two steps reach the refine tolerance, a fifth of what a full IK solve costs, and the
+    minimal-norm step keeps the arm continuous as a seeded solve does. The caller falls back
+    on the full solve when this fails (near joint limits, where clipping stalls the step).
+    """
+    r = world.robot
+    q = np.asarray(q_prev, float).copy()
+    tol_p, tol_o = motion.line_ik_position_tol, motion.line_ik_orientation_tol
+    err, o = _pose_error(world, q, pos, orn)
+    held = jac if jac is not None else [None]
+    damp = motion.line_ik_damping ** 2 * np.eye(6)
+    last = np.inf
+    for _ in range(motion.line_ik_iterations):
+        size = float(np.linalg.norm(err))
+        if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
+            return q
+        if held[0] is None or size > 0.1 * last:
+            held[0] = _jacobian(world, q, o, motion.line_ik_fd_step)
+        last = size
+        q = _bounded_step(q, held[0], err, damp, r.lower, r.upper)
+        err, o = _pose_error(world, q, pos, orn)
+    if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
+        return q
+    return None
 
 
 def _reaches(world: SimWorld, q, pos, orn, motion: MotionConfig, fraction: float = 1.0) -> bool:

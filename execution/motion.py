@@ -21,7 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from shelfpick.config import MotionConfig
 from shelfpick.execution.collision import CollisionChecker
-from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.ik import line_step, solve_ik
 from shelfpick.execution.world import SimWorld
 
 ou.setLogLevel(ou.LOG_WARN)
@@ -95,11 +95,14 @@ def rrt_connect(world: SimWorld, checker: CollisionChecker, start, goal, motion:
         stats.time_s += time.perf_counter() - t0
         return JointPath([np.asarray(start), np.asarray(goal)], "rrt", time.perf_counter() - t0)
     # a coarse search is fast but its edges may clip a thin wall between checks: its path is
-    # checked at the fine step, and searched again at that step only when it fails (rare)
-    path = _ompl_path(r.lower, r.upper, checker, start, goal, motion, motion.rrt_check_step)
-    if path is not None and not all(checker.free_segment(a, b, motion.segment_check_step)
-                                    for a, b in zip(path[:-1], path[1:])):
-        path = _ompl_path(r.lower, r.upper, checker, start, goal, motion, motion.segment_check_step)
+    # checked at the fine step, and searched again at half the step while that fails (a search
+    # at the fine step itself costs its ratio to the coarse one, 12 times, so it comes last)
+    step = motion.rrt_check_step
+    path = _ompl_path(r.lower, r.upper, checker, start, goal, motion, step)
+    while path is not None and step > motion.segment_check_step and not all(
+            checker.free_segment(a, b, motion.segment_check_step) for a, b in zip(path[:-1], path[1:])):
+        step = max(step / 2, motion.segment_check_step)
+        path = _ompl_path(r.lower, r.upper, checker, start, goal, motion, step)
     stats.time_s += time.perf_counter() - t0
     if path is None:
         raise MotionError(f"no motion plan within {motion.time_budget_s:g} s")
@@ -149,9 +152,12 @@ def cartesian_line(world: SimWorld, checker: CollisionChecker, q_start, p_from, 
     steps = max(1, int(math.ceil(np.linalg.norm(p_to - p_from) / motion.cartesian_step)))
     q_prev = np.asarray(q_start, float)
     out = [q_prev]
+    jac: list = [None]      # the Jacobian kept from waypoint to waypoint: 5 mm apart, it barely changes
     for k in range(1, steps + 1):
         target = p_from + (p_to - p_from) * (k / steps)
-        q = solve_ik(world, target, orn, motion, None, seeds=[q_prev])
+        q = line_step(world, q_prev, target, orn, motion, jac) if motion.line_ik_iterations else None
+        if q is None:
+            q = solve_ik(world, target, orn, motion, None, seeds=[q_prev])
         # only the seeded answer is continuous with the line so far; a re-seeded one would jump
         if q is None or np.max(np.abs(q - q_prev)) > motion.max_joint_step:
             stats.time_s += time.perf_counter() - t0

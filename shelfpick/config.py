@@ -281,6 +281,7 @@ class GraspConfig(_Strict):
 class MotionConfig(_Strict):
     time_budget_s: float = Field(gt=0)
     segment_check_step: float = Field(gt=0)
+    home_escape_step: float = Field(gt=0)
     rrt_check_step: float = Field(gt=0)
     cartesian_step: float = Field(gt=0)
     max_joint_step: float = Field(gt=0)
@@ -292,6 +293,11 @@ class MotionConfig(_Strict):
     ik_position_tol: float = Field(gt=0)
     ik_orientation_tol: float = Field(gt=0)
     ik_refine_fraction: float = Field(gt=0, le=1)
+    line_ik_iterations: int = Field(ge=0)
+    line_ik_position_tol: float = Field(gt=0)
+    line_ik_orientation_tol: float = Field(gt=0)
+    line_ik_damping: float = Field(ge=0)
+    line_ik_fd_step: float = Field(gt=0, lt=0.01)
     sigma_margin_k: float = Field(ge=0)
     sigma_margin_cap: float = Field(ge=0, le=0.02)   # Bullet reports no contact beyond its 2 cm breaking threshold
     simplify_rounds: int = Field(ge=0)

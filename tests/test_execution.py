@@ -12,10 +12,10 @@ from click.testing import CliRunner
 
 from conftest import box, cfg_with, cyl, make_scene
 from shelfpick.cli.main import cli
-from shelfpick.execution.collision import CollisionChecker
+from shelfpick.execution.collision import CollisionChecker, preserved
 from shelfpick.execution.episode import run_episode
-from shelfpick.execution.ik import solve_ik
-from shelfpick.execution.motion import horizontal_grasp, seed_ompl
+from shelfpick.execution.ik import _rotation_vector, solve_ik
+from shelfpick.execution.motion import PlanStats, cartesian_line, horizontal_grasp, seed_ompl
 from shelfpick.execution.world import SimWorld
 from shelfpick.scene_io import save_scene
 
@@ -388,3 +388,55 @@ def test_pull_out_falls_back_on_the_planned_way_out_only_where_it_is_free():
     assert _planned_way_out(grasp, blocked) is None
     # a grasp planned without them (older callers) has nothing to fall back on
     assert _planned_way_out(SimpleNamespace(lift=None, back=back), free_everywhere) is None
+
+
+def test_a_step_leaves_a_joint_at_its_limit_out_instead_of_stalling():
+    """x moves with joints 0 and 1 alike; joint 0 stands at its upper limit. Clipping the plain
+    least-squares step would move each by half and reach half-way; leaving joint 0 out of the
+    solve moves joint 1 by the whole 1 cm."""
+    from shelfpick.execution.ik import _bounded_step
+
+    jac = np.zeros((6, 7))
+    jac[0, 0] = jac[0, 1] = 1.0
+    for row in range(1, 6):
+        jac[row, row + 1] = 1.0          # the other rows have joints of their own
+    lower, upper = np.full(7, -1.0), np.full(7, 1.0)
+    q = np.zeros(7)
+    q[0] = 1.0
+    err = np.zeros(6)
+    err[0] = 0.01
+    step = _bounded_step(q, jac, err, 1e-12 * np.eye(6), lower, upper)
+    assert step[0] == 1.0
+    assert step[1] == pytest.approx(0.01, abs=1e-9)
+    assert np.allclose(step[2:], 0.0, atol=1e-9)
+    assert (jac @ (step - q))[0] == pytest.approx(0.01, abs=1e-9)
+
+
+def test_newton_steps_keep_the_pinch_on_a_straight_line(world, config):
+    """Every waypoint of a 25 cm approach lies on the line, square to the tool orientation, within
+    the line step's tolerances, and the arm moves continuously; the full IK solve (line steps
+    off) finds the same line to within a few hundredths of a radian per joint."""
+    motion = config.sim.motion
+    orn = horizontal_grasp(-math.pi / 2)
+    start = np.array([0.0, 0.20, 0.08])
+    end = start + np.array([0.0, -0.25, 0.0])
+    q0 = solve_ik(world, start, orn, motion, np.random.default_rng(0), seeds=[np.array(config.sim.robot.home)])
+    assert q0 is not None
+    class Anywhere:            # the kinematics alone: the line may pass through the test shelf's objects
+        def free(self, q):
+            return True
+
+    checker = Anywhere()
+    with preserved(world):
+        path = cartesian_line(world, checker, q0, start, end, orn, motion, PlanStats())
+        full = cartesian_line(world, checker, q0, start, end, orn, motion.model_copy(update={"line_ik_iterations": 0}),
+                              PlanStats())
+        steps = len(path.waypoints) - 1
+        for k, q in enumerate(path.waypoints[1:], start=1):
+            world.set_arm(q)
+            p, o = world.pinch_pose()
+            assert np.linalg.norm(p - (start + (end - start) * k / steps)) <= motion.line_ik_position_tol
+            assert np.linalg.norm(_rotation_vector(o, orn)) <= motion.line_ik_orientation_tol
+        jumps = np.abs(np.diff(np.array(path.waypoints), axis=0)).max()
+        assert jumps < motion.max_joint_step
+        assert np.abs(np.array(path.waypoints) - np.array(full.waypoints)).max() < 0.1

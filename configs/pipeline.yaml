@@ -11,6 +11,8 @@ robust:
                                   # first; the first level whose optimum is short enough is the plan
   max_extra_removals: 0           # a margin may cost this many removals beyond the plain optimum
   min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small
+  track_gate_k: 3.0               # each look fused with the earlier looks of an object within this many σ of them
+                                  # (an object that stayed put); farther, it moved and its track starts again; 0: off
   max_looks: 3                    # perceptions tried before robust gives up on a step
   look_again_cameras: [fixed, fixed_right]  # sim-camera: the views a look after a failed perception renders
                                   # (a target hidden from one tripod may show from the other)

@@ -27,7 +27,8 @@ from shelfpick.execution.feasibility import (MotionFeasibility, direction_tries,
 from shelfpick.execution.gif import GifRecorder
 from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
 from shelfpick.execution.world import SimWorld
-from shelfpick.perception.scene_build import PerceptionError
+from shelfpick.perception.scene_build import PerceptionError, make_valid
+from shelfpick.perception.track import LookTracker
 from shelfpick.planning.algorithms.local import next_removal
 from shelfpick.planning.margin_plan import doubt_model, plan_with_margin
 from shelfpick.planning.model import GraspModel
@@ -133,6 +134,20 @@ def _choose(bw: SimWorld, belief: Scene, algorithm: str, config: Config, seed: i
     return hook, bid, why, spent
 
 
+def _tracker(algorithm: str, scene: Scene, config: Config):
+    """What robust plans on: every look fused with the earlier ones of objects that stayed put
+    (`pipeline.robust.track_gate_k`); the other algorithms act on each look as it comes."""
+    k = config.pipeline.robust.track_gate_k
+    if algorithm != "robust" or k <= 0:
+        return lambda look: look
+    lay = config.perception.layout
+
+    def settle(objects):
+        return make_valid(objects, scene.workspace, lay.step, lay.max_iterations, config.model.geometry_eps)
+
+    return LookTracker(k, settle).update
+
+
 def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed: int = 0,
              gif: str | None = None, progress=None) -> EpisodeResult:
     if algorithm not in ALGORITHMS:
@@ -151,9 +166,10 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
         queue: list[str] | None = None
         belief: Scene | None = None
         d_max = None
+        tracker = _tracker(algorithm, scene, config)
         try:
             try:
-                belief = perceiver(truth, present)
+                belief = tracker(perceiver(truth, present))
             except PerceptionError as exc:
                 # the plan-once algorithms act on this perception; the online ones perceive
                 # again at every step, and only theirs count
@@ -177,7 +193,7 @@ def retrieve(scene: Scene, algorithm: str, perception: str, config: Config, seed
                 for look in range(looks if queue is None else 1):
                     if queue is None:
                         try:
-                            belief = perceiver(truth, present, wide=blind)
+                            belief = tracker(perceiver(truth, present, wide=blind))
                         except PerceptionError as exc:
                             if look + 1 < looks:
                                 blind = True       # look again, from more views

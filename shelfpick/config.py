@@ -509,6 +509,7 @@ class RobustConfig(_Strict):
     sigma_levels: list[Annotated[float, Field(gt=0)]] = Field(min_length=1)
     max_extra_removals: int = Field(ge=0)
     min_clearance: float = Field(ge=0)
+    track_gate_k: float = Field(ge=0)
     max_looks: int = Field(ge=1)
     look_again_cameras: list[Mount] = Field(min_length=1)
     drop_arm_margin: bool

@@ -90,6 +90,7 @@ motion:
   time_budget_s: 3.0                # OMPL time per joint-space query
   segment_check_step: 0.005         # rad of joint motion between collision checks on any path the arm drives (0.02 let
                                     # a hand cut the shelf board edge between checks, and the arm jammed on it)
+  home_clearance: 0.005             # m: the way home keeps this from everything where it can (the fast swing lags its path)
   home_escape_step: 0.02            # rad: above the tub, how far a straight move home may start inside the arm's own contact distance
   rrt_check_step: 0.06              # rad between checks while RRTConnect searches (OMPL's default 1 % of the extent is 0.13);
                                     # its path is re-checked at segment_check_step and, while that fails, searched again at half the step

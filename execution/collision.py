@@ -40,7 +40,9 @@ def preserved(world: SimWorld):
 
 class CollisionChecker:
     def __init__(self, world: SimWorld, margin: float, held: Held | None = None, ignore: set[int] | None = None,
-                 passable: set[int] | None = None, held_margin: float | None = None):
+                 passable: set[int] | None = None, held_margin: float | None = None, clearance: float = 0.0):
+        """`clearance`: keep the arm this far from every body (the shelf and tub parts, every
+        object), by distance queries; contacts alone are reported only a millimetre or two out."""
         self.world = world
         self.margin = margin
         self.held_margin = margin if held_margin is None else held_margin
@@ -60,6 +62,10 @@ class CollisionChecker:
             b = world.bodies.get(o.id)
             if o.pose_sigma is not None and b is not None and b not in exempt:
                 self.uncertain[b] = min(cap, k * max(o.pose_sigma.x, o.pose_sigma.y))
+        if clearance > 0:
+            for b in list(world.static.values()) + list(world.bodies.values()):
+                if b not in exempt:
+                    self.uncertain[b] = max(self.uncertain.get(b, 0.0), clearance)
 
     def place_held(self) -> None:
         if self.held is None:

@@ -282,6 +282,7 @@ class MotionConfig(_Strict):
     time_budget_s: float = Field(gt=0)
     segment_check_step: float = Field(gt=0)
     home_escape_step: float = Field(gt=0)
+    home_clearance: float = Field(ge=0, le=0.02)
     rrt_check_step: float = Field(gt=0)
     cartesian_step: float = Field(gt=0)
     max_joint_step: float = Field(gt=0)

@@ -440,3 +440,31 @@ def test_newton_steps_keep_the_pinch_on_a_straight_line(world, config):
         jumps = np.abs(np.diff(np.array(path.waypoints), axis=0)).max()
         assert jumps < motion.max_joint_step
         assert np.abs(np.array(path.waypoints) - np.array(full.waypoints)).max() < 0.1
+
+
+def test_the_way_home_keeps_its_clearance_where_there_is_room(config, monkeypatch):
+    """From a pre-grasp pose just in front of the shelf, every configuration the arm is sent
+    through on its way home stands `home_clearance` from the shelf and the objects (measured
+    by a distance query on the densified path, not by the checker that planned it)."""
+    import shelfpick.execution.episode as episode
+    from shelfpick.execution.controller import densify
+
+    driven = []
+    monkeypatch.setattr(episode, "_drive_checked", lambda world, path, cfg, what: driven.append(path))
+    with SimWorld(small_scene(), config) as w:
+        q = solve_ik(w, (0.05, -0.02, 0.09), horizontal_grasp(-math.pi / 2), config.sim.motion,
+                     np.random.default_rng(0), seeds=[np.array(config.sim.robot.home)])
+        assert q is not None
+        w.set_arm(q)
+        episode._go_home(w, config, PlanStats())
+        (path,) = driven
+        bodies = list(w.static.values()) + list(w.bodies.values())
+        with preserved(w):
+            gaps = []
+            for qq in densify(path.waypoints, 0.005):
+                w.set_arm(qq)
+                gaps.append(min((p[8] for b in bodies
+                                 for p in pb.getClosestPoints(w.robot.body, b, 0.05, physicsClientId=w.client)),
+                                default=0.05))
+    assert np.allclose(path.waypoints[-1], config.sim.robot.home)
+    assert min(gaps) >= config.sim.motion.home_clearance - 0.0005

@@ -1,5 +1,6 @@
 """Is this arm configuration free? Every arm and gripper link against the shelf, the tub, every
-object not held, and the arm itself; a held object is carried along and checked too.
+object not held, and the arm itself; a held object is carried along and checked too, against
+everything but the hand holding it.
 
 Checks teleport the robot (and the held object) in the live PyBullet world, so callers wrap
 planning in `preserved(world)`, which restores every body exactly afterwards.
@@ -27,6 +28,15 @@ class Held:
     constraint: int | None = None
 
 
+def hold_offset(world: SimWorld, body: int) -> tuple[tuple, tuple]:
+    """The body's pose in the pinch frame where the hand is now: how it is held if the pads
+    close on it here."""
+    pos, orn = world.pinch_pose()
+    opos, oorn = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
+    inv_p, inv_o = pb.invertTransform(pos, orn)
+    return pb.multiplyTransforms(inv_p, inv_o, opos, oorn)
+
+
 @contextmanager
 def preserved(world: SimWorld):
     """Run a block that moves bodies around for checking, then put everything back."""
@@ -40,9 +50,14 @@ def preserved(world: SimWorld):
 
 class CollisionChecker:
     def __init__(self, world: SimWorld, margin: float, held: Held | None = None, ignore: set[int] | None = None,
-                 passable: set[int] | None = None, held_margin: float | None = None, clearance: float = 0.0):
+                 passable: set[int] | None = None, held_margin: float | None = None, clearance: float = 0.0,
+                 held_vs_others: bool = True):
         """`clearance`: keep the arm this far from every body (the shelf and tub parts, every
-        object), by distance queries; contacts alone are reported only a millimetre or two out."""
+        object), by distance queries; contacts alone are reported only a millimetre or two out.
+        `held_vs_others` False checks the held object against the arm only: a grasp planned
+        ahead looks at where its pull-out takes the object relative to the arm, and leaves the
+        neighbours to the pull-out planned when the pads have closed."""
+        self.held_vs_others = held_vs_others
         self.world = world
         self.margin = margin
         self.held_margin = margin if held_margin is None else held_margin
@@ -93,11 +108,15 @@ class CollisionChecker:
             if other == robot and link_a in w.robot.finger_links and pt[4] in w.robot.finger_links:
                 continue
             if self.held is not None and other == self.held.body:
-                continue           # what the hand holds may touch the hand
+                # what the hand holds may touch the hand, not the arm: the constraint holding
+                # it gives way when a swing carries it through the arm's own base
+                if link_a in w.robot.arm_links and dist < self.margin:
+                    hits.append((other, link_a, dist))
+                continue
             if other in self.ignore and link_a in w.robot.finger_links or other in self.passable:
                 continue
             hits.append((other, link_a, dist))
-        if self.held is not None:
+        if self.held is not None and self.held_vs_others:
             for pt in pb.getContactPoints(bodyA=self.held.body, physicsClientId=c):
                 if pt[2] != robot and pt[8] < self.held_margin and pt[2] not in self.passable:
                     hits.append((pt[2], -1, pt[8]))
@@ -106,7 +125,7 @@ class CollisionChecker:
         for body, m in self.uncertain.items():
             if body in self.passable or m <= self.margin:
                 continue
-            for who in (robot, self.held.body if self.held is not None else None):
+            for who in (robot, self.held.body if self.held is not None and self.held_vs_others else None):
                 if who is None:
                     continue
                 for pt in pb.getClosestPoints(who, body, m, physicsClientId=c):

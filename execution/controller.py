@@ -12,7 +12,7 @@ import numpy as np
 import pybullet as pb
 
 from shelfpick.config import Config
-from shelfpick.execution.collision import Held
+from shelfpick.execution.collision import Held, hold_offset
 from shelfpick.execution.motion import JointPath
 from shelfpick.execution.world import SimWorld
 
@@ -80,10 +80,7 @@ def close_gripper(world: SimWorld, config: Config, oid: str) -> Held | None:
         world.step(g.close_steps)      # a light object pushed by the first pad needs longer
     if pads_touching(world, body) < g.min_contact_pads:
         return None
-    pos, orn = world.pinch_pose()
-    opos, oorn = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
-    inv_p, inv_o = pb.invertTransform(pos, orn)
-    rel_p, rel_o = pb.multiplyTransforms(inv_p, inv_o, opos, oorn)
+    rel_p, rel_o = hold_offset(world, body)
     cid = pb.createConstraint(world.robot.body, world.robot.pinch, body, -1, pb.JOINT_FIXED, [0, 0, 0],
                               parentFramePosition=rel_p, childFramePosition=[0, 0, 0],
                               parentFrameOrientation=rel_o, physicsClientId=world.client)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shelfpick.config import Config
-from shelfpick.execution.collision import CollisionChecker
+from shelfpick.execution.collision import CollisionChecker, Held, hold_offset, preserved
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
 from shelfpick.execution.world import SimWorld
@@ -103,6 +103,26 @@ def preshape_travel(obj: SceneObject, phi: float, config: Config) -> float:
     return (stroke - opening) / 2
 
 
+def _way_out(world: SimWorld, obj: SceneObject, q_grasp, grasp_pos, pre_pos, orn, config: Config,
+             stats: PlanStats, must_exit: bool) -> tuple[JointPath, JointPath]:
+    """The lift and the way back out, with the object carried along: a tall object lifted
+    with the hand can meet an elbow that cleared it at rest (its top a few millimetres below)."""
+    motion = config.sim.motion
+    body = world.bodies[obj.id]
+    up = np.array([0.0, 0.0, config.sim.grasp.lift])
+    with preserved(world):
+        world.set_arm(q_grasp)
+        held = Held(obj.id, body, *hold_offset(world, body))
+        carry = CollisionChecker(world, motion.collision_margin, ignore={body}, held=held, held_vs_others=False)
+        lift = cartesian_line(world, carry, q_grasp, grasp_pos, grasp_pos + up, orn, motion, stats)
+        back = cartesian_line(world, carry, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion, stats)
+        if must_exit and pre_pos[1] > world.shelf_front_y:
+            # the target must come out of the shelf, and this line began inside it
+            cartesian_line(world, carry, back.waypoints[-1], pre_pos + up, exit_position(world, pre_pos + up, config),
+                           orn, motion, stats)
+    return lift, back
+
+
 def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: Config,
                rng: np.random.Generator, stats: PlanStats, must_exit: bool = False) -> GraspMotion:
     """Plan with the fingers pre-shaped; the caller restores the world (`preserved`).
@@ -128,15 +148,7 @@ def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: C
                 break
             try:
                 out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
-                # the way back out is lifted a little: make sure the arm will have room for it
-                up = np.array([0.0, 0.0, config.sim.grasp.lift])
-                lift = cartesian_line(world, checker, q_grasp, grasp_pos, grasp_pos + up, orn, motion, stats)
-                back = cartesian_line(world, checker, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion,
-                                      stats)
-                if must_exit and pre_pos[1] > world.shelf_front_y:
-                    # the target must come out of the shelf, and this line began inside it
-                    cartesian_line(world, checker, back.waypoints[-1], pre_pos + up,
-                                   exit_position(world, pre_pos + up, config), orn, motion, stats)
+                lift, back = _way_out(world, obj, q_grasp, grasp_pos, pre_pos, orn, config, stats, must_exit)
                 to_pre = rrt_connect(world, checker, q_start, out.waypoints[-1], motion, stats)
             except MotionError as exc:
                 last = exc

@@ -33,6 +33,11 @@ class Robot:
     lower: np.ndarray
     upper: np.ndarray
 
+    @property
+    def arm_links(self) -> set[int]:
+        """The arm's own links, the base (-1) up to the wrist: in PyBullet joint j moves link j."""
+        return {-1, *self.arm}
+
 
 def _rgba(obj: SceneObject, target: bool, index: int, paint) -> list[float]:
     if obj.color is not None:

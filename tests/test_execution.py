@@ -109,6 +109,29 @@ def test_collision_checker_catches_the_board(world, config):
     assert not checker.free(np.array(world.robot.upper) + 0.1)
 
 
+def test_a_held_object_may_touch_the_hand_but_not_the_arm(world, config):
+    # an N = 8 noise episode (500020326) swung a 17 cm box through the arm's base on the way to
+    # the tub: the hold gave way and the box fell beside the robot
+    from shelfpick.execution.collision import Held
+    home = config.sim.robot.home
+    body = world.bodies["a"]
+    with preserved(world):
+        world.set_arm(home)
+        pinch, orn = world.pinch_pose()
+        inv_p, inv_o = pb.invertTransform(pinch, orn)
+        # between the open pads, its centre on the pinch point: touching the hand is allowed
+        world.set_fingers(0.0)
+        between = CollisionChecker(world, config.sim.motion.collision_margin, held=Held("a", body, (0, 0, 0), (0, 0, 0, 1)))
+        assert between.free(home)
+        # the same hold, the object where the arm's second link is
+        link = world.robot.arm[1]
+        at = pb.getLinkState(world.robot.body, link, physicsClientId=world.client)[0]
+        rel_p, rel_o = pb.multiplyTransforms(inv_p, inv_o, at, (0, 0, 0, 1))
+        through = CollisionChecker(world, config.sim.motion.collision_margin, held=Held("a", body, rel_p, rel_o))
+        hits = through.collisions(home)
+        assert (body, link) in {(b, lk) for b, lk, _ in hits} and not through.free(home)
+
+
 def test_arm_keeps_k_sigma_from_a_perceived_object(config):
     """In a world built from a perceived scene the arm keeps sigma_margin_k·pose_sigma from each
     object (not only the 1 mm margin): measured distance D from the open hand to a cylinder

@@ -110,18 +110,21 @@ def _take_out(world: SimWorld, oid: str, present: list[str], config: Config, see
 
 
 def _planned_way_out(grasp, checker: CollisionChecker):
-    """The lift and retreat planned with the grasp, when every waypoint is free here (with the
-    object held), else None.
+    """The lift and retreat planned with the grasp, from its first waypoint above the grasp
+    configuration on, when every one of them is free here (with the object held), else None.
 
     Why: the pads closing leave the arm a little off the planned grasp configuration, and a
     straight line seeded from there can run into a joint limit or a wrist flip that the line
-    from the planned configuration, a few millimetres away, does not.
+    from the planned configuration, a few millimetres away, does not. The planned grasp
+    configuration itself is left out: the arm is not there, and with the object held as the
+    pads left it, that pose can put the object a hair into the board it stands on.
     """
     if grasp.lift is None or grasp.back is None:
         return None
-    if not all(checker.free(q) for q in grasp.lift.waypoints + grasp.back.waypoints):
+    lift = JointPath(grasp.lift.waypoints[1:], grasp.lift.kind, grasp.lift.planning_time_s)
+    if not lift.waypoints or not all(checker.free(q) for q in lift.waypoints + grasp.back.waypoints):
         return None
-    return grasp.lift, grasp.back
+    return lift, grasp.back
 
 
 def execute_removal(world: SimWorld, grasp, oid: str, config: Config, rng, stats: PlanStats,

@@ -405,7 +405,11 @@ def test_pull_out_falls_back_on_the_planned_way_out_only_where_it_is_free():
     back = JointPath([np.full(7, 0.01), np.full(7, 0.02), np.full(7, 0.03)], "line")
     grasp = SimpleNamespace(lift=lift, back=back)
     free_everywhere = SimpleNamespace(free=lambda q: True)
-    assert _planned_way_out(grasp, free_everywhere) == (lift, back)
+    got_lift, got_back = _planned_way_out(grasp, free_everywhere)
+    # from the first waypoint above the planned grasp configuration on: the arm is not there
+    assert got_back == back and [q.tolist() for q in got_lift.waypoints] == [np.full(7, 0.01).tolist()]
+    # the planned grasp configuration itself may touch (the held object a hair in the board)
+    assert _planned_way_out(grasp, SimpleNamespace(free=lambda q: bool(np.any(q != 0)))) is not None
     # one waypoint where the held object (or the arm) would meet something here: not taken
     blocked = SimpleNamespace(free=lambda q: not np.allclose(q, 0.02))
     assert _planned_way_out(grasp, blocked) is None

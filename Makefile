@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 SYSTEM_PACKAGES := libusb-1.0-0 libgl1 libegl1 libx11-6 libudev1 libgomp1
 OUT ?= out
 
-.PHONY: setup system-packages demo test bench bench-sim bench-perception eval clean
+.PHONY: setup system-packages demo test bench bench-sim bench-perception bench-retrieve eval clean
 
 setup: $(VENV)/.installed
 
@@ -33,6 +33,9 @@ bench: setup
 
 bench-sim: setup
 	$(BIN)/shelfpick bench sim --n 10 --instances 30 --algo optimal local --out $(OUT)/bench-sim
+
+bench-retrieve: setup
+	$(BIN)/shelfpick bench retrieve --out $(OUT)/bench-retrieve
 
 bench-perception: setup
 	$(BIN)/shelfpick bench perception --n 5 8 10 --instances 30 --out $(OUT)/bench-perception

@@ -14,6 +14,12 @@ perception:             # shelfpick bench perception
   cameras: [fixed, fixed_right]   # the views recorded and fused per scene, in order (both tripods)
   min_visible: 0.3      # recall counts objects the camera sees at least this much of (vs. seen alone)
   match_distance: 0.03  # m: a detection farther than this from its object's true centre is a miss
+retrieve:               # shelfpick bench retrieve: closed-loop episodes timed one at a time
+  n: 8
+  seeds: [1, 2, 3, 4, 5]  # scene seeds, as `shelfpick scene generate --seed`
+  algorithm: robust
+  perception: sim-camera
+  wall_target_s: 90     # issue 5: one N = 8 sim-camera episode within 90 s on 2 cores
 eval:                   # shelfpick eval (closed loop)
   n: [5, 8]
   instances: 30

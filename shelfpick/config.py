@@ -171,6 +171,14 @@ class PerceptionBenchConfig(_Strict):
     match_distance: float = Field(gt=0)
 
 
+class RetrieveBenchConfig(_Strict):
+    n: int = Field(ge=2)
+    seeds: list[Annotated[int, Field(ge=0)]] = Field(min_length=1)
+    algorithm: Literal["local", "global", "optimal", "robust"]
+    perception: Literal["truth", "noise", "sim-camera"]
+    wall_target_s: float = Field(gt=0)
+
+
 class EvalConfig(_Strict):
     n: list[int]
     instances: int = Field(gt=0)
@@ -193,6 +201,7 @@ class BenchConfig(_Strict):
     time_quantile: float = Field(gt=0, lt=1)
     sim: SimBenchConfig
     perception: PerceptionBenchConfig
+    retrieve: RetrieveBenchConfig
     eval: EvalConfig
 
 

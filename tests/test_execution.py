@@ -275,6 +275,26 @@ def test_bench_sim_small(tmp_path):
     assert (out / "success_vs_n.png").stat().st_size > 1000
 
 
+def test_bench_retrieve_times_each_episode_against_the_target(tmp_path):
+    out = tmp_path / "bench"
+    args = ["bench", "retrieve", "--n", "3", "--seeds", "0", "--perception", "noise", "--out", str(out)]
+    res = CliRunner().invoke(cli, args + ["--target", "1e-6"])
+    assert res.exit_code == 0, res.output
+    data = json.loads((out / "results.json").read_text())
+    (row,) = data["rows"]
+    assert row["scene_seed"] == 0 and row["success"] and row["within_target"] is False
+    assert data["summary"][0]["within_target"] == 0 and "0 of 1 within 1e-06 s" in res.stdout
+    assert (out / "wall_per_episode.png").stat().st_size > 1000
+    # the same episode as `scene generate --n 3 --seed 0` then `retrieve --perception noise`
+    scene = tmp_path / "s.json"
+    assert CliRunner().invoke(cli, ["scene", "generate", "--n", "3", "--seed", "0", "--out", str(scene)]).exit_code == 0
+    by_hand = CliRunner().invoke(cli, ["retrieve", str(scene), "--perception", "noise", "--json"])
+    assert json.loads(by_hand.stdout.strip().splitlines()[-1])["K"] == row["K"]
+    # a generous target passes it
+    res = CliRunner().invoke(cli, args + ["--target", "1e6"])
+    assert json.loads((out / "results.json").read_text())["rows"][0]["within_target"] is True
+
+
 def _line_clearance(t, phi, other, half_width):
     """How far `other`'s disc stays outside the corridor of half-width `half_width` from t along phi."""
     u = np.array([math.cos(phi), math.sin(phi)])

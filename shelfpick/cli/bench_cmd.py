@@ -64,6 +64,30 @@ def sim(ns, instances, seed, algos, workers, out, config_path) -> None:
     click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
 
 
+@bench.command("retrieve")
+@click.option("--n", type=click.IntRange(min=2), default=None, help="Objects per scene (default: configs/bench.yaml).")
+@click.option("--seeds", "seeds", type=click.IntRange(min=0), cls=ListOption,
+              help="Scene seeds, as `scene generate --seed` (default: configs/bench.yaml).")
+@click.option("--algo", type=click.Choice(["local", "global", "optimal", "robust"]), default=None)
+@click.option("--perception", type=click.Choice(["sim-camera", "noise", "truth"]), default=None)
+@click.option("--target", "target_s", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Wall-time target per episode [s] (default: configs/bench.yaml).")
+@click.option("--out", type=click.Path(file_okay=False), default="out/bench-retrieve", show_default=True)
+@config_option
+@reports_errors
+def retrieve(n, seeds, algo, perception, target_s, out, config_path) -> None:
+    """Closed-loop episodes timed one at a time against a wall-time target."""
+    from shelfpick.bench import episode_time
+
+    config = get_config(config_path)
+    b = config.bench.retrieve
+    result = episode_time.run(n or b.n, list(seeds) or b.seeds, algo or b.algorithm, perception or b.perception,
+                              target_s or b.wall_target_s, config)
+    paths = episode_time.write(result, Path(out))
+    click.echo(episode_time.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
+
+
 @bench.command("perception")
 @click.option("--n", "ns", type=click.IntRange(min=1), cls=ListOption, help="Scene sizes, e.g. --n 5 8 10.")
 @click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml.")

@@ -123,6 +123,15 @@ def _way_out(world: SimWorld, obj: SceneObject, q_grasp, grasp_pos, pre_pos, orn
     return lift, back
 
 
+def _free_space(world: SimWorld, approach: CollisionChecker, q_pre) -> CollisionChecker:
+    """The checker for the way to the pre-grasp pose: the object to be grasped is an obstacle
+    there like any other (the approach's checker lets the fingers touch it, and a path swinging
+    them through it knocked it over before the approach began), unless the fingers already
+    straddle it at the pre-grasp pose (a short approach inside the shelf)."""
+    strict = CollisionChecker(world, approach.margin)
+    return strict if strict.free(q_pre) else approach
+
+
 def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: Config,
                rng: np.random.Generator, stats: PlanStats, must_exit: bool = False) -> GraspMotion:
     """Plan with the fingers pre-shaped; the caller restores the world (`preserved`).
@@ -149,7 +158,8 @@ def plan_grasp(world: SimWorld, obj: SceneObject, phi: float, q_start, config: C
             try:
                 out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
                 lift, back = _way_out(world, obj, q_grasp, grasp_pos, pre_pos, orn, config, stats, must_exit)
-                to_pre = rrt_connect(world, checker, q_start, out.waypoints[-1], motion, stats)
+                to_pre = rrt_connect(world, _free_space(world, checker, out.waypoints[-1]), q_start,
+                                     out.waypoints[-1], motion, stats)
             except MotionError as exc:
                 last = exc
                 continue

@@ -132,6 +132,18 @@ def test_a_held_object_may_touch_the_hand_but_not_the_arm(world, config):
         assert (body, link) in {(b, lk) for b, lk, _ in hits} and not through.free(home)
 
 
+def test_the_way_to_the_pre_grasp_pose_keeps_the_fingers_off_the_object(config):
+    # N = 10 scene 665535831: the free-space path to o2's pre-grasp pose swept a finger through
+    # o2 (the approach's checker lets the fingers touch the object to be grasped) and knocked
+    # it 10 cm away before the approach began: "grasp missed"
+    from shelfpick.datasets.generator import generate_scene
+
+    scene = generate_scene(10, 665535831, config)
+    r = run_episode(scene, "optimal", config, seed=665535831)
+    assert r.success, r.cause
+    assert r.removed[0] == "o2"
+
+
 def test_arm_keeps_k_sigma_from_a_perceived_object(config):
     """In a world built from a perceived scene the arm keeps sigma_margin_k·pose_sigma from each
     object (not only the 1 mm margin): measured distance D from the open hand to a cylinder

@@ -200,24 +200,23 @@ def _dropped(world: SimWorld) -> set[int]:
 
 def _go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
     # what lies in the tub may be brushed on the way out: it has been removed already
-    checker = CollisionChecker(world, config.sim.motion.collision_margin, passable=_dropped(world))
+    m, dropped = config.sim.motion, _dropped(world)
+    checker = CollisionChecker(world, m.collision_margin, passable=dropped)
     # the arm swings home fast and lags its path; a path grazing the shelf by a millimetre
     # jammed the upper arm under the shelf top, so room is asked for first where there is room
-    roomy = CollisionChecker(world, config.sim.motion.collision_margin, passable=_dropped(world),
-                             clearance=config.sim.motion.home_clearance)
+    roomy = CollisionChecker(world, m.collision_margin, passable=dropped, clearance=m.home_clearance)
     home = np.array(config.sim.robot.home)
     q_now = world.arm_q()
     with preserved(world):
         try:
             try:
-                path = rrt_connect(world, roomy, q_now, home, config.sim.motion, stats)
+                path = rrt_connect(world, roomy, q_now, home, m, stats)
             except MotionError:
-                path = rrt_connect(world, checker, q_now, home, config.sim.motion, stats)
+                path = rrt_connect(world, checker, q_now, home, m, stats)
         except MotionError as exc:
             # Let go above the tub, the arm can rest a hair inside its own links' contact
             # distance; a straight joint move home that is free once under way is safe then.
             start_stuck = str(exc).startswith("the start configuration")
-            m = config.sim.motion
             step = m.home_escape_step
             away = q_now + (home - q_now) * min(1.0, step / max(float(np.max(np.abs(home - q_now))), step))
             if not (start_stuck and checker.free_segment(away, home, m.segment_check_step)):

@@ -113,7 +113,7 @@ def _way_out(world: SimWorld, obj: SceneObject, q_grasp, grasp_pos, pre_pos, orn
     with preserved(world):
         world.set_arm(q_grasp)
         held = Held(obj.id, body, *hold_offset(world, body))
-        carry = CollisionChecker(world, motion.collision_margin, ignore={body}, held=held, held_vs_others=False)
+        carry = CollisionChecker(world, motion.collision_margin, held=held, held_vs_others=False)
         lift = cartesian_line(world, carry, q_grasp, grasp_pos, grasp_pos + up, orn, motion, stats)
         back = cartesian_line(world, carry, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion, stats)
         if must_exit and pre_pos[1] > world.shelf_front_y:

@@ -48,18 +48,18 @@ def _rotation_vector(a, b) -> np.ndarray:
 
 
 def _pose_error(world: SimWorld, q, pos, orn) -> tuple[np.ndarray, tuple]:
+    """(error to the goal, the pinch pose at q)."""
     world.set_arm(q)
     p, o = world.pinch_pose()
-    return np.concatenate([np.asarray(pos) - p, _rotation_vector(o, orn)]), tuple(o)
+    return np.concatenate([np.asarray(pos) - p, _rotation_vector(o, orn)]), (p, tuple(o))
 
 
-def _jacobian(world: SimWorld, q: np.ndarray, orn_at_q, step: float) -> np.ndarray:
+def _jacobian(world: SimWorld, q: np.ndarray, pose_at_q, step: float) -> np.ndarray:
     """d(position, rotation)/dq by forward differences of the pinch pose.
 
     PyBullet's calculateJacobian answers in another frame than its link states for this
     mounted arm; differences of the pose the checks use cannot disagree with them."""
-    world.set_arm(q)
-    p0, _ = world.pinch_pose()
+    p0, orn_at_q = pose_at_q
     jac = np.empty((6, len(q)))
     for i in range(len(q)):
         dq = q.copy()
@@ -99,7 +99,7 @@ def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list
     r = world.robot
     q = np.asarray(q_prev, float).copy()
     tol_p, tol_o = motion.line_ik_position_tol, motion.line_ik_orientation_tol
-    err, o = _pose_error(world, q, pos, orn)
+    err, pose = _pose_error(world, q, pos, orn)
     held = jac if jac is not None else [None]
     damp = motion.line_ik_damping ** 2 * np.eye(6)
     last = np.inf
@@ -108,10 +108,10 @@ def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list
         if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
             return q
         if held[0] is None or size > 0.1 * last:
-            held[0] = _jacobian(world, q, o, motion.line_ik_fd_step)
+            held[0] = _jacobian(world, q, pose, motion.line_ik_fd_step)
         last = size
         q = _bounded_step(q, held[0], err, damp, r.lower, r.upper)
-        err, o = _pose_error(world, q, pos, orn)
+        err, pose = _pose_error(world, q, pos, orn)
     if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
         return q
     return None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pybullet as pb
@@ -33,10 +34,10 @@ class Robot:
     lower: np.ndarray
     upper: np.ndarray
 
-    @property
-    def arm_links(self) -> set[int]:
+    @cached_property
+    def arm_links(self) -> frozenset[int]:
         """The arm's own links, the base (-1) up to the wrist: in PyBullet joint j moves link j."""
-        return {-1, *self.arm}
+        return frozenset({-1, *self.arm})
 
 
 def _rgba(obj: SceneObject, target: bool, index: int, paint) -> list[float]:

@@ -246,6 +246,7 @@ class PerceptionBenchConfig(_Strict):
     cameras: list[Mount] = Field(min_length=1)
     min_visible: float = Field(ge=0, le=1)
     match_distance: float = Field(gt=0)
+    height_off: float = Field(gt=0)
 
 
 class RetrieveBenchConfig(_Strict):

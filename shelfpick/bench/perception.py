@@ -83,21 +83,29 @@ def _evaluate(args) -> dict:
     time_s = (time.perf_counter() - t0) / len(frames)
     body_to_id = {b: oid for oid, b in shot.bodies.items()}
     matches: dict[object, str] = {}  # detection (perceived id, or index without a scene) -> true id
-    tp, center, yaw_box, size = 0, [], [], []
+    tp, center, yaw_box, size, heights = 0, [], [], [], []
+    shape_ok, cups, cups_as_cups, unmatched = 0, 0, 0, 0
     for k, det in enumerate(detections):
         seg = shot.segs[det.view]
         ids, counts = np.unique(seg[det.instance.pixels[:, 0], det.instance.pixels[:, 1]], return_counts=True)
         owner = body_to_id.get(int(ids[np.argmax(counts)]))
         if owner is None or owner in matches.values():
+            # background, a second detection of one object (a stripe of it, a label): matches nothing
+            unmatched += 1
             continue
         t = truth.get(owner)
         s = result.scene.get(det.object_id) if result is not None else _as_object(det)
         err = math.hypot(s.x - t.x, s.y - t.y)
         if err > bc.match_distance:
+            unmatched += 1
             continue
         matches[det.object_id if result is not None else k] = owner
         tp += 1
         center.append(err * 1e3)
+        shape_ok += s.shape == t.shape
+        cups += t.shape == "cup"
+        cups_as_cups += t.shape == "cup" and s.shape == "cup"
+        heights.append(abs(_height(s) - _height(t)) * 1e3)
         gap = yaw_error("box", s.yaw, t.yaw) if s.shape == "box" and t.shape == "box" else None
         if gap is not None:
             # a box's yaw is defined modulo 90° once the sides are allowed to swap
@@ -112,6 +120,11 @@ def _evaluate(args) -> dict:
             "center_errors_mm": center,
             "box_yaw_errors_deg": yaw_box,
             "size_errors_mm": size,
+            "height_errors_mm": heights,
+            "shape_correct": shape_ok,
+            "unmatched": unmatched,
+            "cups": cups,
+            "cups_as_cups": cups_as_cups,
             "time_s": time_s,
             "error": error,
         }
@@ -139,6 +152,10 @@ def _evaluate(args) -> dict:
         }
     )
     return row
+
+
+def _height(obj) -> float:
+    return float(obj.size[2]) if obj.shape == "box" else float(obj.height)
 
 
 def _as_object(det):
@@ -175,6 +192,7 @@ def run(
             )
         )
     summary = []
+    height_off_mm = config.bench.perception.height_off * 1e3
     for n in ns:
         sel = [r for r in rows if r["n"] == n]
         vis = sum(r["visible_objects"] for r in sel)
@@ -183,6 +201,7 @@ def run(
         yaws = [e for r in sel for e in r["box_yaw_errors_deg"]]
         sizes = [e for r in sel for e in r["size_errors_mm"]]
         tv = [r for r in sel if r["target_visible"]]
+        tps = sum(r["true_positives"] for r in sel)
         times = [r["time_s"] for r in sel if r["time_s"] is not None]
         summary.append(
             {
@@ -195,6 +214,12 @@ def run(
                 "center_p95_mm": quantile(centers, 0.95),
                 "box_yaw_median_deg": quantile(yaws, 0.5),
                 "size_median_mm": quantile(sizes, 0.5),
+                "shape_correct": sum(r["shape_correct"] for r in sel) / tps if tps else None,
+                "heights_off": sum(e > height_off_mm for r in sel for e in r["height_errors_mm"]),
+                "matched": tps,
+                "unmatched": sum(r["unmatched"] for r in sel),
+                "cups": sum(r["cups"] for r in sel),
+                "cups_as_cups": sum(r["cups_as_cups"] for r in sel),
                 "plan_valid": sum(r["plan_valid"] for r in sel) / len(sel) if sel else None,
                 "plan_valid_target_visible": sum(r["plan_valid"] for r in tv) / len(tv) if tv else None,
                 "same_k": sum(r["same_k"] for r in sel) / len(sel) if sel else None,
@@ -224,6 +249,10 @@ def table(b: PerceptionBench) -> str:
         "centre error median / p95",
         "box yaw median",
         "size error median",
+        "shape correct",
+        "heights off",
+        "cups as cups",
+        "matching nothing",
         "plan valid on truth (target visible)",
         "same K",
         "time per frame median / p95",
@@ -237,6 +266,10 @@ def table(b: PerceptionBench) -> str:
             f"{fmt(s['center_median_mm'], 1, 1, ' mm')} / {fmt(s['center_p95_mm'], 1, 1, ' mm')}",
             fmt(s["box_yaw_median_deg"], 1, 1, "°"),
             fmt(s["size_median_mm"], 1, 1, " mm"),
+            fmt(s.get("shape_correct"), 0, 100, "%"),
+            f"{s.get('heights_off', 0)} of {s.get('matched', 0)}",
+            f"{s.get('cups_as_cups', 0)} / {s.get('cups', 0)}",
+            str(s.get("unmatched", 0)),
             f"{fmt(s['plan_valid'], 0, 100, '%')} ({fmt(s['plan_valid_target_visible'], 0, 100, '%')})",
             fmt(s["same_k"], 0, 100, "%"),
             f"{fmt(s['time_median_s'], 0, 1e3, ' ms')} / {fmt(s['time_p95_s'], 0, 1e3, ' ms')}",

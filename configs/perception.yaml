@@ -21,19 +21,43 @@ cloud:
   fit_window_px: 7                # fits see each pixel's depth averaged over this many pixels of its
                                   # image column inside its own instance (odd; 1: as read)
   seed: 0                         # RANSAC's sampling
-segment:
+segment:                          # perception/segment.py: cut on geometry; a colour border cuts only where it agrees
   depth_jump: 0.008               # m between neighbouring points that cuts two instances ...
   depth_jump_per_m: 0.01          # ... plus this per metre of range (noise and pixel footprint grow)
-  color_jump: 0.06                # chromaticity change (L1) that cuts two instances
-  min_pixels: 80                  # smaller fragments are dropped
-  color_tol: 0.05                 # parts of one colour ...
-  join_gap: 0.03                  # ... this close in the shelf plane are one object split by an occluder
+  color_jump: 0.06                # chromaticity change (L1) that may cut two instances, where the geometry agrees:
+  seam_band_px: 8                 # pixels on each side of a colour seam whose points give that side's tangent plane
+  seam_min_points: 20             # fewer points on a side: the seam cannot be judged (a large part keeps the cut)
+  seam_step: 0.004                # m: a side standing this far in front of the other's plane is another object
+                                  # (a step below depth_jump, or a concave crease); print on one surface, or a
+                                  # box's convex top-front crease, stays one object
+  min_pixels: 80                  # smaller fragments are dropped (or join the neighbour they border most)
+  # parts of one object cut apart by an occluder (or a cup's handle by its own gap) are joined when they come
+  # within join_gap in the shelf plane and either: the image gap between them is nearer than both (the occluder),
+  # their tops agree and their surfaces continue into each other; or they share a colour and the gap shows no
+  # background behind both, or one is an appendage of the other
+  join_gap: 0.03                  # m
+  join_occluded_share: 0.8        # of the gap's pixels with depth (not at either part's range) nearer than both;
+                                  # "no background": at most 1 - this share of them behind both
+  join_height_tol: 0.01           # m between the two tops
+  join_surface_tol: 0.006         # m: each part's points near the gap this close (median) to the other's plane there
+  color_tol: 0.05                 # chromaticity L1 that counts as one colour
+  appendage_share: 0.25           # an appendage has at most this share of the other's pixels
 target:
   id: target
-  rule: color                     # color | nearest
+  rule: color                     # color | nearest | image (perception/target_rules.py)
   color: [0.95, 0.45, 0.1]        # the target's colour (the simulator paints it so: sim.objects.target_color)
   max_color_distance: 0.08        # chromaticity L1 distance still counted as that colour
   position: null                  # [x, y] for rule: nearest
+  image: null                     # a photo of the target (PNG/JPEG) for rule: image (or perceive --target-image)
+  min_image_score: 0.5            # rule image: the best detection's appearance similarity (0..1) must reach this ...
+  image_margin: 0.05              # ... and beat the second best by this much, or the target is ambiguous
+appearance:                       # perception/appearance.py: a detection's colour histogram (target image, fusion)
+  hue_bins: 18                    # 20° each
+  saturation_bins: 3
+  value_bins: 3                   # pixels without a hue (white, grey, black) by brightness
+  min_saturation: 60              # of 255: less has no hue worth binning
+  min_value: 40                   # of 255: darker has no hue worth binning
+  hue_blur: 0.25                  # of a bin's count given to each neighbouring hue bin (light shifts hues a little)
 occlusion:                        # an object partly hidden behind a nearer one: its fit is a lower bound
   ring_px: 6                      # pixels around an instance's outline looked at
   jump: 0.02                      # m nearer than the instance there = an occluder
@@ -73,8 +97,8 @@ fuse:                             # perception/fuse.py: several views of one sti
   fragment_overlap: 0.01          # m: a later view's fit reaching farther than this into an object already
                                   # found is another fit of it; the fuller one stands ...
   min_new_visible: 0.25           # ... and one covered less than this is dropped outright (a sliver)
-  same_color_tol: 0.05            # two fits from different views this close in chromaticity (L1) ...
-  same_color_gap: 0.03            # ... with footprints this close (m) are one object too
+  same_look_min: 0.9              # two fits from different views whose looks are this similar (appearance.py) ...
+  same_look_gap: 0.03             # ... with footprints this close (m) are one object too
   max_axis_gap_deg: 10.0          # two box fits of one object whose axes agree this well are merged axis by axis:
   guessed_extent_sigma: 0.01      # m; the better fit's extents with at least this sigma (guessed, as the
                                   # prior depth's 2 cm) are taken from the other fit where it measured them

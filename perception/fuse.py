@@ -25,14 +25,15 @@ kept: a handle one view saw is there, the other view just had it behind the body
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from shelfpick.config import FuseConfig
 from shelfpick.geometry import footprint, footprint_distance, footprints_overlap
+from shelfpick.perception.appearance import best_look, similarity
 from shelfpick.perception.perceive import Detection, ViewDetections
-from shelfpick.perception.segment import colour_chromaticity
 from shelfpick.scene import PoseSigma, SceneObject
 
 
@@ -61,15 +62,23 @@ def same_object(a: SceneObject, b: SceneObject) -> bool:
     return math.hypot(a.x - b.x, a.y - b.y) < max(core_radius(a), core_radius(b))
 
 
-def same_colour_nearby(a: SceneObject, b: SceneObject, fc: FuseConfig) -> bool:
-    """Two fits of one colour whose footprints come within `same_color_gap`: one object, one of
-    the fits completed wrongly (neighbours on a shelf are told apart by colour too; the target
-    must not be found twice)."""
-    if a.color is None or b.color is None:
+def same_look_nearby(da: Detection, a: SceneObject, db: Detection, b: SceneObject, fc: FuseConfig) -> bool:
+    """Two fits that look alike (their colour histograms at least `same_look_min` similar, see
+    appearance.py) whose footprints come within `same_look_gap`: one object, one of the fits
+    completed wrongly (neighbours on a shelf are told apart by their looks too; the target must
+    not be found twice). Histograms, not mean colours: a printed object's mean colour changes
+    with the faces a view shows, the colours it is printed in do not."""
+    if not da.looks or not db.looks:
         return False
-    if float(np.abs(colour_chromaticity(a.color) - colour_chromaticity(b.color)).sum()) > fc.same_color_tol:
+    if similarity(best_look(da.looks).histogram, best_look(db.looks).histogram) < fc.same_look_min:
         return False
-    return footprint_distance(footprint(a), footprint(b)) < fc.same_color_gap
+    return footprint_distance(footprint(a), footprint(b)) < fc.same_look_gap
+
+
+def _seen_by_both(kept: Detection, other: Detection) -> Detection:
+    """The kept detection with the other's looks added: the target is named by the view that saw
+    the object best, which need not be the view whose fit stood."""
+    return dataclasses.replace(kept, looks=kept.looks + other.looks)
 
 
 def merged_box(a: SceneObject, b: SceneObject, max_axis_gap: float, guessed: float) -> SceneObject | None:
@@ -117,14 +126,14 @@ def _one_object(
         if best[1].shape == other[1].shape == "box"
         else None
     )
-    return best[0], both or best[1]
+    return _seen_by_both(best[0], other[0]), both or best[1]
 
 
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
     off, and would stand beside the object's full fit from another view). A later view's fit
-    that is of one colour with an object already found and close to it (`same_colour_nearby`),
+    that looks like an object already found and is close to it (`same_look_nearby`),
     or reaches into one (`_fragment`), is another fit of that object: a sliver of the latter
     kind (covered under `min_new_visible`) is dropped, otherwise the one that covered more of
     the object stands."""
@@ -141,7 +150,7 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             if match is not None:
                 detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)
                 continue
-            other = next((i for i, o in enumerate(objects) if same_colour_nearby(o, obj, fc)), None)
+            other = next((i for i, o in enumerate(objects) if same_look_nearby(detections[i], o, det, obj, fc)), None)
             if other is None:
                 other = _fragment(obj, objects, fc)
                 if other is not None and det.fit.visible_fraction < fc.min_new_visible:
@@ -154,5 +163,7 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
                 objects.append(obj)
             elif _quality(det, obj) > _quality(detections[other], objects[other]):
                 # two fits of one object, centimetres apart: the one that saw more stands
-                detections[other], objects[other] = det, obj
+                detections[other], objects[other] = _seen_by_both(det, detections[other]), obj
+            else:
+                detections[other] = _seen_by_both(detections[other], det)
     return ViewDetections(detections, objects, rejected)

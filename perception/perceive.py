@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
 from shelfpick.config import Config, OcclusionConfig
-from shelfpick.errors import FitError, PerceptionError
+from shelfpick.errors import ConfigError, FitError, PerceptionError
 from shelfpick.frame import Frame
+from shelfpick.perception.appearance import Look, hsv_image, look_of
 from shelfpick.perception.classify import classify_and_fit
 from shelfpick.perception.cloud import instance_points, shelf_cloud
 from shelfpick.perception.scene_build import build_scene, choose_target, make_valid
@@ -31,6 +32,7 @@ class Detection:
     object_id: str = ""
     view: int = 0  # index of the frame the instance was seen in
     truncated: bool = False  # the instance runs into the image border: the frame cut it off
+    looks: list[Look] = field(default_factory=list)  # its colours in each view that saw it (fusion adds views)
 
 
 @dataclass
@@ -128,10 +130,19 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
         p.cloud.median_px,
         p.cloud.seed,
     )
-    parts = instances(cloud.points, frame.rgb, cloud.objects, fit_points=cloud.raw, **p.segment.model_dump())
     camera_xyz = frame.world_from_camera[:3, 3]
+    parts = instances(
+        cloud.points,
+        frame.rgb,
+        cloud.objects,
+        camera=camera_xyz,
+        top_percentile=p.fit.height_percentile,
+        fit_points=cloud.raw,
+        **p.segment.model_dump(),
+    )
     occ = p.occlusion
     depth = frame.depth_m
+    hsv = hsv_image(frame.rgb)
     detections, objects, rejected = [], [], []
     for inst in parts:
         # a few thousand points pin a shape down as well as twenty thousand, at a fraction of the time
@@ -146,14 +157,41 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
         except FitError as exc:
             rejected.append(f"instance of {len(pts)} points: {exc}")
             continue
-        detections.append(Detection(inst, fit, view=view, truncated=_at_border(inst.pixels, frame, p.fuse.border_px)))
+        detections.append(
+            Detection(
+                inst,
+                fit,
+                view=view,
+                truncated=_at_border(inst.pixels, frame, p.fuse.border_px),
+                looks=[look_of(hsv, inst.pixels, view, p.appearance)],
+            )
+        )
         objects.append(_to_object(fit, inst.color, occluded, occ))
     return ViewDetections(detections, objects, rejected)
 
 
-def assemble(seen: ViewDetections, config: Config, t0: float) -> Perceived:
-    """Detections to a valid scene: the target by the configured rule, overlaps separated, ids
-    in reading order."""
+def _target_index(objects: list[SceneObject], detections: list[Detection], config: Config, image) -> int:
+    """The target among the detections by the configured rule; a photo given (`image`) names it
+    by rule `image` whatever the config says."""
+    from shelfpick.perception.target_image import TargetImage, choose_by_image, read_target_image
+
+    t = config.perception.target
+    if image is not None or t.rule == "image":
+        if image is None:
+            if t.image is None:
+                raise ConfigError("perception.target.rule 'image' needs perception.target.image (or --target-image)")
+            image = read_target_image(t.image)
+        elif not isinstance(image, TargetImage):
+            image = TargetImage.of_array(image)
+        return choose_by_image(objects, [d.looks for d in detections], image, t, config.perception.appearance)
+    return choose_target(
+        objects, [d.instance.color for d in detections], t.rule, t.color, t.max_color_distance, t.position
+    )
+
+
+def assemble(seen: ViewDetections, config: Config, t0: float, target_image=None) -> Perceived:
+    """Detections to a valid scene: the target by the configured rule (or the photo
+    `target_image`: a `TargetImage` or an RGB array), overlaps separated, ids in reading order."""
     p = config.perception
     ws = _workspace(p)
     detections, objects = seen.detections, seen.objects
@@ -161,9 +199,7 @@ def assemble(seen: ViewDetections, config: Config, t0: float) -> Perceived:
         raise PerceptionError("no objects were detected in the shelf volume")
     t = p.target
     try:
-        target = choose_target(
-            objects, [d.instance.color for d in detections], t.rule, t.color, t.max_color_distance, t.position
-        )
+        target = _target_index(objects, detections, config, target_image)
     except PerceptionError as exc:
         exc.detections = detections  # what was seen is still worth evaluating
         raise
@@ -176,22 +212,25 @@ def assemble(seen: ViewDetections, config: Config, t0: float) -> Perceived:
     return Perceived(scene, detections, seen.rejected, time.perf_counter() - t0)
 
 
-def perceive(frame: Frame, config: Config) -> Perceived:
+def perceive(frame: Frame, config: Config, target_image=None) -> Perceived:
+    """One frame to a scene; `target_image` (a `TargetImage` or an RGB array) names the target
+    by its look instead of the configured rule."""
     t0 = time.perf_counter()
-    return assemble(detect(frame, config), config, t0)
+    return assemble(detect(frame, config), config, t0, target_image)
 
 
-def perceive_views(frames: list[Frame], config: Config) -> Perceived:
+def perceive_views(frames: list[Frame], config: Config, target_image=None) -> Perceived:
     """Several frames of one still scene (a look-around from different poses) perceived as one:
     an object hidden in one view may be seen in another, and each object keeps the fit from
-    the view that pinned it down best."""
+    the view that pinned it down best. `target_image` as for `perceive`: the closed loop passes
+    the simulator's target texture here."""
     from shelfpick.perception.fuse import fuse_views
 
     if not frames:
         raise PerceptionError("no frames to perceive")
     t0 = time.perf_counter()
     views = [detect(f, config, view=i) for i, f in enumerate(frames)]
-    return assemble(fuse_views(views, config.perception.fuse), config, t0)
+    return assemble(fuse_views(views, config.perception.fuse), config, t0, target_image)
 
 
 def yaw_error(shape: str, a: float, b: float) -> float:

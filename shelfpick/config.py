@@ -31,8 +31,8 @@ SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim", "camera"
 
 
 def registered_names(kind: str) -> tuple[str, ...]:
-    """The names a registry offers: `algorithm` (planning.policies.POLICIES) or `perception`
-    (execution.perceivers.PERCEPTION_MODES). Looked up when a config is validated, not when this
+    """The names a registry offers: `algorithm` (planning.policies.POLICIES), `perception`
+    (execution.perceivers.PERCEPTION_MODES) or `target rule` (perception.target_rules.TARGET_RULES). Looked up when a config is validated, not when this
     module is imported, since the registries' modules import this one."""
     if kind == "algorithm":
         from shelfpick.planning.policies import ALGORITHM_NAMES
@@ -42,6 +42,10 @@ def registered_names(kind: str) -> tuple[str, ...]:
         from shelfpick.execution.perceivers import PERCEPTION_MODES
 
         return tuple(PERCEPTION_MODES)
+    if kind == "target rule":
+        from shelfpick.perception.target_rules import TARGET_RULES
+
+        return tuple(TARGET_RULES)
     raise KeyError(kind)
 
 
@@ -57,6 +61,7 @@ def _registered(kind: str) -> AfterValidator:
 
 AlgorithmName = Annotated[str, _registered("algorithm")]
 PerceptionMode = Annotated[str, _registered("perception")]
+TargetRuleName = Annotated[str, _registered("target rule")]
 
 
 # Upper bounds of command-line values (the CLI's options are built before any config is read,
@@ -551,23 +556,44 @@ class SegmentConfig(_Strict):
     depth_jump: float = Field(gt=0)
     depth_jump_per_m: float = Field(ge=0)
     color_jump: float = Field(gt=0)
+    seam_band_px: int = Field(ge=1)
+    seam_min_points: int = Field(ge=3)
+    seam_step: float = Field(gt=0)
     min_pixels: int = Field(ge=1)
     color_tol: float = Field(ge=0)
     join_gap: float = Field(ge=0)
+    join_height_tol: float = Field(ge=0)
+    join_occluded_share: float = Field(ge=0, le=1)
+    join_surface_tol: float = Field(ge=0)
+    appendage_share: float = Field(ge=0, le=1)
 
 
 class TargetRule(_Strict):
     id: str = Field(min_length=1)
-    rule: Literal["color", "nearest"]
+    rule: TargetRuleName
     color: tuple[float, float, float]
     max_color_distance: float = Field(gt=0)
     position: tuple[float, float] | None = None
+    image: str | None = Field(default=None, min_length=1)
+    min_image_score: float = Field(ge=0, le=1)
+    image_margin: float = Field(ge=0, le=1)
 
     @model_validator(mode="after")
     def _position(self) -> TargetRule:
         if self.rule == "nearest" and self.position is None:
             raise ValueError("rule 'nearest' needs position: [x, y]")
         return self
+
+
+class AppearanceConfig(_Strict):
+    """perception/appearance.py: the colour histogram a detection is matched with."""
+
+    hue_bins: int = Field(ge=1, le=180)
+    saturation_bins: int = Field(ge=1, le=64)
+    value_bins: int = Field(ge=1, le=64)
+    min_saturation: int = Field(ge=0, le=255)
+    min_value: int = Field(ge=0, le=255)
+    hue_blur: float = Field(ge=0, le=0.5)
 
 
 class FitConfig(_Strict):
@@ -611,8 +637,8 @@ class FuseConfig(_Strict):
     fragment_overlap: float = Field(ge=0)
     max_axis_gap_deg: float = Field(ge=0, le=45)
     guessed_extent_sigma: float = Field(gt=0)
-    same_color_tol: float = Field(ge=0)
-    same_color_gap: float = Field(ge=0)
+    same_look_min: float = Field(ge=0, le=1)
+    same_look_gap: float = Field(ge=0)
 
 
 class PerceptionConfig(_Strict):
@@ -621,6 +647,7 @@ class PerceptionConfig(_Strict):
     cloud: CloudConfig
     segment: SegmentConfig
     target: TargetRule
+    appearance: AppearanceConfig
     max_fit_points: int = Field(ge=10)
     fit: FitConfig
     occlusion: OcclusionConfig

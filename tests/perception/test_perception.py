@@ -22,6 +22,16 @@ from shelfpick.scene_io import load_scene, save_scene
 from tests.helpers import box, cup, cyl, make_scene
 
 K = Intrinsics(64, 48, 61.0, 61.0, 32.0, 24.0)
+# a camera in front of the synthetic faces below (they stand at y = 0.3 m, 0..6 cm wide, 0..4 cm tall)
+CAMERA = np.array([0.03, -0.5, 0.02])
+
+
+def _segment(pts, rgb, camera=CAMERA):
+    """Instances of synthetic point images with the shipped segmentation settings (smaller parts kept)."""
+    from shelfpick.config import load_config
+
+    seg = load_config(None).perception.segment.model_dump() | {"min_pixels": 20}
+    return instances(pts, rgb, np.ones(pts.shape[:2], bool), camera=camera, top_percentile=98.0, **seg)
 
 
 def run(*args):
@@ -131,30 +141,57 @@ def test_render_sees_a_box_where_it_stands(config):
 # -- segmentation and scene assembly ---------------------------------------------------------
 
 
-def test_touching_objects_of_different_colour_are_two_instances():
-    h, w = 40, 60
+def _face(h=40, w=60, y=0.3):
+    """A flat face y metres into the shelf: column u at x = u mm, row v at z = (h - v) mm."""
     pts = np.zeros((h, w, 3), np.float32)
     v, u = np.mgrid[0:h, 0:w]
-    pts[..., 0], pts[..., 1], pts[..., 2] = u * 0.001, 0.3, (h - v) * 0.001
-    rgb = np.zeros((h, w, 3), np.uint8)
+    pts[..., 0], pts[..., 1], pts[..., 2] = u * 0.001, y, (h - v) * 0.001
+    return pts
+
+
+def test_a_colour_border_on_one_continuous_surface_is_print_not_an_object_border():
+    pts = _face()
+    rgb = np.zeros((40, 60, 3), np.uint8)
     rgb[:, :30] = (200, 60, 20)
     rgb[:, 30:] = (40, 90, 200)
-    parts = instances(
-        pts,
-        rgb,
-        np.ones((h, w), bool),
-        depth_jump=0.008,
-        depth_jump_per_m=0.01,
-        color_jump=0.06,
-        min_pixels=20,
-        color_tol=0.05,
-        join_gap=0.03,
-    )
+    rgb[10:16] = (240, 240, 240)  # a white label band across both
+    parts = _segment(pts, rgb)
+    assert len(parts) == 1 and len(parts[0].points) == 40 * 60
+
+
+def test_touching_objects_of_different_colour_at_different_depths_are_two_instances():
+    # the right one stands 6 mm behind the left: less than the depth jump (8 mm + 1 cm/m), more than seam_step
+    pts = _face()
+    pts[:, 30:, 1] += 0.006
+    rgb = np.zeros((40, 60, 3), np.uint8)
+    rgb[:, :30] = (200, 60, 20)
+    rgb[:, 30:] = (40, 90, 200)
+    parts = _segment(pts, rgb)
     assert len(parts) == 2
     # the colour change cuts the columns on both sides of it; each goes back to its own colour
     assert sorted(len(p.points) for p in parts) == [30 * 40, 30 * 40]
     for p in parts:
         assert np.ptp(rgb[p.pixels[:, 0], p.pixels[:, 1]], axis=0).max() == 0
+    # one colour: no candidate border, one surface as far as the jump test goes
+    assert len(_segment(pts, np.full_like(rgb, 120))) == 1
+
+
+def test_a_crease_in_two_colours_is_one_object_when_convex_and_two_when_concave():
+    # rows 0-19: a horizontal top at z = 4 cm running back from the front edge at y = 0.3;
+    # rows 20-39: the front face below it, one colour each
+    h, w = 40, 60
+    pts = _face()
+    v = np.arange(20)[:, None]
+    pts[:20, :, 1] = 0.3 + (19 - v) * 0.001
+    pts[:20, :, 2] = 0.04
+    pts[20:, :, 2] = (19 - v) * 0.002  # the front, 3.8 cm down to 0 below the edge
+    rgb = np.zeros((h, w, 3), np.uint8)
+    rgb[:20], rgb[20:] = (200, 60, 20), (40, 90, 200)
+    camera = np.array([0.03, -0.3, 0.3])  # above and in front: the box's top-front edge is convex
+    assert len(_segment(pts, rgb, camera)) == 1
+    # the same two faces seen from below and behind the edge would make it a concave crease: a
+    # face standing out in front of another, as one object's side meets its neighbour's front
+    assert len(_segment(pts, rgb, np.array([0.03, 0.6, -0.3]))) == 2
 
 
 def test_a_silhouette_keeps_its_last_pixel_and_takes_none_of_the_background():
@@ -166,33 +203,13 @@ def test_a_silhouette_keeps_its_last_pixel_and_takes_none_of_the_background():
     pts[..., 0], pts[..., 1], pts[..., 2] = u * 0.001, 0.3, (h - v) * 0.001
     pts[:, 30:, 1] = 0.6
     rgb = np.full((h, w, 3), (40, 90, 200), np.uint8)
-    parts = instances(
-        pts,
-        rgb,
-        np.ones((h, w), bool),
-        depth_jump=0.008,
-        depth_jump_per_m=0.01,
-        color_jump=0.06,
-        min_pixels=20,
-        color_tol=0.05,
-        join_gap=0.03,
-    )
+    parts = _segment(pts, rgb)
     assert sorted(len(p.points) for p in parts) == [30 * 40, 30 * 40]
     for p in parts:
         assert np.ptp(p.points[:, 1]) == 0  # all on one surface
     # a pixel with no depth (NaN) between them is given to neither
     pts[:, 30] = np.nan
-    parts = instances(
-        pts,
-        rgb,
-        np.ones((h, w), bool),
-        depth_jump=0.008,
-        depth_jump_per_m=0.01,
-        color_jump=0.06,
-        min_pixels=20,
-        color_tol=0.05,
-        join_gap=0.03,
-    )
+    parts = _segment(pts, rgb)
     assert sorted(len(p.points) for p in parts) == [29 * 40, 30 * 40]
 
 
@@ -204,17 +221,7 @@ def test_one_object_split_by_an_occluder_is_joined_again():
     pts[:, 25:35, 1] = 0.1  # a thin pole in front
     rgb = np.full((h, w, 3), (40, 90, 200), np.uint8)
     rgb[:, 25:35] = (60, 180, 60)
-    parts = instances(
-        pts,
-        rgb,
-        np.ones((h, w), bool),
-        depth_jump=0.008,
-        depth_jump_per_m=0.01,
-        color_jump=0.06,
-        min_pixels=20,
-        color_tol=0.05,
-        join_gap=0.03,
-    )
+    parts = _segment(pts, rgb)
     assert len(parts) == 2  # the pole, and both halves behind it as one
 
 
@@ -339,8 +346,23 @@ def _view(*seen):
 
     from shelfpick.perception.perceive import Detection, ViewDetections
 
-    dets = [Detection(None, SimpleNamespace(visible_fraction=s[1]), truncated=len(s) > 2 and s[2]) for s in seen]
+    dets = [
+        Detection(None, SimpleNamespace(visible_fraction=s[1]), truncated=len(s) > 2 and s[2], looks=_looks(s[0]))
+        for s in seen
+    ]
     return ViewDetections(dets, [s[0] for s in seen], [])
+
+
+def _looks(obj):
+    """A flat-painted object's look: every pixel its colour."""
+    from shelfpick.config import load_config
+    from shelfpick.perception.appearance import Look, hsv_image, look_of
+
+    if obj.color is None:
+        return []
+    rgb = np.full((4, 4, 3), np.round(np.array(obj.color) * 255), np.uint8)
+    look = look_of(hsv_image(rgb), np.argwhere(np.ones((4, 4), bool)), 0, load_config(None).perception.appearance)
+    return [Look(0, 16, look.histogram)]
 
 
 def _sig(obj, s):
@@ -396,7 +418,7 @@ def test_a_handle_one_view_saw_survives_fusion_with_a_fuller_view_that_had_it_hi
     assert fuse_views([_view((thin, 0.4)), _view((body, 0.6))], FC).objects == [body]
 
 
-def test_two_fits_of_one_colour_a_few_cm_apart_are_one_object(config):
+def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views
 

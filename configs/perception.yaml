@@ -25,9 +25,11 @@ segment:                          # perception/segment.py: cut on geometry; a co
   depth_jump: 0.008               # m between neighbouring points that cuts two instances ...
   depth_jump_per_m: 0.01          # ... plus this per metre of range (noise and pixel footprint grow)
   color_jump: 0.06                # chromaticity change (L1) that may cut two instances, where the geometry agrees:
-  seam_band_px: 8                 # pixels on each side of a colour seam whose points give that side's tangent plane
-  seam_min_points: 20             # fewer points on a side: the seam cannot be judged (a large part keeps the cut)
-  seam_step: 0.004                # m: a side standing this far in front of the other's plane is another object
+  seam_normal_px: 4               # surface normals from the points this many pixels to either side (any colour)
+  seam_min_pairs: 8               # fewer pixel pairs with depth across a seam: it cannot be judged (the cut stands)
+  seam_step: 0.004                # m (median over the seam): a side this far in front of the other's tangent plane
+                                  # is another object; also a cut where no colour changes, averaged ...
+  step_blur_px: 7                 # ... over this many pixels along the edge (identical prints stand side by side)
                                   # (a step below depth_jump, or a concave crease); print on one surface, or a
                                   # box's convex top-front crease, stays one object
   min_pixels: 80                  # smaller fragments are dropped (or join the neighbour they border most)
@@ -40,7 +42,8 @@ segment:                          # perception/segment.py: cut on geometry; a co
                                   # "no background": at most 1 - this share of them behind both
   join_height_tol: 0.01           # m between the two tops
   join_surface_tol: 0.006         # m: each part's points near the gap this close (median) to the other's plane there
-  color_tol: 0.05                 # chromaticity L1 that counts as one colour
+  same_look_min: 0.8              # colour histograms this similar (perception/appearance.py) count as one colour
+                                  # (not the mean colour: a multicoloured print's mean is a grey like any other's)
   appendage_share: 0.25           # an appendage has at most this share of the other's pixels
 target:
   id: target

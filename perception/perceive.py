@@ -137,6 +137,7 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
         cloud.objects,
         camera=camera_xyz,
         top_percentile=p.fit.height_percentile,
+        appearance=p.appearance,
         fit_points=cloud.raw,
         **p.segment.model_dump(),
     )

@@ -21,6 +21,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from shelfpick.config import AppearanceConfig
+from shelfpick.perception.appearance import histogram, hsv_image, similarity
+
 
 @dataclass(frozen=True)
 class Instance:
@@ -103,6 +106,42 @@ def edges(
     return jump | colour
 
 
+def steps(points: np.ndarray, normal: np.ndarray, normal_px: int, blur_px: int, step: float) -> np.ndarray:
+    """Pixels beside a step or a concave crease too small for a jump: where, between neighbours p
+    and q, one stands in front of the other's tangent plane by more than `step` (m), averaged
+    over `blur_px` pixels along the edge (the depth noise is independent along it, the edge is
+    not). Each side's normal comes from `normal_px` + 1 pixels beyond it, off the edge: a normal
+    taken across it would read the step as a slope. Two neighbours a few millimetres apart in
+    depth have no colour to tell them apart when their prints share one; a box's own convex
+    edges put each side behind the other's plane and are no cut."""
+    h, w = points.shape[:2]
+    m = normal_px + 1
+    cut = np.zeros((h, w), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for axis in (0, 1):
+            n = points.shape[axis]
+            idx = np.arange(n - 1)
+            lo, hi = np.clip(idx - m, 0, n - 1), np.clip(idx + 1 + m, 0, n - 1)
+            take = (lambda a, i: a[i]) if axis == 0 else (lambda a, i: a[:, i])
+            p, q = take(points, idx), take(points, idx + 1)
+            n_p, n_q = take(normal, lo), take(normal, hi)
+            s = np.fmax(((q - p) * n_p).sum(axis=2), ((p - q) * n_q).sum(axis=2))
+            off = (idx - m < 0) | (idx + 1 + m > n - 1)
+            s[off if axis == 0 else slice(None), off if axis == 1 else slice(None)] = np.nan
+            ok = np.isfinite(s)
+            ksize = (blur_px, 1) if axis == 0 else (1, blur_px)  # (width, height): along the edge
+            total = cv2.blur(np.where(ok, s, 0.0).astype(np.float32), ksize, borderType=cv2.BORDER_CONSTANT)
+            count = cv2.blur(ok.astype(np.float32), ksize, borderType=cv2.BORDER_CONSTANT)
+            c = ok & (total > step * np.maximum(count, 1e-6))
+            if axis == 0:
+                cut[:-1] |= c
+                cut[1:] |= c
+            else:
+                cut[:, :-1] |= c
+                cut[:, 1:] |= c
+    return cut
+
+
 class _Union:
     def __init__(self, n: int):
         self.parent = list(range(n))
@@ -123,80 +162,105 @@ _SEAM_REACH_PX = 3
 
 def _seams(parts: np.ndarray, surfaces: np.ndarray) -> dict[tuple[int, int], np.ndarray]:
     """Pairs of colour parts facing each other across a colour seam on one jump-free surface, with
-    the pixels (row, col) on the first part's side of the seam."""
+    the pixel pairs (row, col, row, col) that face each other across it."""
     found: dict[tuple[int, int], list[np.ndarray]] = {}
     h, w = parts.shape
     for d in range(1, _SEAM_REACH_PX + 1):
         for dr, dc in ((d, 0), (0, d)):
             la, lb = parts[: h - dr, : w - dc], parts[dr:, dc:]
             sa, sb = surfaces[: h - dr, : w - dc], surfaces[dr:, dc:]
-            sel = (la > 0) & (lb > 0) & (la != lb) & (sa == sb)
-            rr, cc = np.nonzero(sel)
+            rr, cc = np.nonzero((la > 0) & (lb > 0) & (la != lb) & (sa == sb))
             if not len(rr):
                 continue
             a, b = la[rr, cc], lb[rr, cc]
             lo, hi = np.minimum(a, b), np.maximum(a, b)
-            for key in np.unique(np.stack([lo, hi], 1), axis=0):
-                pick = (lo == key[0]) & (hi == key[1])
-                found.setdefault((int(key[0]), int(key[1])), []).append(np.stack([rr[pick], cc[pick]], 1))
+            pairs = np.stack([rr, cc, rr + dr, cc + dc], 1)
+            key = lo.astype(np.int64) * (int(parts.max()) + 1) + hi
+            order = np.argsort(key, kind="stable")
+            _, starts = np.unique(key[order], return_index=True)
+            for chunk in np.split(order, starts[1:]):
+                found.setdefault((int(lo[chunk[0]]), int(hi[chunk[0]])), []).append(pairs[chunk])
     return {k: np.concatenate(v) for k, v in found.items()}
 
 
-def _plane(pts: np.ndarray, camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(centroid, unit normal facing the camera) of a least-squares plane through the points."""
+def _normals_over(points: np.ndarray, camera: np.ndarray, k: int) -> np.ndarray:
+    h, w = points.shape[:2]
+    cols, rows = np.arange(w), np.arange(h)
+    # differences across the pixel, one-sided at the image border
+    du = points[:, np.minimum(cols + k, w - 1)] - points[:, np.maximum(cols - k, 0)]
+    dv = points[np.minimum(rows + k, h - 1)] - points[np.maximum(rows - k, 0)]
+    n = np.cross(du, dv)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n /= np.linalg.norm(n, axis=2, keepdims=True)
+        flip = ((camera - points) * n).sum(axis=2) < 0
+    n[flip] *= -1
+    return n
+
+
+def normals(points: np.ndarray, camera: np.ndarray, half_px: int) -> np.ndarray:
+    """Per-pixel unit surface normals facing the camera (NaN where undefined), from the points
+    `half_px` pixels to either side along rows and columns, whatever their colour; from the
+    nearest neighbours where those are off the image or without depth."""
+    n = _normals_over(points, camera, half_px)
+    if half_px > 1:
+        bad = ~np.isfinite(n).all(axis=2)
+        n[bad] = _normals_over(points, camera, 1)[bad]
+    return n
+
+
+def _plane(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(centroid, unit normal) of a least-squares plane through the points."""
     c = pts.mean(axis=0)
-    n = np.linalg.svd(pts - c, full_matrices=False)[2][-1]
-    return c, (n if float(n @ (camera - c)) >= 0 else -n)
+    return c, np.linalg.svd(pts - c, full_matrices=False)[2][-1]
+
+
+def _normal_at(normal: np.ndarray, at: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """The normals at pixels `at` (N×2), or at `fallback` where `at` is off the image or has none."""
+    h, w = normal.shape[:2]
+    inside = (at[:, 0] >= 0) & (at[:, 0] < h) & (at[:, 1] >= 0) & (at[:, 1] < w)
+    at = np.where(inside[:, None], at, fallback)
+    n = normal[at[:, 0], at[:, 1]]
+    bad = ~np.isfinite(n).all(axis=1)
+    n[bad] = normal[fallback[bad, 0], fallback[bad, 1]]
+    return n
 
 
 def _seam_separates(
-    parts: np.ndarray,
-    points: np.ndarray,
-    a: int,
-    b: int,
-    seam: np.ndarray,
-    camera: np.ndarray,
-    band_px: int,
-    min_points: int,
-    step: float,
+    points: np.ndarray, normal: np.ndarray, pairs: np.ndarray, normal_px: int, min_pairs: int, step: float
 ) -> bool | None:
-    """Whether the geometry at the seam between colour parts a and b says two surfaces meet
-    there: the points of either side within `band_px` of the seam stand in front of the other
-    side's tangent plane by more than `step` (median, m). That is a small step between two
-    fronts, or the concave crease where one object's side face meets another's front; one
-    surface printed in two colours, or the convex crease between a box's top and its front, puts
-    each side on or behind the other's plane. None: too few points on a side to tell."""
-    h, w = parts.shape
-    pad = band_px + _SEAM_REACH_PX
-    r0, c0 = max(0, int(seam[:, 0].min()) - pad), max(0, int(seam[:, 1].min()) - pad)
-    r1, c1 = min(h, int(seam[:, 0].max()) + pad + 1), min(w, int(seam[:, 1].max()) + pad + 1)
-    lab = parts[r0:r1, c0:c1]
-    pts = points[r0:r1, c0:c1]
-    kernel = np.ones((2 * band_px + 1, 2 * band_px + 1), np.uint8)
-    ma, mb = lab == a, lab == b
-    near_b = cv2.dilate(mb.astype(np.uint8), kernel) > 0
-    near_a = cv2.dilate(ma.astype(np.uint8), kernel) > 0
-    pa, pb = pts[ma & near_b], pts[mb & near_a]
-    pa, pb = pa[np.isfinite(pa).all(axis=1)], pb[np.isfinite(pb).all(axis=1)]
-    if len(pa) < min_points or len(pb) < min_points:
+    """Whether the geometry at a colour seam says two surfaces meet there: across the seam's pixel
+    pairs (p, q), q stands in front of p's tangent plane, or p of q's, by more than `step`
+    (median, m). That is a small step between two fronts, or the concave crease where one
+    object's side face meets another's front; one surface printed in two colours puts each side
+    on the other's plane, the convex crease between a box's top and its front puts each behind
+    the other's. Each side's tangent plane is taken from its own side, its normal from pixels
+    just beyond `normal_px` away from the seam: a normal taken across the seam would read a small
+    step as a slope. Pixel pairs a few pixels apart judge a seam between stripes as thin as the
+    seam itself, where a plane fitted to either stripe alone would tilt freely. None: too few
+    pairs with depth and a normal."""
+    e = np.sign(pairs[:, 2:] - pairs[:, :2])  # from p towards q, along a row or a column
+    p = points[pairs[:, 0], pairs[:, 1]].astype(np.float64)
+    q = points[pairs[:, 2], pairs[:, 3]].astype(np.float64)
+    # each side's normal from beyond the seam; nearer (across it) where that is off the image or has none
+    n_p = _normal_at(normal, pairs[:, :2] - (normal_px + 1) * e, pairs[:, :2])
+    n_q = _normal_at(normal, pairs[:, 2:] + (normal_px + 1) * e, pairs[:, 2:])
+    d_q = ((q - p) * n_p).sum(axis=1)  # q in front of p's plane
+    d_p = ((p - q) * n_q).sum(axis=1)
+    d_q, d_p = d_q[np.isfinite(d_q)], d_p[np.isfinite(d_p)]
+    if len(d_q) < min_pairs or len(d_p) < min_pairs:
         return None
-    ca, na = _plane(pa.astype(np.float64), camera)
-    cb, nb = _plane(pb.astype(np.float64), camera)
-    b_in_front = float(np.median((pb - ca) @ na))
-    a_in_front = float(np.median((pa - cb) @ nb))
-    return max(a_in_front, b_in_front) > step
+    return max(float(np.median(d_q)), float(np.median(d_p))) > step
 
 
 def _colour_parts_joined(
     parts: np.ndarray,
     count: int,
-    sizes: np.ndarray,
     surfaces: np.ndarray,
     points: np.ndarray,
-    camera: np.ndarray,
+    normal: np.ndarray,
+    normal_px: int,
     min_pixels: int,
-    band_px: int,
-    min_points: int,
+    min_pairs: int,
     step: float,
 ) -> np.ndarray:
     """The label image with colour parts that the geometry does not separate given one label.
@@ -204,25 +268,34 @@ def _colour_parts_joined(
     Two parts large enough to be objects join where `_seam_separates` says no; where it cannot
     tell, the colour cut stands (as before geometry was asked). A part too small to be an object
     (a logo's letter, a mixed pixel at a border) joins only the one neighbour it shares the
-    longest seam with, unless the geometry separates them: it never bridges two neighbours."""
-    union = _Union(count)
-    seams = _seams(parts, surfaces)
-    small_best: dict[int, tuple[int, int, np.ndarray]] = {}  # small part -> (seam length, neighbour, seam)
-    for (a, b), seam in seams.items():
-        small_a, small_b = sizes[a] < min_pixels, sizes[b] < min_pixels
-        if small_a or small_b:
-            for s, o in ((a, b), (b, a)):
-                if sizes[s] < min_pixels and len(seam) > small_best.get(s, (0, 0, seam))[0]:
-                    small_best[s] = (len(seam), o, seam)
-            continue
-        if _seam_separates(parts, points, a, b, seam, camera, band_px, min_points, step) is False:
-            union.join(a, b)
-    for s, (_, o, seam) in small_best.items():
-        if not _seam_separates(parts, points, s, o, seam, camera, band_px, min_points, step):
-            union.join(s, o)
-    lookup = np.array([union.find(i) for i in range(count)], dtype=parts.dtype)
-    lookup[0] = 0
-    return lookup[parts]
+    longest seam with, unless the geometry separates them: it never bridges two neighbours.
+    Repeated on the joined parts until nothing more joins: each of a row of vertical stripes
+    meets a white label along a few pixels, too few to judge, and the stripes joined into one
+    part meet it along all of them."""
+    labels = parts
+    while True:
+        sizes = np.bincount(labels.ravel(), minlength=count)
+        union = _Union(count)
+        joined = False
+        small_best: dict[int, tuple[int, np.ndarray]] = {}  # small part -> (neighbour, seam pairs)
+        for (a, b), pairs in _seams(labels, surfaces).items():
+            if sizes[a] < min_pixels or sizes[b] < min_pixels:
+                for s, o in ((a, b), (b, a)):
+                    if sizes[s] < min_pixels and (s not in small_best or len(pairs) > len(small_best[s][1])):
+                        small_best[s] = (o, pairs)
+                continue
+            if _seam_separates(points, normal, pairs, normal_px, min_pairs, step) is False:
+                union.join(a, b)
+                joined = True
+        for s, (o, pairs) in small_best.items():
+            if not _seam_separates(points, normal, pairs, normal_px, min_pairs, step):
+                union.join(s, o)
+                joined = True
+        if not joined:
+            return labels
+        lookup = np.array([union.find(i) for i in range(count)], dtype=parts.dtype)
+        lookup[0] = 0
+        labels = lookup[labels]
 
 
 def _top(inst: Instance, percentile: float) -> float:
@@ -239,22 +312,23 @@ def _gap_depths(
 
     One object cut by an occluder has the occluder, nearer, in the gap; two objects side by
     side show the background behind both through it. Pixels without depth say neither: the
-    sensor leaves them blank beside any jump. (0, 0) when no such pixel lies between: parts
-    that meet in the image across a jump are a nearer object beside a farther one."""
+    sensor leaves them blank beside any jump. (0, 1) when the two meet in the image (nothing
+    but their own pixels between): the cut between them was geometry's, a jump or a step."""
     steps = int(max(abs(int(q[0]) - int(p[0])), abs(int(q[1]) - int(p[1]))))
     if steps < 2:
-        return 0.0, 0.0
+        return 0.0, 1.0
     t = np.linspace(0.0, 1.0, steps + 1)[1:-1]
     rr = np.round(p[0] + (q[0] - p[0]) * t).astype(int)
     cc = np.round(p[1] + (q[1] - p[1]) * t).astype(int)
     rng = np.linalg.norm(points[rr, cc] - camera, axis=1)
     ra = float(np.linalg.norm(points[p[0], p[1]] - camera))
     rb = float(np.linalg.norm(points[q[0], q[1]] - camera))
-    rng = rng[np.isfinite(rng)]
-    gap = rng[(np.abs(rng - ra) > limit) & (np.abs(rng - rb) > limit)]
-    if not len(gap):
-        return 0.0, 0.0
-    return float((gap < min(ra, rb)).mean()), float((gap > max(ra, rb)).mean())
+    with np.errstate(invalid="ignore"):
+        gap = rng[np.isfinite(rng) & (np.abs(rng - ra) > limit) & (np.abs(rng - rb) > limit)]
+    if len(gap):
+        return float((gap < min(ra, rb)).mean()), float((gap > max(ra, rb)).mean())
+    # only the two parts' own pixels between: they meet, and geometry cut them; blanks say nothing
+    return (0.0, 0.0) if not np.isfinite(rng).all() else (0.0, 1.0)
 
 
 def _one_surface(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray, radius: float, tol: float) -> bool:
@@ -267,8 +341,8 @@ def _one_surface(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray, r
     near_a, near_b = near_a[np.isfinite(near_a).all(1)], near_b[np.isfinite(near_b).all(1)]
     if len(near_a) < 3 or len(near_b) < 3:
         return False
-    ca, na = _plane(near_a.astype(np.float64), near_a.mean(0) + 1.0)
-    cb, nb = _plane(near_b.astype(np.float64), near_b.mean(0) + 1.0)
+    ca, na = _plane(near_a.astype(np.float64))
+    cb, nb = _plane(near_b.astype(np.float64))
     return max(abs(float(np.median((near_b - ca) @ na))), abs(float(np.median((near_a - cb) @ nb)))) <= tol
 
 
@@ -276,8 +350,10 @@ def _join_split_parts(
     parts: list[Instance],
     points: np.ndarray,
     camera: np.ndarray,
+    hsv: np.ndarray,
     *,
-    color_tol: float,
+    appearance: AppearanceConfig,
+    same_look_min: float,
     join_gap: float,
     join_height_tol: float,
     join_occluded_share: float,
@@ -295,7 +371,7 @@ def _join_split_parts(
     own: identical prints stand side by side."""
     n = len(parts)
     union = _Union(n)
-    chroma = [colour_chromaticity(p.color) for p in parts]
+    looks = [histogram(hsv[p.pixels[:, 0], p.pixels[:, 1]], appearance) for p in parts]
     tops = [_top(p, top_percentile) for p in parts]
     for i in range(n):
         for j in range(i + 1, n):
@@ -308,7 +384,7 @@ def _join_split_parts(
             k = int(np.argmin(d))
             if d.flat[k] >= join_gap:
                 continue
-            same_colour = float(np.abs(chroma[i] - chroma[j]).sum()) <= color_tol
+            same_colour = similarity(looks[i], looks[j]) >= same_look_min
             ni, nj = len(parts[i].pixels), len(parts[j].pixels)
             appendage = min(ni, nj) <= appendage_share * max(ni, nj)
             pa, pb = parts[i].pixels[ia[k // len(ib)]], parts[j].pixels[ib[k % len(ib)]]
@@ -388,17 +464,19 @@ def instances(
     depth_jump: float,
     depth_jump_per_m: float,
     color_jump: float,
-    seam_band_px: int,
-    seam_min_points: int,
+    seam_normal_px: int,
+    seam_min_pairs: int,
     seam_step: float,
+    step_blur_px: int,
     min_pixels: int,
-    color_tol: float,
+    same_look_min: float,
     join_gap: float,
     join_height_tol: float,
     join_occluded_share: float,
     join_surface_tol: float,
     appendage_share: float,
     top_percentile: float,
+    appearance: AppearanceConfig,
     fit_points: np.ndarray | None = None,
 ) -> list[Instance]:
     """Instances cut on `points` (seen from `camera`, world xyz); each carries `fit_points`
@@ -406,6 +484,8 @@ def instances(
     fit_points = points if fit_points is None else fit_points
     camera = np.asarray(camera, dtype=np.float64)
     jump, colour = cuts(points, rgb, depth_jump, depth_jump_per_m, color_jump)
+    normal = normals(points, camera, seam_normal_px)
+    jump |= steps(points, normal, seam_normal_px, step_blur_px, seam_step)
     # jump-free surfaces, and the colour parts on them
     _, surfaces = cv2.connectedComponents((mask & ~jump).astype(np.uint8), connectivity=4)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(
@@ -414,13 +494,12 @@ def instances(
     labels = _colour_parts_joined(
         labels,
         count,
-        stats[:, cv2.CC_STAT_AREA],
         surfaces,
         points,
-        camera,
+        normal,
+        seam_normal_px,
         min_pixels,
-        seam_band_px,
-        seam_min_points,
+        seam_min_pairs,
         seam_step,
     )
     _reclaim_boundary(
@@ -437,7 +516,9 @@ def instances(
         parts,
         points,
         camera,
-        color_tol=color_tol,
+        hsv_image(rgb),
+        appearance=appearance,
+        same_look_min=same_look_min,
         join_gap=join_gap,
         join_height_tol=join_height_tol,
         join_occluded_share=join_occluded_share,

@@ -59,3 +59,84 @@ SPEC_EXAMPLE = {
 
 def spec_example() -> dict:
     return json.loads(json.dumps(SPEC_EXAMPLE))
+
+
+# -- synthetic prints: colour changes painted on rendered objects, depth left as rendered ----------
+
+PRINT_KINDS = ("stripes", "blocks", "label")
+
+
+def _pattern(rows, cols, kind: str, n_colours: int, period_px: int, box=None):
+    """Palette index per pixel: stripes across rows, a checker of blocks, or a white label
+    (index -1) over the middle third of the object's bounding box on the first colour."""
+    import numpy as np
+
+    if kind == "stripes":
+        return (rows // period_px) % n_colours
+    if kind == "blocks":
+        return ((rows // period_px) + (cols // period_px)) % n_colours
+    if kind == "label":
+        r0, r1, c0, c1 = box
+        inside = (rows >= r0 + (r1 - r0) // 3) & (rows <= r1 - (r1 - r0) // 3)
+        idx = (cols // period_px) % n_colours
+        return np.where(inside, -1, idx)
+    raise ValueError(kind)
+
+
+def paint_print(rgb, pixels, palette, kind: str = "stripes", period_px: int = 6):
+    """`rgb` (H×W×3 uint8) with the object at `pixels` ((row, col) pairs) repainted in `palette`
+    (RGB 0..1 rows) by `kind`, keeping the render's shading: the depth is untouched, so the
+    object is as continuous in geometry as before and printed in colour. Returns a new image."""
+    import numpy as np
+
+    out = rgb.copy()
+    rows, cols = pixels[:, 0], pixels[:, 1]
+    grey = rgb[rows, cols].astype(float).max(axis=1)
+    shade = grey / max(float(grey.max()), 1.0)
+    pal = np.vstack([np.asarray(palette, float), [[0.96, 0.96, 0.96]]])  # index -1: the label's white
+    box = (rows.min(), rows.max(), cols.min(), cols.max())
+    idx = _pattern(rows, cols, kind, len(palette), period_px, box)
+    out[rows, cols] = np.clip(np.round(pal[idx] * shade[:, None] * 255), 0, 255).astype(np.uint8)
+    return out
+
+
+def print_image(palette, kind: str = "stripes", size=(120, 90), period_px: int = 12):
+    """The "photo" of a print painted by `paint_print`: the same pattern, unshaded, as an RGB image."""
+    import numpy as np
+
+    h, w = size
+    rows, cols = np.mgrid[0:h, 0:w]
+    pal = np.vstack([np.asarray(palette, float), [[0.96, 0.96, 0.96]]])
+    idx = _pattern(rows.ravel(), cols.ravel(), kind, len(palette), period_px, (0, h - 1, 0, w - 1))
+    return np.round(pal[idx].reshape(h, w, 3) * 255).astype(np.uint8)
+
+
+def random_palette(rng, n: int):
+    """n saturated colours of random, well-spread hues (HSV with full value), RGB 0..1."""
+    import colorsys
+
+    h0 = rng.random()
+    return [
+        colorsys.hsv_to_rgb(
+            (h0 + k / n + rng.uniform(-0.05, 0.05)) % 1.0, rng.uniform(0.6, 0.95), rng.uniform(0.7, 1.0)
+        )
+        for k in range(n)
+    ]
+
+
+def printed_shot(shot, prints: dict):
+    """The frames of a `SceneShot` with each object `oid` in `prints` ({oid: (palette, kind)})
+    repainted in every view; the depth as rendered."""
+    import dataclasses
+
+    import numpy as np
+
+    frames = []
+    for frame, seg in zip(shot.recording.frames, shot.segs):
+        rgb = frame.rgb
+        for oid, (palette, kind) in prints.items():
+            pix = np.argwhere(seg == shot.bodies[oid])
+            if len(pix):
+                rgb = paint_print(rgb, pix, palette, kind)
+        frames.append(dataclasses.replace(frame, rgb=rgb))
+    return frames

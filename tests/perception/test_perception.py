@@ -30,8 +30,11 @@ def _segment(pts, rgb, camera=CAMERA):
     """Instances of synthetic point images with the shipped segmentation settings (smaller parts kept)."""
     from shelfpick.config import load_config
 
-    seg = load_config(None).perception.segment.model_dump() | {"min_pixels": 20}
-    return instances(pts, rgb, np.ones(pts.shape[:2], bool), camera=camera, top_percentile=98.0, **seg)
+    p = load_config(None).perception
+    seg = p.segment.model_dump() | {"min_pixels": 20}
+    return instances(
+        pts, rgb, np.ones(pts.shape[:2], bool), camera=camera, top_percentile=98.0, appearance=p.appearance, **seg
+    )
 
 
 def run(*args):
@@ -172,8 +175,8 @@ def test_touching_objects_of_different_colour_at_different_depths_are_two_instan
     assert sorted(len(p.points) for p in parts) == [30 * 40, 30 * 40]
     for p in parts:
         assert np.ptp(rgb[p.pixels[:, 0], p.pixels[:, 1]], axis=0).max() == 0
-    # one colour: no candidate border, one surface as far as the jump test goes
-    assert len(_segment(pts, np.full_like(rgb, 120))) == 1
+    # in one colour too: the step alone cuts them (identical prints stand side by side)
+    assert len(_segment(pts, np.full_like(rgb, 120))) == 2
 
 
 def test_a_crease_in_two_colours_is_one_object_when_convex_and_two_when_concave():

@@ -19,6 +19,7 @@ _EXPORTS = {
     "execute_removal": "removal",
     "PERCEPTION_MODES": "perceivers",
     "Perceiver": "perceivers",
+    "target_photo": "perceivers",
     "SharedWorld": "worlds",
     "TwinWorld": "worlds",
     "MotionFeasibility": "feasibility",

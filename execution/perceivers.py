@@ -9,6 +9,7 @@ choices and config literals are derived from it.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -46,13 +47,38 @@ def _noise(truth: SimWorld, present: list[str], config: Config, rng: np.random.G
     )
 
 
+@functools.lru_cache(maxsize=4)
+def _photo(path: str):
+    """A target photo read once per episode process, not once per look."""
+    from shelfpick.perception.target_image import read_target_image
+
+    return read_target_image(path)
+
+
+def target_photo(truth: SimWorld, config: Config):
+    """What names the target to a camera under rule `image`: the configured photo, else the image
+    the simulator dresses the target in (`world.textures`, printed appearance); None under the
+    other rules."""
+    t = config.perception.target
+    if t.rule != "image":
+        return None
+    if t.image is not None:
+        return _photo(t.image)
+    textures = getattr(truth, "textures", None) or {}
+    if truth.scene.target in textures:
+        from shelfpick.perception.target_image import TargetImage
+
+        return TargetImage.of_array(textures[truth.scene.target], "the simulator's target texture")
+    return None  # perception says what is missing
+
+
 def _camera(truth: SimWorld, present: list[str], config: Config, rng: np.random.Generator, wide: bool) -> Scene:
     from shelfpick.execution.recording import look_around
     from shelfpick.perception.perceive import perceive_views
 
     p = config.pipeline
     frames = look_around(truth, p.robust.look_again_cameras if wide else p.cameras, config, rng)
-    return perceive_views(frames, config).scene
+    return perceive_views(frames, config, target_photo(truth, config)).scene
 
 
 @dataclass(frozen=True)

@@ -120,3 +120,60 @@ def perception_choice() -> click.Choice:
     from shelfpick.execution.perceivers import PERCEPTION_MODES
 
     return click.Choice(list(PERCEPTION_MODES))
+
+
+def target_rule_choice() -> click.Choice:
+    """The target rules `shelfpick.perception.target_rules.TARGET_RULES` registers."""
+    from shelfpick.perception.target_rules import TARGET_RULES
+
+    return click.Choice(list(TARGET_RULES))
+
+
+def target_options(func):
+    """`--target-rule` and `--target-image`: how perception names the target (config
+    perception.target)."""
+    func = click.option(
+        "--target-image",
+        "target_image",
+        type=click.Path(),
+        default=None,
+        help="A photo of the target (PNG/JPEG): the detected object whose visible surface matches it is the "
+        "target (implies --target-rule image).",
+    )(func)
+    return click.option(
+        "--target-rule",
+        "target_rule",
+        type=target_rule_choice(),
+        default=None,
+        help="How the target is named (default: config perception.target.rule).",
+    )(func)
+
+
+def with_target(config: Config, rule: str | None, image_path: str | None):
+    """(config with the target rule given on the command line, the photo read, or None), checked
+    before any work: an unreadable photo, or rule `image` without one, is bad input (exit 2)."""
+    from shelfpick.errors import ConfigError
+    from shelfpick.perception.target_image import read_target_image
+
+    t = config.perception.target
+    if image_path is not None and rule not in (None, "image"):
+        raise InputError(f"--target-image names the target by its photo: it goes with --target-rule image, not {rule}")
+    rule = "image" if image_path is not None else rule
+    given = ({"rule": rule} if rule is not None else {}) | ({"image": image_path} if image_path is not None else {})
+    if given:
+        from pydantic import ValidationError
+
+        try:
+            t = type(t).model_validate(t.model_dump() | given)
+        except ValidationError as exc:
+            reason = "; ".join(e["msg"].removeprefix("Value error, ") for e in exc.errors())
+            raise ConfigError(f"--target-rule {rule}: perception.target: {reason}") from None
+        config = config.model_copy(update={"perception": config.perception.model_copy(update={"target": t})})
+    if t.rule != "image":
+        return config, None
+    path = image_path if image_path is not None else t.image
+    if path is None:
+        raise InputError(
+            "target rule 'image' needs a photo of the target: --target-image FILE or perception.target.image"
+        )
+    return config, read_target_image(path)

@@ -7,7 +7,15 @@ from contextlib import ExitStack
 
 import click
 
-from shelfpick.cli.common import FiniteFloat, config_option, force_option, get_config, reports_errors
+from shelfpick.cli.common import (
+    FiniteFloat,
+    config_option,
+    force_option,
+    get_config,
+    reports_errors,
+    target_options,
+    with_target,
+)
 from shelfpick.errors import InputError
 
 
@@ -27,16 +35,17 @@ def pick_frame(frames, index: int | None, time_s: float | None):
     return frames[index]
 
 
-def perceive_bag(recording, index: int | None, time_s: float | None, fuse: bool, config):
-    """(frame shown in pictures, perception) of one frame, or of every frame fused."""
+def perceive_bag(recording, index: int | None, time_s: float | None, fuse: bool, config, target_image=None):
+    """(frame shown in pictures, perception) of one frame, or of every frame fused; the target
+    named by `target_image` (a photo, `with_target`) when given."""
     from shelfpick.perception.perceive import perceive, perceive_views
 
     if fuse:
         if index is not None or time_s is not None:
             raise InputError("--fuse perceives every frame together: give it without --frame or --time")
-        return recording.frames[0], perceive_views(recording.frames, config)
+        return recording.frames[0], perceive_views(recording.frames, config, target_image)
     frame = pick_frame(recording.frames, index, time_s)
-    return frame, perceive(frame, config)
+    return frame, perceive(frame, config, target_image)
 
 
 def read_recording(bag_path: str, config):
@@ -73,22 +82,23 @@ def bag_input_error(exc: Exception, bag_path, staged_path=None) -> InputError:
     "--viz", type=click.Path(dir_okay=False), default=None, help="PNG: detections on the image and a top view."
 )
 @click.option("--json", "as_json", is_flag=True, help="Print a summary as JSON.")
+@target_options
 @force_option
 @config_option
 @reports_errors
-def perceive(bag_path, index, time_s, fuse, out, viz, as_json, force, config_path) -> None:
+def perceive(bag_path, index, time_s, fuse, out, viz, as_json, target_rule, target_image, force, config_path) -> None:
     """Detect and fit the objects in one frame of BAG (or all of them, --fuse) and write a valid
     shelfpick.scene/1 file."""
     from shelfpick.outputs import check_distinct, check_output, staged
     from shelfpick.scene_io import save_scene
 
-    check_output(out, inputs=[bag_path, config_path], force=force, kinds="scene")
+    check_output(out, inputs=[bag_path, config_path, target_image], force=force, kinds="scene")
     if viz:
-        check_output(viz, inputs=[bag_path, config_path], force=force, kinds="figure")
+        check_output(viz, inputs=[bag_path, config_path, target_image], force=force, kinds="figure")
     check_distinct(out, viz)
-    config = get_config(config_path)
+    config, photo = with_target(get_config(config_path), target_rule, target_image)
     recording = read_recording(bag_path, config)
-    frame, result = perceive_bag(recording, index, time_s, fuse, config)
+    frame, result = perceive_bag(recording, index, time_s, fuse, config, photo)
     with ExitStack() as outputs:  # both written in full, then both renamed into place
         save_scene(result.scene, outputs.enter_context(staged(out)))
         if viz:

@@ -7,11 +7,19 @@ from pathlib import Path
 
 import click
 
-from shelfpick.cli.common import algorithm_choice, config_option, force_option, get_config, reports_errors
+from shelfpick.cli.common import (
+    algorithm_choice,
+    config_option,
+    force_option,
+    get_config,
+    reports_errors,
+    target_options,
+    with_target,
+)
 from shelfpick.cli.perceive_cmd import perceive_bag, read_recording
 
 
-def _replay(recording, config, algo: str) -> list[dict]:
+def _replay(recording, config, algo: str, target_image=None) -> list[dict]:
     """What the online planner would decide at each recorded step, from that frame alone."""
     from shelfpick.errors import PerceptionError
     from shelfpick.perception.perceive import perceive
@@ -20,7 +28,7 @@ def _replay(recording, config, algo: str) -> list[dict]:
     steps = []
     for i, frame in enumerate(recording.frames):
         try:
-            seen = perceive(frame, config)
+            seen = perceive(frame, config, target_image)
         except PerceptionError as exc:
             steps.append({"frame": i, "stamp_ns": frame.stamp_ns, "error": str(exc)})
             continue
@@ -48,10 +56,11 @@ def _replay(recording, config, algo: str) -> list[dict]:
 @click.option("--fuse", is_flag=True, help="Perceive every frame together (a look-around from several views).")
 @click.option("--replay", is_flag=True, help="Re-perceive every recorded step and report the online decision there.")
 @click.option("--json", "as_json", is_flag=True)
+@target_options
 @force_option
 @config_option
 @reports_errors
-def run(bag_path, algo, index, fuse, out, replay, as_json, force, config_path) -> None:
+def run(bag_path, algo, index, fuse, out, replay, as_json, target_rule, target_image, force, config_path) -> None:
     """Perceive a frame of BAG, plan the removals, and write scene.json, plan.json and pictures to --out.
 
     Exit status 0 with a plan, 3 without one, 2 on bad input.
@@ -66,10 +75,10 @@ def run(bag_path, algo, index, fuse, out, replay, as_json, force, config_path) -
     from shelfpick.viz.perception_plot import draw_perception
     from shelfpick.viz.scene_plot import draw_scene
 
-    check_output(out, inputs=[bag_path, config_path], force=force, kinds="folder")
-    config = get_config(config_path)
+    check_output(out, inputs=[bag_path, config_path, target_image], force=force, kinds="folder")
+    config, photo = with_target(get_config(config_path), target_rule, target_image)
     recording = read_recording(bag_path, config)
-    frame, seen = perceive_bag(recording, index, None, fuse, config)
+    frame, seen = perceive_bag(recording, index, None, fuse, config, photo)
     plan = plan_with(algo, seen.scene, config)
     folder = Path(out)
     report = {
@@ -80,7 +89,7 @@ def run(bag_path, algo, index, fuse, out, replay, as_json, force, config_path) -
         "plan": plan.to_json(),
     }
     if replay:
-        report["replay"] = _replay(recording, config, "local")
+        report["replay"] = _replay(recording, config, "local", photo)
     with staged_folder(folder) as new:  # the four files written in a fresh folder, moved into place whole
         save_scene(seen.scene, new / "scene.json")
         (new / "plan.json").write_text(json.dumps(report, indent=1))

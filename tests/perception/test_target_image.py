@@ -1,0 +1,188 @@
+"""Printed objects: segmentation that keeps a print on one object in one piece, and the target named
+by a photo of it (rule `image`), with its errors. The prints are painted on rendered frames inside
+each object's pixels (tests/helpers.py): depth as rendered, colour changed."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from shelfpick.cli.main import cli
+from shelfpick.errors import InputError, PerceptionError
+from shelfpick.perception.perceive import detect, perceive_views
+from shelfpick.perception.target_image import TargetImage, read_target_image
+from shelfpick.scene_io import save_scene
+from tests.helpers import box, cyl, make_scene, print_image, printed_shot
+
+RED_GREEN = [(0.9, 0.15, 0.1), (0.15, 0.75, 0.2)]
+BLUE_YELLOW = [(0.15, 0.3, 0.9), (0.95, 0.85, 0.2)]
+PURPLE_CYAN = [(0.6, 0.2, 0.8), (0.1, 0.8, 0.85), (0.95, 0.95, 0.95)]
+
+
+@pytest.fixture(scope="module")
+def shot(config):
+    """Three objects standing apart, seen from both tripods."""
+    from shelfpick.execution.recording import record_scene
+
+    scene = make_scene(
+        [
+            box("target", -0.12, 0.22, 0.08, 0.05, yaw=0.3, h=0.15),
+            box("o1", 0.02, 0.25, 0.07, 0.05, yaw=-0.4, h=0.14),
+            cyl("o2", 0.14, 0.18, r=0.03, h=0.13),
+        ],
+        target="target",
+        x=(-0.3, 0.3),
+        y=(0.0, 0.4),
+    )
+    return scene, record_scene(scene, config, ["fixed", "fixed_right"], 3)
+
+
+def _owner(shot_, det) -> str | None:
+    seg = shot_.segs[det.view]
+    ids, counts = np.unique(seg[det.instance.pixels[:, 0], det.instance.pixels[:, 1]], return_counts=True)
+    return {b: oid for oid, b in shot_.bodies.items()}.get(int(ids[np.argmax(counts)]))
+
+
+def _target_at(result, truth) -> str:
+    t = result.scene.get(result.scene.target)
+    return min(truth.objects, key=lambda o: math.hypot(o.x - t.x, o.y - t.y)).id
+
+
+@pytest.mark.parametrize("kind", ["stripes", "blocks", "label"])
+def test_a_printed_box_stays_one_instance_and_keeps_its_height(shot, config, kind):
+    scene, s = shot
+    frames = printed_shot(s, {"target": (RED_GREEN, kind), "o1": (BLUE_YELLOW, "stripes")})
+    seen = detect(frames[0], config)
+    mine = [d for d in seen.detections if _owner(s, d) == "target"]
+    assert len(mine) == 1  # not a stripe, a block or the label on its own
+    assert mine[0].fit.shape == "box"
+    assert mine[0].fit.size[2] == pytest.approx(0.15, abs=0.01)
+    assert len(seen.detections) == 3
+
+
+def test_the_target_is_the_object_wearing_the_photo(shot, config):
+    scene, s = shot
+    prints = {"target": (RED_GREEN, "stripes"), "o1": (BLUE_YELLOW, "blocks"), "o2": (PURPLE_CYAN, "label")}
+    frames = printed_shot(s, prints)
+    for oid, (palette, kind) in prints.items():
+        result = perceive_views(frames, config, target_image=print_image(palette, kind))
+        assert _target_at(result, scene) == oid
+    # a photo given as a TargetImage, at another size, names it too
+    small = cv2.resize(print_image(*prints["o1"]), (31, 47), interpolation=cv2.INTER_AREA)
+    assert _target_at(perceive_views(frames, config, TargetImage.of_array(small)), scene) == "o1"
+
+
+def test_a_photo_nothing_on_the_shelf_wears_is_an_error_naming_it(shot, config):
+    _, s = shot
+    frames = printed_shot(s, {"target": (RED_GREEN, "stripes"), "o1": (BLUE_YELLOW, "blocks")})
+    photo = TargetImage.of_array(print_image([(0.95, 0.5, 0.75), (0.5, 0.3, 0.1)], "stripes"), "pink.png")
+    with pytest.raises(PerceptionError, match=r"no detected object matches the target image pink\.png \(best score"):
+        perceive_views(frames, config, target_image=photo)
+
+
+def test_two_objects_wearing_the_photo_is_an_error_naming_both(shot, config):
+    scene, s = shot
+    frames = printed_shot(s, {"target": (RED_GREEN, "stripes"), "o1": (RED_GREEN, "stripes")})
+    with pytest.raises(PerceptionError, match="equally well") as err:
+        perceive_views(frames, config, target_image=print_image(RED_GREEN, "stripes"))
+    for oid in ("target", "o1"):
+        o = scene.get(oid)
+        assert any(math.hypot(float(x) - o.x, float(y) - o.y) < 0.02 for x, y in _positions(str(err.value))), (
+            oid,
+            str(err.value),
+        )
+
+
+def _positions(message: str) -> list[tuple[str, str]]:
+    import re
+
+    return re.findall(r"\((-?\d+\.\d+), (-?\d+\.\d+)\) m", message)
+
+
+def test_reading_a_photo_refuses_what_is_not_an_image(tmp_path):
+    with pytest.raises(InputError, match="no such target image"):
+        read_target_image(tmp_path / "missing.png")
+    with pytest.raises(InputError, match="not a file"):
+        read_target_image(tmp_path)
+    text = tmp_path / "notes.png"
+    text.write_text("not a picture")
+    with pytest.raises(InputError, match="not an image"):
+        read_target_image(text)
+    empty = tmp_path / "empty.jpg"
+    empty.write_bytes(b"")
+    with pytest.raises(InputError, match="not an image"):
+        read_target_image(empty)
+    rgba = np.zeros((8, 6, 4), np.uint8)
+    rgba[..., 2], rgba[2:6, 1:5, 3] = 255, 255  # red where opaque (OpenCV writes BGRA)
+    cv2.imwrite(str(tmp_path / "cut.png"), rgba)
+    photo = read_target_image(tmp_path / "cut.png")
+    assert photo.rgb.shape == (8, 6, 3) and tuple(photo.rgb[0, 0]) == (255, 0, 0)
+    assert photo.alpha is not None and int((photo.alpha > 0).sum()) == 16
+
+
+def run(*args):
+    return CliRunner().invoke(cli, list(map(str, args)), catch_exceptions=False)
+
+
+def test_cli_refuses_a_bad_photo_before_any_work(tmp_path):
+    out = tmp_path / "seen.json"
+    bad = tmp_path / "photo.jpg"
+    bad.write_text("hello")
+    # the bag does not even exist: the photo is checked first
+    for cmd in (["perceive", tmp_path / "bag", "--out", out], ["run", tmp_path / "bag", "--out", tmp_path / "run"]):
+        for photo, says in ((tmp_path / "nope.png", "no such target image"), (bad, "not an image")):
+            r = run(*cmd, "--target-image", photo)
+            assert r.exit_code == 2, r.output
+            assert str(photo) in r.output and says in r.output
+    assert not out.exists() and not (tmp_path / "run").exists()
+    r = run("perceive", tmp_path / "bag", "--out", out, "--target-rule", "color", "--target-image", bad)
+    assert r.exit_code == 2 and "goes with --target-rule image" in r.output
+    r = run("perceive", tmp_path / "bag", "--out", out, "--target-rule", "image")
+    assert r.exit_code == 2 and "needs a photo of the target" in r.output
+    scene = tmp_path / "s.json"
+    save_scene(make_scene([box("t", 0.0, 0.2, 0.06, 0.05)], x=(-0.3, 0.3), y=(0.0, 0.4)), scene)
+    r = run("retrieve", scene, "--target-image", tmp_path / "nope.png")
+    assert r.exit_code == 2 and "nope.png" in r.output
+    r = run("retrieve", scene, "--perception", "truth", "--target-image", bad)
+    assert r.exit_code == 2 and "only with sim-camera" in r.output
+
+
+def test_perceive_names_the_target_by_a_photo_file_or_the_config(tmp_path, config):
+    """Flat paint: the photo of the target is its colour; by the config's rule and image too."""
+    import yaml
+
+    scene = make_scene(
+        [box("target", -0.1, 0.22, 0.08, 0.05, h=0.15), cyl("o1", 0.1, 0.2, r=0.03, h=0.12)],
+        target="target",
+        x=(-0.3, 0.3),
+        y=(0.0, 0.4),
+    )
+    path = tmp_path / "s.json"
+    save_scene(scene, path)
+    bag = tmp_path / "rec"
+    assert run("record", path, "--out", bag).exit_code == 0
+    photo = tmp_path / "orange.png"
+    colour = np.array(config.sim.objects.target_color)[::-1]  # BGR
+    cv2.imwrite(str(photo), np.full((20, 30, 3), np.round(colour * 255), np.uint8))
+    r = run("perceive", bag, "--out", tmp_path / "a.json", "--target-image", photo, "--json")
+    assert r.exit_code == 0, r.output
+    from shelfpick.scene_io import load_scene
+
+    seen = load_scene(tmp_path / "a.json")
+    t = seen.get(seen.target)
+    assert math.hypot(t.x + 0.1, t.y - 0.22) < 0.01
+    override = tmp_path / "o.yaml"
+    override.write_text(yaml.safe_dump({"perception": {"target": {"rule": "image", "image": str(photo)}}}))
+    r = run("perceive", bag, "--out", tmp_path / "b.json", "--config", override)
+    assert r.exit_code == 0, r.output
+    assert load_scene(tmp_path / "b.json").get("target").x == pytest.approx(t.x)
+    # the photo of the cylinder's colour names the cylinder
+    c = np.array(load_scene(tmp_path / "a.json").get("o1").color)[::-1]
+    cv2.imwrite(str(photo), np.full((20, 30, 3), np.round(c * 255), np.uint8))
+    assert run("perceive", bag, "--out", tmp_path / "c.json", "--target-image", photo).exit_code == 0
+    t = load_scene(tmp_path / "c.json").get("target")
+    assert math.hypot(t.x - 0.1, t.y - 0.2) < 0.01

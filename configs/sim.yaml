@@ -125,3 +125,45 @@ render:
   camera_eye: [0.9, -1.1, 0.9]
   camera_target: [0.1, 0.1, 0.05]
   fov_deg: 50
+# What the objects look like to the cameras (issue 17; docs/appearance.md). `flat` paints each
+# object one colour (objects.palette), as before; `printed` wraps each object's visible surfaces
+# in an image: built-in procedural prints, or images from `textures`. Geometry, collision shapes,
+# the scene file and the ground truth are the same in every mode.
+appearance:
+  mode: flat                        # flat | printed
+  textures: null                    # folder of PNG/JPEG images the objects wear (implies printed); an image may be
+                                    # worn by several objects, never the target's
+  target_texture: null              # image file the target wears (implies printed); no other object wears it
+  cylinder_segments: 48             # facets around a printed cylinder or cup body (its collision shape stays round)
+  print:                            # the built-in procedural prints
+    pixels_per_m: 1200              # print resolution on the object's surface (the D435i sees ~700 px/m at 0.9 m)
+    max_side_px: 1024               # ... capped at this many pixels per image side
+    keep_main_colour: true          # true: the object's palette colour stays the ground (as the flat paint);
+                                    # false: ground and accents drawn at random
+    main_share: [0.45, 0.7]         # with keep_main_colour, share of the surface the ground keeps at least
+    colours: [2, 4]                 # accent colours per object besides the ground
+    min_colour_distance: 0.25       # RGB distance (0-1 units) between an accent and the ground ...
+    colour_tries: 16                # ... sought among this many draws (else the farthest of them)
+    stripes: {probability: 0.7, count: [1, 3], width: [0.05, 0.22]}   # bands across the print, width as height share
+    blocks: {probability: 0.5, count: [1, 2], size: [0.2, 0.5]}     # solid rectangles, side as a share of the face
+    label:                          # a white label with rows of dark text-like dashes
+      probability: 0.7
+      size: [0.35, 0.7]             # sides as a share of the front face
+      margin: 0.1                   # share of the label kept clear round the marks
+      marks: [3, 7]                 # rows of marks
+      mark_height: [0.06, 0.12]     # a row's height as a share of the label's
+      dash: [1.0, 5.0]              # a dash's length, in row heights
+      gap: 0.7                      # between dashes, in row heights
+      colour: [0.97, 0.97, 0.95]
+      mark_colour: [0.12, 0.12, 0.14]
+    logo: {probability: 0.6, size: [0.15, 0.35], ring_probability: 0.5, ring_inner: 0.55}   # a disc, or a ring
+                                    # (inner radius this share of the outer), in an accent colour; diameter as face share
+  lighting:
+    random: false                   # true: every frame draws its own light from the ranges below (the camera's rng);
+                                    # false: PyBullet's fixed light, frames as without this section
+    direction: [-50.0, 30.0, 100.0] # PyBullet's default light direction (z up), the jitter's centre
+    direction_jitter_deg: 35.0      # the drawn direction within this angle of `direction`
+    colour_jitter: 0.15             # each RGB channel of the light colour in [1 - this, 1]
+    ambient: [0.45, 0.7]            # ambient, diffuse and specular coefficients drawn from these ranges
+    diffuse: [0.25, 0.5]            # (PyBullet's fixed light: 0.6, 0.35, 0.05)
+    specular: [0.0, 0.4]

@@ -27,6 +27,8 @@ _EXPORTS = {
     "PlanStats": "motion",
     "record_scene": "recording",
     "look_around": "recording",
+    "SceneShot": "recording",
+    "APPEARANCE_MODES": "appearance",
 }
 
 __all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pybullet as pb
 
-from shelfpick.config import CameraConfig
+from shelfpick.config import CameraConfig, LightingConfig
+from shelfpick.execution.lighting import light_args
 from shelfpick.frame import Frame, Intrinsics
 
 GL_FROM_OPTICAL = np.diag([1.0, -1.0, -1.0, 1.0])  # OpenGL looks down -z with y up; optical: z ahead, y down
@@ -112,11 +113,19 @@ def degrade(depth_true: np.ndarray, k: Intrinsics, cam: CameraConfig, rng: np.ra
 
 
 def render(
-    client: int, world_from_camera: np.ndarray, cam: CameraConfig, rng: np.random.Generator, stamp_ns: int, mount: str
+    client: int,
+    world_from_camera: np.ndarray,
+    cam: CameraConfig,
+    rng: np.random.Generator,
+    stamp_ns: int,
+    mount: str,
+    lighting: LightingConfig | None = None,
 ) -> tuple[Frame, np.ndarray]:
     """One frame from the given pose, and PyBullet's segmentation (body id per pixel, -1 for none)
-    for evaluation: perception never sees it."""
+    for evaluation: perception never sees it. `lighting` with `random` on draws this frame's light
+    from `rng` (before the depth noise); otherwise PyBullet's fixed light."""
     k = intrinsics_of(cam)
+    light = light_args(lighting, rng)
     near, far = cam.clip
     view = np.linalg.inv(world_from_camera @ GL_FROM_OPTICAL)
     proj = projection_matrix(k, near, far)
@@ -128,6 +137,7 @@ def render(
         renderer=pb.ER_TINY_RENDERER,
         flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
         physicsClientId=client,
+        **light,
     )
     rgba = np.asarray(rgba, dtype=np.uint8).reshape(k.height, k.width, 4)
     zbuf = np.asarray(zbuf, dtype=np.float64).reshape(k.height, k.width)

@@ -163,7 +163,7 @@ def run_episode(
     seed_ompl(seed)
     wall0 = time.perf_counter()
     result = EpisodeResult(scene_path, algorithm, seed, False, None)
-    with SimWorld(scene, config, gui=gui) as truth:
+    with SimWorld(scene, config, gui=gui, appearance_seed=seed) as truth:
         recorder = GifRecorder(config.sim.render, config.sim.physics.time_step) if gif else None
         if recorder:
             recorder.grab(truth)

@@ -15,6 +15,7 @@ import numpy as np
 import pybullet as pb
 
 from shelfpick.config import Config
+from shelfpick.execution.appearance import plain
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
@@ -195,5 +196,5 @@ def target_alone_refusal(scene, config: Config, seed: int) -> str | None:
     Benchmarks use it to tell a scene no planner could solve (the arm cannot reach its target
     at all) from a planning or execution failure."""
     model = GraspModel(scene, config)
-    with SimWorld(scene, config) as world:
+    with SimWorld(scene, plain(config)) as world:  # no camera looks at it
         return MotionFeasibility(world, config, seed)(model, 1 << model.target, model.target)

@@ -40,15 +40,16 @@ def capture(
     """One frame now (stamped with simulated time, plus `later_s` for the later views of a
     look-around) and the segmentation for evaluation."""
     stamp = int(round((world.sim_time + later_s) * NS))
+    light = config.sim.appearance.lighting
     if mount in TRIPODS:
         tripod = getattr(config.camera, mount)
         with preserved(world):
             world.set_arm(tripod.arm_park)
             # in a bag every tripod is a "fixed" camera: its pose is static, which is all that tells it apart
-            return cam.render(world.client, cam.tripod_pose(tripod), config.camera, rng, stamp, "fixed")
+            return cam.render(world.client, cam.tripod_pose(tripod), config.camera, rng, stamp, "fixed", light)
     if mount == "wrist":
         pose = cam.wrist_pose(world.client, world.robot.body, world.robot.camera, config.camera)
-        return cam.render(world.client, pose, config.camera, rng, stamp, mount)
+        return cam.render(world.client, pose, config.camera, rng, stamp, mount, light)
     raise ValueError(f"camera must be one of {', '.join(MOUNTS)}, not {mount!r}")
 
 
@@ -84,12 +85,14 @@ def wrist_view_q(world: SimWorld, config: Config, rng: np.random.Generator) -> n
 class SceneShot:
     """A recording of the scene at rest, one frame per camera view, with what evaluation needs
     beside it: which object each pixel of each view shows, and how much of each object the
-    best view sees compared with seeing it alone."""
+    best view sees compared with seeing it alone; and the image each object wears (empty when
+    the appearance is flat), the target's being what a photo of it would show."""
 
     recording: Recording
     segs: list[np.ndarray]
     bodies: dict[str, int]
     visible: dict[str, float] = field(default_factory=dict)
+    textures: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def _visible_fractions(world: SimWorld, mount: str, config: Config, seg: np.ndarray) -> dict[str, float]:
@@ -125,12 +128,13 @@ def look_around(world: SimWorld, mounts: Sequence[str], config: Config, rng: np.
 def record_scene(scene: Scene, config: Config, mounts: list[str], seed: int, visibility: bool = False) -> SceneShot:
     """The scene at rest, one frame from each of `mounts` in turn (a look-around: the wrist
     view is taken with the arm in its viewing pose); with `visibility`, also each object's
-    visible fraction in the view that sees most of it."""
+    visible fraction in the view that sees most of it. `seed` also dresses the objects (the
+    world's appearance seed) when the appearance is printed."""
     if not mounts:
         raise ValueError("record_scene needs at least one camera")
     rng = np.random.default_rng(seed)
     frames, segs, visible = [], [], {}
-    with SimWorld(scene, config) as world:
+    with SimWorld(scene, config, appearance_seed=seed) as world:
         for mount, frame, seg in _each_view(world, mounts, config, rng):
             frames.append(frame)
             segs.append(seg)
@@ -138,4 +142,5 @@ def record_scene(scene: Scene, config: Config, mounts: list[str], seed: int, vis
                 for oid, f in _visible_fractions(world, mount, config, seg).items():
                     visible[oid] = max(visible.get(oid, 0.0), f)
         bodies = dict(world.bodies)
-    return SceneShot(Recording(frames, json.dumps(scene_to_dict(scene))), segs, bodies, visible)
+        textures = dict(world.textures)
+    return SceneShot(Recording(frames, json.dumps(scene_to_dict(scene))), segs, bodies, visible, textures)

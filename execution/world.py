@@ -17,6 +17,8 @@ import numpy as np
 import pybullet as pb
 
 from shelfpick.config import Config
+from shelfpick.execution.appearance import main_colour
+from shelfpick.execution.dressing import Dresser
 from shelfpick.execution.robot_model import (
     ARM_JOINTS,
     CAMERA_LINK,
@@ -47,28 +49,42 @@ class Robot:
         return frozenset({-1, *self.arm})
 
 
-def _rgba(obj: SceneObject, target: bool, index: int, paint) -> list[float]:
-    if obj.color is not None:
-        return [*obj.color, 1.0]
-    return [*(paint.target_color if target else paint.palette[index % len(paint.palette)]), 1.0]
+def _handle(obj: SceneObject) -> tuple[list[float], list[float]]:
+    """A cup handle's half extents and its centre in the cup's frame."""
+    assert obj.radius is not None and obj.height is not None
+    r, hl, hw, h = obj.radius, obj.handle_length, obj.handle_width, obj.height
+    start, end = 0.5 * r, r + hl
+    return [(end - start) / 2, hw / 2, h * 0.3], [(start + end) / 2, 0.0, h * 0.05]
 
 
 class SimWorld:
     """One PyBullet world: shelf, tub, objects and robot."""
 
-    def __init__(self, scene: Scene, config: Config, gui: bool = False):
+    def __init__(self, scene: Scene, config: Config, gui: bool = False, *, appearance_seed: int = 0):
+        """`appearance_seed`: which prints (or which of the given images) the objects wear when
+        sim.appearance is printed; a flat world ignores it."""
         self.scene = scene
         self.config = config
         self.sim = config.sim
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         c = self.client
-        pb.setGravity(0, 0, self.sim.physics.gravity, physicsClientId=c)
-        pb.setTimeStep(self.sim.physics.time_step, physicsClientId=c)
-        self.static: dict[str, int] = {}
-        self._build_shelf()
-        self._build_tub()
-        self.bodies: dict[str, int] = {o.id: self._add_object(o) for o in scene.objects}
-        self.robot = self._load_robot()
+        # the image each object wears (object id → H×W×3 uint8); empty in a flat world
+        self.textures: dict[str, np.ndarray] = {}
+        self._dresser: Dresser | None = None
+        try:
+            pb.setGravity(0, 0, self.sim.physics.gravity, physicsClientId=c)
+            pb.setTimeStep(self.sim.physics.time_step, physicsClientId=c)
+            self.static: dict[str, int] = {}
+            self._build_shelf()
+            self._build_tub()
+            if self.sim.appearance.printed:
+                self._dresser = Dresser(scene, config, appearance_seed, c)
+                self.textures = self._dresser.textures
+            self.bodies: dict[str, int] = {o.id: self._add_object(o) for o in scene.objects}
+            self.robot = self._load_robot()
+        except BaseException:
+            self.close()
+            raise
         self.steps = 0
         self.frame_hook = None
         # σ multiple the arm keeps from perceived objects (collision.py); a planner may lower it
@@ -120,46 +136,33 @@ class SimWorld:
 
     def _add_object(self, obj: SceneObject) -> int:
         c = self.client
-        rgba = _rgba(obj, obj.id == self.scene.target, self.scene.index(obj.id), self.sim.objects)
         if obj.shape == "box":
             assert obj.size is not None  # the scene loader guarantees a box its size
             a, b, h = obj.size
             col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[a / 2, b / 2, h / 2], physicsClientId=c)
-            vis = pb.createVisualShape(
-                pb.GEOM_BOX, halfExtents=[a / 2, b / 2, h / 2], rgbaColor=rgba, physicsClientId=c
-            )
         elif obj.shape == "cylinder":
             assert obj.radius is not None and obj.height is not None
             col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=obj.radius, height=obj.height, physicsClientId=c)
-            vis = pb.createVisualShape(
-                pb.GEOM_CYLINDER, radius=obj.radius, length=obj.height, rgbaColor=rgba, physicsClientId=c
-            )
         else:
             assert obj.radius is not None and obj.height is not None
-            r, hl, hw, h = obj.radius, obj.handle_length, obj.handle_width, obj.height
-            start, end = 0.5 * r, r + hl
-            handle_half = [(end - start) / 2, hw / 2, h * 0.3]
-            handle_pos = [(start + end) / 2, 0.0, h * 0.05]
+            handle_half, handle_pos = _handle(obj)
             col = pb.createCollisionShapeArray(
                 [pb.GEOM_CYLINDER, pb.GEOM_BOX],
-                radii=[r, 0],
-                lengths=[h, 0],
+                radii=[obj.radius, 0],
+                lengths=[obj.height, 0],
                 halfExtents=[[0, 0, 0], handle_half],
                 collisionFramePositions=[[0, 0, 0], handle_pos],
                 physicsClientId=c,
             )
-            vis = pb.createVisualShapeArray(
-                [pb.GEOM_CYLINDER, pb.GEOM_BOX],
-                radii=[r, 0],
-                lengths=[h, 0],
-                halfExtents=[[0, 0, 0], handle_half],
-                visualFramePositions=[[0, 0, 0], handle_pos],
-                rgbaColors=[rgba, rgba],
-                physicsClientId=c,
-            )
+        if self._dresser is not None:
+            vis = self._dresser.visual(obj, *(_handle(obj) if obj.shape == "cup" else (None, None)))
+        else:
+            vis = self._flat_visual(obj)
         mass = obj.mass if obj.mass is not None else self.sim.objects.mass[obj.shape]
         orn = pb.getQuaternionFromEuler([0, 0, obj.yaw])
         body = pb.createMultiBody(mass, col, vis, [obj.x, obj.y, obj.top / 2], orn, physicsClientId=c)
+        if self._dresser is not None:
+            self._dresser.wear(obj, body)
         phys = self.sim.objects
         pb.changeDynamics(
             body,
@@ -170,6 +173,32 @@ class SimWorld:
             physicsClientId=c,
         )
         return body
+
+    def _flat_visual(self, obj: SceneObject) -> int:
+        """The object in one colour, as primitive shapes."""
+        c = self.client
+        rgba = [*main_colour(obj, self.scene, self.sim.objects), 1.0]
+        if obj.shape == "box":
+            assert obj.size is not None
+            a, b, h = obj.size
+            return pb.createVisualShape(
+                pb.GEOM_BOX, halfExtents=[a / 2, b / 2, h / 2], rgbaColor=rgba, physicsClientId=c
+            )
+        assert obj.radius is not None and obj.height is not None
+        if obj.shape == "cylinder":
+            return pb.createVisualShape(
+                pb.GEOM_CYLINDER, radius=obj.radius, length=obj.height, rgbaColor=rgba, physicsClientId=c
+            )
+        handle_half, handle_pos = _handle(obj)
+        return pb.createVisualShapeArray(
+            [pb.GEOM_CYLINDER, pb.GEOM_BOX],
+            radii=[obj.radius, 0],
+            lengths=[obj.height, 0],
+            halfExtents=[[0, 0, 0], handle_half],
+            visualFramePositions=[[0, 0, 0], handle_pos],
+            rgbaColors=[rgba, rgba],
+            physicsClientId=c,
+        )
 
     def _load_robot(self) -> Robot:
         c = self.client
@@ -303,6 +332,8 @@ class SimWorld:
     def close(self) -> None:
         if pb.isConnected(self.client):
             pb.disconnect(self.client)
+        if self._dresser is not None:
+            self._dresser.close()
 
     def __enter__(self):
         return self

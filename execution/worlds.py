@@ -22,6 +22,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from shelfpick.config import Config
+from shelfpick.execution.appearance import plain
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.feasibility import MotionFeasibility, direction_tries, plan_any_direction, query_rng
 from shelfpick.execution.grasping import GraspMotion
@@ -104,7 +105,7 @@ class TwinWorld:
 
     @contextmanager
     def planning(self, belief: Scene, follow_arm: bool = True) -> Iterator[WorldHooks]:
-        with SimWorld(belief, self.config) as bw:
+        with SimWorld(belief, plain(self.config)) as bw:  # no camera looks at a belief
             if follow_arm:
                 bw.set_arm(self.truth.arm_q())
             yield WorldHooks(bw, self.config, self.seed)

@@ -31,8 +31,8 @@ SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim", "camera"
 
 
 def registered_names(kind: str) -> tuple[str, ...]:
-    """The names a registry offers: `algorithm` (planning.policies.POLICIES) or `perception`
-    (execution.perceivers.PERCEPTION_MODES). Looked up when a config is validated, not when this
+    """The names a registry offers: `algorithm` (planning.policies.POLICIES), `perception`
+    (execution.perceivers.PERCEPTION_MODES) or `appearance` (execution.appearance.APPEARANCE_MODES). Looked up when a config is validated, not when this
     module is imported, since the registries' modules import this one."""
     if kind == "algorithm":
         from shelfpick.planning.policies import ALGORITHM_NAMES
@@ -42,6 +42,10 @@ def registered_names(kind: str) -> tuple[str, ...]:
         from shelfpick.execution.perceivers import PERCEPTION_MODES
 
         return tuple(PERCEPTION_MODES)
+    if kind == "appearance":
+        from shelfpick.execution.appearance import APPEARANCE_MODES
+
+        return APPEARANCE_MODES
     raise KeyError(kind)
 
 
@@ -57,6 +61,7 @@ def _registered(kind: str) -> AfterValidator:
 
 AlgorithmName = Annotated[str, _registered("algorithm")]
 PerceptionMode = Annotated[str, _registered("perception")]
+AppearanceMode = Annotated[str, _registered("appearance")]
 
 
 # Upper bounds of command-line values (the CLI's options are built before any config is read,
@@ -447,6 +452,140 @@ class RenderConfig(_Strict):
     fov_deg: float = Field(gt=0, lt=180)
 
 
+def _pair(value: Any, what: str) -> Any:
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ValueError(f"a {what} is a list [lo, hi]")
+        return {"lo": value[0], "hi": value[1]}
+    return value
+
+
+class Span(_Strict):
+    """A closed interval [lo, hi] of non-negative numbers something is drawn from, written [lo, hi]."""
+
+    lo: float = Field(ge=0)
+    hi: float = Field(ge=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_pair(cls, value: Any) -> Any:
+        return _pair(value, "span")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Span:
+        if self.lo > self.hi:
+            raise ValueError("a span needs lo <= hi")
+        return self
+
+
+class Share(Span):
+    """A span of fractions (of a face, of a height): within [0, 1]."""
+
+    @model_validator(mode="after")
+    def _fraction(self) -> Share:
+        if self.hi > 1:
+            raise ValueError("a share is at most 1")
+        return self
+
+
+class CountSpan(_Strict):
+    lo: int = Field(ge=0)
+    hi: int = Field(ge=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_pair(cls, value: Any) -> Any:
+        return _pair(value, "count span")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> CountSpan:
+        if self.lo > self.hi:
+            raise ValueError("a count span needs lo <= hi")
+        return self
+
+
+class StripeConfig(_Strict):
+    probability: float = Field(ge=0, le=1)
+    count: CountSpan
+    width: Share
+
+
+class BlockConfig(_Strict):
+    probability: float = Field(ge=0, le=1)
+    count: CountSpan
+    size: Share
+
+
+class LabelConfig(_Strict):
+    probability: float = Field(ge=0, le=1)
+    size: Share
+    margin: float = Field(ge=0, lt=0.5)
+    marks: CountSpan
+    mark_height: Share
+    dash: Span
+    gap: float = Field(ge=0)
+    colour: tuple[float, float, float]
+    mark_colour: tuple[float, float, float]
+
+
+class LogoConfig(_Strict):
+    probability: float = Field(ge=0, le=1)
+    size: Share
+    ring_probability: float = Field(ge=0, le=1)
+    ring_inner: float = Field(gt=0, lt=1)
+
+
+class PrintConfig(_Strict):
+    """The built-in procedural prints (execution/prints.py)."""
+
+    pixels_per_m: float = Field(gt=0)
+    max_side_px: int = Field(ge=8)
+    keep_main_colour: bool
+    main_share: Share
+    colours: CountSpan
+    min_colour_distance: float = Field(ge=0, le=math.sqrt(3))
+    colour_tries: int = Field(ge=1)
+    stripes: StripeConfig
+    blocks: BlockConfig
+    label: LabelConfig
+    logo: LogoConfig
+
+
+class LightingConfig(_Strict):
+    """The light TinyRenderer shades with: PyBullet's fixed one, or one drawn per frame."""
+
+    random: bool
+    direction: tuple[float, float, float]
+    direction_jitter_deg: float = Field(ge=0, le=180)
+    colour_jitter: float = Field(ge=0, le=1)
+    ambient: Span
+    diffuse: Span
+    specular: Span
+
+    @field_validator("direction")
+    @classmethod
+    def _nonzero(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
+        if not any(value):
+            raise ValueError("the light direction must not be zero")
+        return value
+
+
+class AppearanceConfig(_Strict):
+    """What the objects look like to the cameras (docs/appearance.md)."""
+
+    mode: AppearanceMode
+    textures: str | None = None
+    target_texture: str | None = None
+    cylinder_segments: int = Field(ge=8)
+    print: PrintConfig
+    lighting: LightingConfig
+
+    @property
+    def printed(self) -> bool:
+        """Whether objects wear images: the printed mode, or any image given (which implies it)."""
+        return self.mode != "flat" or self.textures is not None or self.target_texture is not None
+
+
 class SimConfig(_Strict):
     physics: PhysicsConfig
     shelf: ShelfConfig
@@ -458,6 +597,7 @@ class SimConfig(_Strict):
     motion: MotionConfig
     judge: JudgeConfig
     render: RenderConfig
+    appearance: AppearanceConfig
 
 
 class IntrinsicsConfig(_Strict):

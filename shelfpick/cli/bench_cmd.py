@@ -11,6 +11,7 @@ from shelfpick.cli.common import (
     FiniteFloat,
     ListOption,
     algorithm_choice,
+    appearance_options,
     config_option,
     force_option,
     get_config,
@@ -184,17 +185,18 @@ def retrieve(n, seeds, algo, perception, target_s, out, force, config_path) -> N
     help="Views recorded and fused per scene, repeatable (default: configs/bench.yaml).",
 )
 @click.option("--out", type=click.Path(file_okay=False), default="out/bench-perception", show_default=True)
+@appearance_options
 @force_option
 @config_option
 @reports_errors
-def perception(ns, instances, seed, fmt_bag, workers, cameras, out, force, config_path) -> None:
+def perception(ns, instances, seed, fmt_bag, workers, cameras, out, look, force, config_path) -> None:
     """Recall, precision, pose and size errors, plan validity on the truth, and time per frame."""
     import os
 
     from shelfpick.bench import perception as perception_bench
 
     _check_out(out, force, config_path)
-    config = get_config(config_path)
+    config = look.apply(get_config(config_path))
     if cameras:
         pc = config.bench.perception.model_copy(update={"cameras": list(cameras)})
         config = config.model_copy(update={"bench": config.bench.model_copy(update={"perception": pc})})

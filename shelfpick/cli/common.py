@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import math
 import sys
+from dataclasses import dataclass
 
 import click
 
@@ -120,3 +121,68 @@ def perception_choice() -> click.Choice:
     from shelfpick.execution.perceivers import PERCEPTION_MODES
 
     return click.Choice(list(PERCEPTION_MODES))
+
+
+LIGHTING_CHOICES = ("fixed", "random")
+
+
+@dataclass(frozen=True)
+class AppearanceOptions:
+    """The command line's appearance options (None: as configured in sim.appearance)."""
+
+    mode: str | None = None
+    textures: str | None = None
+    target_texture: str | None = None
+    lighting: str | None = None
+
+    def apply(self, config: Config) -> Config:
+        """`config` with these options laid over it, its images checked (InputError naming a
+        path that cannot be worn): called before any work."""
+        from shelfpick.execution.appearance import check_appearance, with_appearance
+
+        config = with_appearance(config, self.mode, self.textures, self.target_texture, self.lighting)
+        check_appearance(config)
+        return config
+
+
+def appearance_options(func):
+    """`--appearance`, `--textures`, `--target-texture` and `--lighting`, handed to the command
+    as one `look` argument (an AppearanceOptions)."""
+    from shelfpick.execution.appearance import APPEARANCE_MODES, IMAGE_SUFFIXES
+
+    images = "/".join(s.lstrip(".").upper() for s in IMAGE_SUFFIXES)
+
+    @functools.wraps(func)
+    def wrapper(*args, appearance, textures, target_texture, lighting, **kwargs):
+        return func(*args, look=AppearanceOptions(appearance, textures, target_texture, lighting), **kwargs)
+
+    for option in reversed(
+        [
+            click.option(
+                "--appearance",
+                type=click.Choice(APPEARANCE_MODES),
+                default=None,
+                help="flat: one colour per object; printed: objects wear images (default: configs/sim.yaml).",
+            ),
+            click.option(
+                "--textures",
+                type=click.Path(),
+                default=None,
+                help=f"Folder of {images} images the objects wear (implies printed; reused when fewer than objects).",
+            ),
+            click.option(
+                "--target-texture",
+                type=click.Path(),
+                default=None,
+                help="Image the target wears and no other object does (implies printed).",
+            ),
+            click.option(
+                "--lighting",
+                type=click.Choice(LIGHTING_CHOICES),
+                default=None,
+                help="fixed: PyBullet's light; random: a light drawn per frame (default: configs/sim.yaml).",
+            ),
+        ]
+    ):
+        wrapper = option(wrapper)
+    return wrapper

@@ -12,6 +12,7 @@ from shelfpick.cli.common import (
     FiniteFloat,
     ListOption,
     algorithm_choice,
+    appearance_options,
     config_option,
     fail,
     get_config,
@@ -55,6 +56,7 @@ from shelfpick.eval.journal import JOURNAL
     help="Continue the journal in --out, skipping finished episodes; refused if it was made with another "
     "--seed, --perception, --noise-* or config (--n, --instances, --algo may differ).",
 )
+@appearance_options
 @config_option
 @reports_errors
 def evaluate(
@@ -71,12 +73,13 @@ def evaluate(
     workers,
     out,
     resume,
+    look,
     config_path,
 ) -> None:
     """Success rate (with confidence interval), K, failure causes and times per algorithm and N."""
     from shelfpick.eval import sweep
 
-    config = get_config(config_path)
+    config = look.apply(get_config(config_path))
     noise = {k: v for k, v in (("xy", noise_xy), ("yaw", noise_yaw), ("size", noise_size)) if v is not None}
     if noise:
         pipe = config.pipeline
@@ -110,6 +113,14 @@ def evaluate(
         for flag, value in (("--noise-xy", noise_xy), ("--noise-yaw", noise_yaw), ("--noise-size", noise_size)):
             if value is not None:
                 words += [flag, repr(value)]
+        for flag, value in (
+            ("--appearance", look.mode),
+            ("--textures", look.textures),
+            ("--target-texture", look.target_texture),
+            ("--lighting", look.lighting),
+        ):
+            if value is not None:
+                words += [flag, value]
         if config_path:
             words += ["--config", config_path]
         if executor != "local":

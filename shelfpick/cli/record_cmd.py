@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+from contextlib import ExitStack
+from pathlib import Path
+
 import click
 
-from shelfpick.cli.common import config_option, force_option, get_config, read_scene, reports_errors
+from shelfpick.cli.common import (
+    appearance_options,
+    config_option,
+    force_option,
+    get_config,
+    read_scene,
+    reports_errors,
+)
 from shelfpick.config import CAMERA_MOUNTS
 from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
 
@@ -31,26 +41,54 @@ from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
     show_default=True,
     help="Repeat for a look-around: one frame per view, in this order (`perceive --fuse` reads them together).",
 )
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seeds the depth noise.")
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Seeds the depth noise, and the prints the objects wear.",
+)
+@appearance_options
 @force_option
 @config_option
 @reports_errors
-def record(scene_path, out, fmt, cameras, seed, force, config_path) -> None:
+def record(scene_path, out, fmt, cameras, seed, look, force, config_path) -> None:
     """Headless render of SCENE at rest, written with realsense-ros topics and types; the scene
-    itself goes on the ground-truth topic for evaluation (perception never reads it)."""
+    itself goes on the ground-truth topic for evaluation (perception never reads it).
+
+    With a printed appearance, the image the target wears is written beside the bag as
+    `<bag name>.target.png`: a photo of the target, for naming it by its picture."""
     from shelfpick.cli.perceive_cmd import bag_input_error
     from shelfpick.datasets.rosbag_io import BagError, write_bag
     from shelfpick.execution.recording import RecordingError, record_scene
-    from shelfpick.outputs import bag_kind, check_output, staged
+    from shelfpick.outputs import bag_kind, check_distinct, check_output, staged
 
-    check_output(out, inputs=[scene_path, config_path], force=force, kinds=bag_kind(fmt))
-    config = get_config(config_path)
+    inputs = [scene_path, config_path, look.textures, look.target_texture]
+    check_output(out, inputs=inputs, force=force, kinds=bag_kind(fmt))
+    config = look.apply(get_config(config_path))
+    photo = target_photo_path(out) if config.sim.appearance.printed else None
+    if photo is not None:
+        check_output(photo, inputs=inputs, force=force, kinds="figure")
+        check_distinct(out, photo)
     scene = read_scene(scene_path, config)
-    with staged(out) as bag:
+    with ExitStack() as outputs:  # the bag and the photo both complete before either is renamed into place
+        bag = outputs.enter_context(staged(out))
         try:
-            recording = record_scene(scene, config, list(cameras), seed).recording
-            write_bag(bag, recording, fmt, config.perception.topics, config.camera.frame_ids)
+            shot = record_scene(scene, config, list(cameras), seed)
+            write_bag(bag, shot.recording, fmt, config.perception.topics, config.camera.frame_ids)
         except (BagError, RecordingError) as exc:
             raise bag_input_error(exc, out, bag) from None
-    n = len(recording.frames)
+        if photo is not None:
+            from PIL import Image
+
+            Image.fromarray(shot.textures[scene.target]).save(outputs.enter_context(staged(photo)))
+    n = len(shot.recording.frames)
     click.echo(f"wrote {out} ({fmt}, {' + '.join(cameras)} camera, {n} frame{'s' * (n > 1)})")
+    if photo is not None:
+        click.echo(f"wrote {photo} (the image the target wears)")
+
+
+def target_photo_path(out: str) -> Path:
+    """Where `record` puts the target's image: beside the bag, named after it."""
+    p = Path(out)
+    return p.parent / f"{p.stem}.target.png"

@@ -10,6 +10,7 @@ import click
 
 from shelfpick.cli.common import (
     algorithm_choice,
+    appearance_options,
     config_option,
     force_option,
     get_config,
@@ -34,10 +35,11 @@ from shelfpick.cli.episode_output import describe_step, exit_code, verdict
 @click.option("--gif", type=click.Path(dir_okay=False), default=None, help="Write an animation of the episode.")
 @click.option("--json", "as_json", is_flag=True, help="Per-step and overall report as one JSON object.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@appearance_options
 @force_option
 @config_option
 @reports_errors
-def retrieve(scene_path, algo, perception, gif, as_json, seed, force, config_path) -> None:
+def retrieve(scene_path, algo, perception, gif, as_json, seed, look, force, config_path) -> None:
     """Retrieve the target in physics, planning only on perceived poses.
 
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause
@@ -47,8 +49,10 @@ def retrieve(scene_path, algo, perception, gif, as_json, seed, force, config_pat
     from shelfpick.outputs import check_output, staged
 
     if gif is not None:
-        check_output(gif, inputs=[scene_path, config_path], force=force, kinds="animation")
-    config = get_config(config_path)
+        check_output(
+            gif, inputs=[scene_path, config_path, look.textures, look.target_texture], force=force, kinds="animation"
+        )
+    config = look.apply(get_config(config_path))
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

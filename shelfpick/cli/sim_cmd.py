@@ -11,6 +11,7 @@ import click
 
 from shelfpick.cli.common import (
     algorithm_choice,
+    appearance_options,
     config_option,
     force_option,
     get_config,
@@ -55,10 +56,11 @@ from shelfpick.errors import InputError
     show_default=True,
     help="Bag format for --record.",
 )
+@appearance_options
 @force_option
 @config_option
 @reports_errors
-def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, force, config_path) -> None:
+def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, look, force, config_path) -> None:
     """Retrieve the target in physics: remove the planned obstacles into the tub, then pull it out.
 
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause
@@ -70,13 +72,13 @@ def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, for
 
     if gui and not os.environ.get("DISPLAY"):
         raise InputError("--gui needs a display, and DISPLAY is not set (run headless without --gui)")
-    inputs = [scene_path, config_path]
+    inputs = [scene_path, config_path, look.textures, look.target_texture]
     if gif is not None:
         check_output(gif, inputs=inputs, force=force, kinds="animation")
     if record_path is not None:
         check_output(record_path, inputs=inputs, force=force, kinds=bag_kind(fmt))
     check_distinct(gif, record_path)
-    config = get_config(config_path)
+    config = look.apply(get_config(config_path))
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

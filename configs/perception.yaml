@@ -54,7 +54,7 @@ target:
   image: null                     # a photo of the target (PNG/JPEG) for rule: image (or perceive --target-image)
   min_image_score: 0.5            # rule image: the best detection's appearance similarity (0..1) must reach this ...
   image_margin: 0.05              # ... and beat the second best by this much, or the target is ambiguous
-appearance:                       # perception/appearance.py: a detection's colour histogram (target image, fusion)
+look:                             # perception/appearance.py: a detection's colour histogram (target image, fusion)
   hue_bins: 18                    # 20° each
   saturation_bins: 3
   value_bins: 3                   # pixels without a hue (white, grey, black) by brightness

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from shelfpick.config import AppearanceConfig
+from shelfpick.config import LookConfig
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ def hsv_image(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2HSV)
 
 
-def histogram(hsv: np.ndarray, ac: AppearanceConfig) -> np.ndarray:
+def histogram(hsv: np.ndarray, ac: LookConfig) -> np.ndarray:
     """The descriptor of a set of HSV pixels (N×3): hue × saturation bins for chromatic pixels,
     then brightness bins for the achromatic ones; normalised to sum 1 (all zeros for none)."""
     hsv = np.asarray(hsv).reshape(-1, 3).astype(np.int32)
@@ -65,7 +65,7 @@ def similarity(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.clip(a, 0, None) * np.clip(b, 0, None)).sum())
 
 
-def look_of(hsv: np.ndarray, pixels: np.ndarray, view: int, ac: AppearanceConfig) -> Look:
+def look_of(hsv: np.ndarray, pixels: np.ndarray, view: int, ac: LookConfig) -> Look:
     """A detection's look in the frame whose HSV image is `hsv`, from its (row, col) pixels."""
     return Look(view, len(pixels), histogram(hsv[pixels[:, 0], pixels[:, 1]], ac))
 
@@ -76,7 +76,7 @@ def best_look(looks: list[Look]) -> Look:
     return max(looks, key=lambda k: k.pixels)
 
 
-def image_histogram(rgb: np.ndarray, ac: AppearanceConfig, alpha: np.ndarray | None = None) -> np.ndarray:
+def image_histogram(rgb: np.ndarray, ac: LookConfig, alpha: np.ndarray | None = None) -> np.ndarray:
     """A photo's descriptor over all its pixels, or those with non-zero alpha."""
     hsv = hsv_image(rgb)
     return histogram(hsv[alpha > 0] if alpha is not None else hsv.reshape(-1, 3), ac)

@@ -137,7 +137,7 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
         cloud.objects,
         camera=camera_xyz,
         top_percentile=p.fit.height_percentile,
-        appearance=p.appearance,
+        look=p.look,
         fit_points=cloud.raw,
         **p.segment.model_dump(),
     )
@@ -164,7 +164,7 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
                 fit,
                 view=view,
                 truncated=_at_border(inst.pixels, frame, p.fuse.border_px),
-                looks=[look_of(hsv, inst.pixels, view, p.appearance)],
+                looks=[look_of(hsv, inst.pixels, view, p.look)],
             )
         )
         objects.append(_to_object(fit, inst.color, occluded, occ))
@@ -184,7 +184,7 @@ def _target_index(objects: list[SceneObject], detections: list[Detection], confi
             image = read_target_image(t.image)
         elif not isinstance(image, TargetImage):
             image = TargetImage.of_array(image)
-        return choose_by_image(objects, [d.looks for d in detections], image, t, config.perception.appearance)
+        return choose_by_image(objects, [d.looks for d in detections], image, t, config.perception.look)
     return choose_target(
         objects, [d.instance.color for d in detections], t.rule, t.color, t.max_color_distance, t.position
     )

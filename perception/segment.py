@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from shelfpick.config import AppearanceConfig
+from shelfpick.config import LookConfig
 from shelfpick.perception.appearance import histogram, hsv_image, similarity
 
 
@@ -352,7 +352,7 @@ def _join_split_parts(
     camera: np.ndarray,
     hsv: np.ndarray,
     *,
-    appearance: AppearanceConfig,
+    look: LookConfig,
     same_look_min: float,
     join_gap: float,
     join_height_tol: float,
@@ -371,7 +371,7 @@ def _join_split_parts(
     own: identical prints stand side by side."""
     n = len(parts)
     union = _Union(n)
-    looks = [histogram(hsv[p.pixels[:, 0], p.pixels[:, 1]], appearance) for p in parts]
+    looks = [histogram(hsv[p.pixels[:, 0], p.pixels[:, 1]], look) for p in parts]
     tops = [_top(p, top_percentile) for p in parts]
     for i in range(n):
         for j in range(i + 1, n):
@@ -476,7 +476,7 @@ def instances(
     join_surface_tol: float,
     appendage_share: float,
     top_percentile: float,
-    appearance: AppearanceConfig,
+    look: LookConfig,
     fit_points: np.ndarray | None = None,
 ) -> list[Instance]:
     """Instances cut on `points` (seen from `camera`, world xyz); each carries `fit_points`
@@ -517,7 +517,7 @@ def instances(
         points,
         camera,
         hsv_image(rgb),
-        appearance=appearance,
+        look=look,
         same_look_min=same_look_min,
         join_gap=join_gap,
         join_height_tol=join_height_tol,

@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from shelfpick.config import AppearanceConfig, TargetRule
+from shelfpick.config import LookConfig, TargetRule
 from shelfpick.errors import InputError, PerceptionError
 from shelfpick.perception.appearance import Look, best_look, image_histogram, similarity
 from shelfpick.scene import SceneObject
@@ -68,14 +68,14 @@ def read_target_image(path: str | Path) -> TargetImage:
     return TargetImage(cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2RGB), None, str(path))
 
 
-def image_scores(looks: list[list[Look]], image: TargetImage, ac: AppearanceConfig) -> list[float]:
+def image_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig) -> list[float]:
     """Each detection's similarity to the photo, in the view that saw most of it."""
     want = image_histogram(image.rgb, ac, image.alpha)
     return [similarity(best_look(k).histogram, want) if k else 0.0 for k in looks]
 
 
 def choose_by_image(
-    objects: list[SceneObject], looks: list[list[Look]], image: TargetImage, tc: TargetRule, ac: AppearanceConfig
+    objects: list[SceneObject], looks: list[list[Look]], image: TargetImage, tc: TargetRule, ac: LookConfig
 ) -> int:
     """Index of the detection whose look matches the photo; PerceptionError when none does well
     enough or two do equally well."""

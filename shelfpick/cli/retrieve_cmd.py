@@ -10,6 +10,7 @@ import click
 
 from shelfpick.cli.common import (
     algorithm_choice,
+    appearance_options,
     config_option,
     force_option,
     get_config,
@@ -38,10 +39,13 @@ from shelfpick.errors import InputError
 @click.option("--json", "as_json", is_flag=True, help="Per-step and overall report as one JSON object.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @target_options
+@appearance_options
 @force_option
 @config_option
 @reports_errors
-def retrieve(scene_path, algo, perception, gif, as_json, seed, target_rule, target_image, force, config_path) -> None:
+def retrieve(
+    scene_path, algo, perception, gif, as_json, seed, target_rule, target_image, look, force, config_path
+) -> None:
     """Retrieve the target in physics, planning only on perceived poses.
 
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause
@@ -51,12 +55,17 @@ def retrieve(scene_path, algo, perception, gif, as_json, seed, target_rule, targ
     from shelfpick.outputs import check_output, staged
 
     if gif is not None:
-        check_output(gif, inputs=[scene_path, config_path, target_image], force=force, kinds="animation")
+        check_output(
+            gif,
+            inputs=[scene_path, config_path, look.textures, look.target_texture, target_image],
+            force=force,
+            kinds="animation",
+        )
     if (target_rule is not None or target_image is not None) and perception != "sim-camera":
         raise InputError(
             f"--perception {perception} reads the target from the scene: name it by rule or photo only with sim-camera"
         )
-    config, _ = with_target(get_config(config_path), target_rule, target_image)
+    config, _ = with_target(look.apply(get_config(config_path)), target_rule, target_image)
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

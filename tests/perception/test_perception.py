@@ -32,9 +32,7 @@ def _segment(pts, rgb, camera=CAMERA):
 
     p = load_config(None).perception
     seg = p.segment.model_dump() | {"min_pixels": 20}
-    return instances(
-        pts, rgb, np.ones(pts.shape[:2], bool), camera=camera, top_percentile=98.0, appearance=p.appearance, **seg
-    )
+    return instances(pts, rgb, np.ones(pts.shape[:2], bool), camera=camera, top_percentile=98.0, look=p.look, **seg)
 
 
 def run(*args):
@@ -364,7 +362,7 @@ def _looks(obj):
     if obj.color is None:
         return []
     rgb = np.full((4, 4, 3), np.round(np.array(obj.color) * 255), np.uint8)
-    look = look_of(hsv_image(rgb), np.argwhere(np.ones((4, 4), bool)), 0, load_config(None).perception.appearance)
+    look = look_of(hsv_image(rgb), np.argwhere(np.ones((4, 4), bool)), 0, load_config(None).perception.look)
     return [Look(0, 16, look.histogram)]
 
 

@@ -75,7 +75,7 @@ def _evaluate(args) -> dict:
     }
     t0 = time.perf_counter()
     try:
-        result = perceive_views(frames, config)
+        result = perceive_views(frames, config, _target_photo(shot, truth.target, config))
         detections, error = result.detections, None
     except PerceptionError as exc:
         result, detections, error = None, getattr(exc, "detections", []), str(exc)
@@ -156,6 +156,17 @@ def _evaluate(args) -> dict:
 
 def _height(obj) -> float:
     return float(obj.size[2]) if obj.shape == "box" else float(obj.height)
+
+
+def _target_photo(shot, target: str, config: Config):
+    """Under target rule `image` with no photo configured, the image the simulator dressed the
+    target in (printed appearance): the photo a user would hold up; None otherwise."""
+    t = config.perception.target
+    if t.rule != "image" or t.image is not None or target not in shot.textures:
+        return None
+    from shelfpick.perception.target_image import TargetImage
+
+    return TargetImage.of_array(shot.textures[target], "the target's texture")
 
 
 def _as_object(det):

@@ -24,14 +24,16 @@ cloud:
 segment:                          # perception/segment.py: cut on geometry; a colour border cuts only where it agrees
   depth_jump: 0.008               # m between neighbouring points that cuts two instances ...
   depth_jump_per_m: 0.01          # ... plus this per metre of range (noise and pixel footprint grow)
-  color_jump: 0.06                # chromaticity change (L1) that may cut two instances, where the geometry agrees:
-  seam_normal_px: 4               # surface normals from the points this many pixels to either side (any colour)
-  seam_min_pairs: 8               # fewer pixel pairs with depth across a seam: it cannot be judged (the cut stands)
-  seam_step: 0.004                # m (median over the seam): a side this far in front of the other's tangent plane
-                                  # is another object; also a cut where no colour changes, averaged ...
-  step_blur_px: 7                 # ... over this many pixels along the edge (identical prints stand side by side)
-                                  # (a step below depth_jump, or a concave crease); print on one surface, or a
-                                  # box's convex top-front crease, stays one object
+  # a step or a concave crease (one object's side face meeting another's front) smaller than the jump also cuts:
+  # where one side of an edge stands in front of the other's tangent plane by more than seam_step. A change of
+  # colour cuts only where that is so along the seam; print on one surface, or across a box's own convex
+  # top-front crease, stays one object
+  color_jump: 0.06                # chromaticity change (L1) that makes a seam worth judging
+  seam_step: 0.004                # m
+  seam_normal_px: 4               # tangent planes from the points this many pixels to either side, any colour
+  step_blur_px: 7                 # steps without a colour change averaged over this many pixels along the edge
+  seam_min_pairs: 8               # a colour seam with fewer pixel pairs with depth across it cannot be judged:
+                                  # its cut stands
   min_pixels: 80                  # smaller fragments are dropped (or join the neighbour they border most)
   # parts of one object cut apart by an occluder (or a cup's handle by its own gap) are joined when they come
   # within join_gap in the shelf plane and either: the image gap between them is nearer than both (the occluder),
@@ -42,7 +44,7 @@ segment:                          # perception/segment.py: cut on geometry; a co
                                   # "no background": at most 1 - this share of them behind both
   join_height_tol: 0.01           # m between the two tops
   join_surface_tol: 0.006         # m: each part's points near the gap this close (median) to the other's plane there
-  same_look_min: 0.8              # colour histograms this similar (perception/appearance.py) count as one colour
+  same_look_min: 0.7              # colour histograms this similar (perception/appearance.py) count as one colour
                                   # (not the mean colour: a multicoloured print's mean is a grey like any other's)
   appendage_share: 0.25           # an appendage has at most this share of the other's pixels
 target:

@@ -2,16 +2,17 @@
 
 Euclidean clustering alone merges neighbours that stand a few millimetres apart, so instances
 are cut in the image first, on geometry: between neighbouring pixels whose world points jump
-apart (one object in front of another, or the gap between them). A change of chromaticity is
-only a candidate cut: printed objects (stripes, labels, logos) change colour all over one face,
-so a colour border cuts only where the geometry beside it also says two surfaces meet there: one
-side stands in front of the other's tangent plane (a step smaller than the jump, or the concave
-crease where one object's side face meets another's front). A colour border on one continuous
-surface, or across the convex crease where a box's top meets its front, is print. Parts of one
-object split by an occluder in front are joined again on geometry too: close in the shelf plane,
-tops at one height, and the image gap between them filled by something nearer (the occluder)
-or by no depth; a small part of one colour with a neighbour (a cup's handle seen apart
-from its body) joins it as before.
+apart (one object in front of another, or the gap between them), and where one side of an edge
+stands in front of the other's tangent plane by a few millimetres (a step below the jump, or
+the concave crease where one object's side face meets another's front): two identical prints
+side by side have nothing else to tell them apart. A change of chromaticity is only a
+candidate cut: printed objects (stripes, labels, logos) change colour all over one face, so a
+colour seam cuts only where the geometry along it says two surfaces meet there. A colour seam
+on one continuous surface, or across the convex crease where a box's top meets its front, is
+print. Parts of one object split by an occluder in front are joined again on geometry too:
+close in the shelf plane, the image gap between them filled by something nearer, tops at one
+height and surfaces continuing into each other; parts that look alike (colour histograms, not
+mean colours) join with less evidence, as a cup's handle seen apart from its body does.
 """
 
 from __future__ import annotations
@@ -183,29 +184,32 @@ def _seams(parts: np.ndarray, surfaces: np.ndarray) -> dict[tuple[int, int], np.
     return {k: np.concatenate(v) for k, v in found.items()}
 
 
-def _normals_over(points: np.ndarray, camera: np.ndarray, k: int) -> np.ndarray:
-    h, w = points.shape[:2]
+def _normals_over(xyz: np.ndarray, camera: np.ndarray, k: int) -> np.ndarray:
+    """Unit normals facing the camera (3×H×W, channels first: every step on contiguous planes)
+    from the points k pixels to either side, one-sided at the image border."""
+    h, w = xyz.shape[1:]
     cols, rows = np.arange(w), np.arange(h)
-    # differences across the pixel, one-sided at the image border
-    du = points[:, np.minimum(cols + k, w - 1)] - points[:, np.maximum(cols - k, 0)]
-    dv = points[np.minimum(rows + k, h - 1)] - points[np.maximum(rows - k, 0)]
-    n = np.cross(du, dv)
+    du = xyz[:, :, np.minimum(cols + k, w - 1)] - xyz[:, :, np.maximum(cols - k, 0)]
+    dv = xyz[:, np.minimum(rows + k, h - 1)] - xyz[:, np.maximum(rows - k, 0)]
+    n = np.stack([du[1] * dv[2] - du[2] * dv[1], du[2] * dv[0] - du[0] * dv[2], du[0] * dv[1] - du[1] * dv[0]])
     with np.errstate(invalid="ignore", divide="ignore"):
-        n /= np.linalg.norm(n, axis=2, keepdims=True)
-        flip = ((camera - points) * n).sum(axis=2) < 0
-    n[flip] *= -1
+        n /= np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        towards = (camera[0] - xyz[0]) * n[0] + (camera[1] - xyz[1]) * n[1] + (camera[2] - xyz[2]) * n[2]
+    n *= np.where(towards < 0, -1.0, 1.0).astype(n.dtype)
     return n
 
 
 def normals(points: np.ndarray, camera: np.ndarray, half_px: int) -> np.ndarray:
-    """Per-pixel unit surface normals facing the camera (NaN where undefined), from the points
-    `half_px` pixels to either side along rows and columns, whatever their colour; from the
-    nearest neighbours where those are off the image or without depth."""
-    n = _normals_over(points, camera, half_px)
+    """Per-pixel unit surface normals facing the camera (H×W×3, NaN where undefined), from the
+    points `half_px` pixels to either side along rows and columns, whatever their colour; from
+    the nearest neighbours where those are without depth."""
+    xyz = np.ascontiguousarray(np.moveaxis(points, 2, 0), dtype=np.float32)
+    n = _normals_over(xyz, camera, half_px)
     if half_px > 1:
-        bad = ~np.isfinite(n).all(axis=2)
-        n[bad] = _normals_over(points, camera, 1)[bad]
-    return n
+        bad = ~np.isfinite(n[0])
+        if bad.any():
+            n[:, bad] = _normals_over(xyz, camera, 1)[:, bad]
+    return np.moveaxis(n, 0, 2)
 
 
 def _plane(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -373,25 +377,30 @@ def _join_split_parts(
     union = _Union(n)
     looks = [histogram(hsv[p.pixels[:, 0], p.pixels[:, 1]], look) for p in parts]
     tops = [_top(p, top_percentile) for p in parts]
+    with np.errstate(invalid="ignore"):
+        lo = [np.nanmin(p.points[:, :2], axis=0) for p in parts]
+        hi = [np.nanmax(p.points[:, :2], axis=0) for p in parts]
     for i in range(n):
         for j in range(i + 1, n):
+            same_colour = similarity(looks[i], looks[j]) >= same_look_min
+            same_top = abs(tops[i] - tops[j]) <= join_height_tol
+            if not (same_colour or same_top):  # no join rule could hold
+                continue
             a, b = parts[i].points[:, :2], parts[j].points[:, :2]
             # cheap bound first: bounding boxes farther apart than the gap cannot join
-            if (np.maximum(a.min(0), b.min(0)) - np.minimum(a.max(0), b.max(0)) > join_gap).any():
+            if (np.maximum(lo[i], lo[j]) - np.minimum(hi[i], hi[j]) > join_gap).any():
                 continue
             ia, ib = np.arange(0, len(a), max(1, len(a) // 400)), np.arange(0, len(b), max(1, len(b) // 400))
             d = np.sqrt(((a[ia][:, None, :] - b[ib][None, :, :]) ** 2).sum(axis=2))
             k = int(np.argmin(d))
             if d.flat[k] >= join_gap:
                 continue
-            same_colour = similarity(looks[i], looks[j]) >= same_look_min
             ni, nj = len(parts[i].pixels), len(parts[j].pixels)
             appendage = min(ni, nj) <= appendage_share * max(ni, nj)
             pa, pb = parts[i].pixels[ia[k // len(ib)]], parts[j].pixels[ib[k % len(ib)]]
             front, behind = _gap_depths(points, camera, pa, pb, behind_limit)
             occluded = front >= join_occluded_share
             not_apart = behind <= 1.0 - join_occluded_share
-            same_top = abs(tops[i] - tops[j]) <= join_height_tol
             surface = occluded and same_top
             if surface:
                 qa, qb = parts[i].points[ia[k // len(ib)]], parts[j].points[ib[k % len(ib)]]
@@ -480,9 +489,19 @@ def instances(
     fit_points: np.ndarray | None = None,
 ) -> list[Instance]:
     """Instances cut on `points` (seen from `camera`, world xyz); each carries `fit_points`
-    (default: the same) of its pixels."""
+    (default: the same) of its pixels. Worked in the window around the mask: the surface
+    normals and steps cost tens of ms over the whole frame."""
     fit_points = points if fit_points is None else fit_points
     camera = np.asarray(camera, dtype=np.float64)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        return []
+    h, w = mask.shape
+    pad = seam_normal_px + _SEAM_REACH_PX + step_blur_px
+    r0, r1 = max(0, int(rows[0]) - pad), min(h, int(rows[-1]) + pad + 1)
+    c0, c1 = max(0, int(cols[0]) - pad), min(w, int(cols[-1]) + pad + 1)
+    win = (slice(r0, r1), slice(c0, c1))
+    points, rgb, mask, fit_points = points[win], rgb[win], mask[win], fit_points[win]
     jump, colour = cuts(points, rgb, depth_jump, depth_jump_per_m, color_jump)
     normal = normals(points, camera, seam_normal_px)
     jump |= steps(points, normal, seam_normal_px, step_blur_px, seam_step)
@@ -505,14 +524,16 @@ def instances(
     _reclaim_boundary(
         labels, mask & (jump | colour), fit_points, chromaticity(rgb), depth_jump, depth_jump_per_m, color_jump
     )
-    sizes = np.bincount(labels.ravel(), minlength=count)
+    flat = labels.ravel()
+    order = np.argsort(flat, kind="stable")
+    labs, starts, sizes = np.unique(flat[order], return_index=True, return_counts=True)
     parts = []
-    for lab in np.nonzero(sizes >= min_pixels)[0]:
-        if lab == 0:
+    for lab, start, size in zip(labs, starts, sizes):
+        if lab == 0 or size < min_pixels:
             continue
-        rr, cc = np.nonzero(labels == lab)
+        rr, cc = np.divmod(order[start : start + size], labels.shape[1])
         parts.append(Instance(np.stack([rr, cc], 1), fit_points[rr, cc], rgb[rr, cc].astype(float).mean(0) / 255.0))
-    return _join_split_parts(
+    joined = _join_split_parts(
         parts,
         points,
         camera,
@@ -527,3 +548,4 @@ def instances(
         top_percentile=top_percentile,
         behind_limit=depth_jump,
     )
+    return [Instance(i.pixels + np.array([r0, c0]), i.points, i.color) for i in joined]

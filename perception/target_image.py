@@ -1,13 +1,13 @@
 """The target named by a photo of it: rule `image`.
 
 Every detection is scored by how alike its look and the photo's colours are (appearance.py),
-in the view that saw most of it. Colour histograms, not local features: at the tripods' range a
-box face is 40-80 pixels wide, too few for ORB or AKAZE keypoints to repeat between a
-full-resolution photo and the frame (measured: see docs/target_image.md), while a histogram is
-the same at any scale and on any visible part of a print. The best detection must reach
-`min_image_score` (else the photo shows nothing on the shelf) and beat the second by
-`image_margin` (else two objects wear the same print and the photo cannot say which): both are
-errors that say so, as a robot should rather stop than fetch the wrong box.
+in the view that saw most of it. Colour histograms alone, no local features: at the tripods'
+range a box face is 40-80 pixels wide, about two of ORB's 31-pixel patches, while a histogram
+is the same at any scale and on any visible part of a print (local features were not tried).
+The best detection must reach `min_image_score` (else the photo shows nothing on the shelf)
+and beat the second by `image_margin` (else two objects wear the same print and the photo
+cannot say which): both are errors that say so, as a robot should rather stop than fetch the
+wrong box.
 """
 
 from __future__ import annotations

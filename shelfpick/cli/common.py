@@ -150,9 +150,11 @@ def target_options(func):
     )(func)
 
 
-def with_target(config: Config, rule: str | None, image_path: str | None):
+def with_target(config: Config, rule: str | None, image_path: str | None, worn: bool = False):
     """(config with the target rule given on the command line, the photo read, or None), checked
-    before any work: an unreadable photo, or rule `image` without one, is bad input (exit 2)."""
+    before any work: an unreadable photo, or rule `image` without one, is bad input (exit 2).
+    `worn`: a simulated world dresses the target in an image (printed appearance), which names
+    it when no photo is given."""
     from shelfpick.errors import ConfigError
     from shelfpick.perception.target_image import read_target_image
 
@@ -173,6 +175,8 @@ def with_target(config: Config, rule: str | None, image_path: str | None):
     if t.rule != "image":
         return config, None
     path = image_path if image_path is not None else t.image
+    if path is None and worn:
+        return config, None
     if path is None:
         raise InputError(
             "target rule 'image' needs a photo of the target: --target-image FILE or perception.target.image"

@@ -65,7 +65,8 @@ def retrieve(
         raise InputError(
             f"--perception {perception} reads the target from the scene: name it by rule or photo only with sim-camera"
         )
-    config, _ = with_target(look.apply(get_config(config_path)), target_rule, target_image)
+    config = look.apply(get_config(config_path))
+    config, _ = with_target(config, target_rule, target_image, worn=config.sim.appearance.mode == "printed")
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

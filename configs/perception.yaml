@@ -60,7 +60,8 @@ look:                             # perception/appearance.py: a detection's colo
   hue_bins: 18                    # 20° each
   saturation_bins: 3
   value_bins: 3                   # pixels without a hue (white, grey, black) by brightness
-  min_saturation: 60              # of 255: less has no hue worth binning
+  min_saturation: 30              # of 255: less has no hue worth binning (pale prints keep theirs: at 60, 18 of 20
+                                  # random-colour printed scenes named the target, at 30, 19)
   min_value: 40                   # of 255: darker has no hue worth binning
   hue_blur: 0.25                  # of a bin's count given to each neighbouring hue bin (light shifts hues a little)
 occlusion:                        # an object partly hidden behind a nearer one: its fit is a lower bound

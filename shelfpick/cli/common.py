@@ -203,7 +203,21 @@ class AppearanceOptions:
 
         config = with_appearance(config, self.mode, self.textures, self.target_texture, self.lighting)
         check_appearance(config)
+        return printed_target_by_image(config)
+
+
+def printed_target_by_image(config: Config) -> Config:
+    """Under a printed appearance, a colour target rule becomes the image rule.
+
+    Why: a printed target has no one colour (its ground may be any hue, or the colour of a
+    neighbour's stripe), while the simulator knows the image it dresses the target in, which is
+    the photo a user would hold up. The nearest rule, an explicit photo, and `--target-rule`
+    given after this are kept."""
+    t = config.perception.target
+    if not config.sim.appearance.printed or t.rule != "color":
         return config
+    target = t.model_copy(update={"rule": "image"})
+    return config.model_copy(update={"perception": config.perception.model_copy(update={"target": target})})
 
 
 def appearance_options(func):

@@ -1,4 +1,5 @@
 # Point clouds to scene files (issue 4).
+detector: geometric               # geometric | learned | hybrid (perception/detectors.py; docs/detector.md)
 topics:                           # realsense-ros names; the ROS2 wrapper adds a /camera/camera/ namespace
   color: /camera/color/image_raw
   color_info: /camera/color/camera_info

@@ -106,7 +106,9 @@ def _depth_residual(
     return trimmed_rms(np.minimum(np.abs(rng - hit), cap), residual_trim)
 
 
-def classify_and_fit(points, camera_xyz, cfg: FitConfig, *, pixel_angle: float, occluded=None) -> ShapeFit:
+def classify_and_fit(
+    points, camera_xyz, cfg: FitConfig, *, pixel_angle: float, occluded=None, family: str | None = None
+) -> ShapeFit:
     """Box, cylinder or cup, whichever explains the points best.
 
     Rule: the round fit (a cup when the cylinder leaves a compact cluster of points outside
@@ -124,8 +126,14 @@ def classify_and_fit(points, camera_xyz, cfg: FitConfig, *, pixel_angle: float, 
     plus min_radius and max_radius (m), min_arc (rad) and round_residual_ratio (≤ 1 favours
     boxes on a tie, which at a few mm of noise small boxes seen face-on and thin cylinders can
     be). pixel_angle and occluded go to the box, as fit_box.
+
+    `family` ("box" or "round"), when another source (the learned detector's class) is sure of
+    it, decides instead of the residuals: "box" fits the box alone, "round" takes the round fit
+    whenever one passes the radius and arc rules (the box otherwise).
     """
     box = fit_box(points, camera_xyz, cfg, pixel_angle=pixel_angle, occluded=occluded)
+    if family == "box":
+        return box
     try:
         rd = fit_round(points, camera_xyz, cfg, refine=False)
     except FitError:
@@ -143,6 +151,8 @@ def classify_and_fit(points, camera_xyz, cfg: FitConfig, *, pixel_angle: float, 
         rnd, handle_box = cup.fit, cup.handle
     else:
         rnd = cylinder_from_round(rd, cfg.residual_trim)
+    if family == "round":
+        return rnd
     p, cam = prepare_points(points, camera_xyz, cfg.min_points)
     round_score = _depth_residual(p, cam, rnd, cfg.residual_trim, handle_box)
     box_score = _depth_residual(p, cam, box, cfg.residual_trim)

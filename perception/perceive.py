@@ -76,7 +76,7 @@ def occlusion(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float
     return fraction, beside[local[:, 0], local[:, 1]]
 
 
-def _to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: OcclusionConfig) -> SceneObject:
+def to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: OcclusionConfig) -> SceneObject:
     sxy = float(fit.sigma_xy)
     if occluded > occ.min_fraction:
         sxy = max(sxy, occ.sigma_xy)
@@ -104,7 +104,7 @@ def _workspace(p) -> Workspace:
     return Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
 
 
-def _at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
+def at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
     h, w = frame.intrinsics.height, frame.intrinsics.width
     rows, cols = pixels[:, 0], pixels[:, 1]
     return bool(
@@ -113,7 +113,17 @@ def _at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
 
 
 def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
-    """The objects one frame shows, fitted, with a pose_sigma each; no target or ids yet."""
+    """The objects one frame shows, fitted, with a pose_sigma each; no target or ids yet; by the
+    configured detector (perception.detector, perception/detectors.py)."""
+    if config.perception.detector != "geometric":
+        from shelfpick.perception.detector_infer import detect_learned
+
+        return detect_learned(frame, config, view, refine=config.perception.detector == "hybrid")
+    return detect_geometric(frame, config, view)
+
+
+def detect_geometric(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
+    """Segmentation at depth and colour jumps, and a shape fitted to each part."""
     p = config.perception
     ws = _workspace(p)
     cloud = shelf_cloud(
@@ -146,8 +156,8 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
         except FitError as exc:
             rejected.append(f"instance of {len(pts)} points: {exc}")
             continue
-        detections.append(Detection(inst, fit, view=view, truncated=_at_border(inst.pixels, frame, p.fuse.border_px)))
-        objects.append(_to_object(fit, inst.color, occluded, occ))
+        detections.append(Detection(inst, fit, view=view, truncated=at_border(inst.pixels, frame, p.fuse.border_px)))
+        objects.append(to_object(fit, inst.color, occluded, occ))
     return ViewDetections(detections, objects, rejected)
 
 

@@ -27,13 +27,26 @@ from pydantic import (
 from shelfpick.bounded import Refused, parse_yaml, read_bounded
 from shelfpick.errors import ConfigError
 
-SECTIONS = ("gripper", "model", "planner", "generator", "bench", "sim", "camera", "perception", "pipeline", "io")
+SECTIONS = (
+    "gripper",
+    "model",
+    "planner",
+    "generator",
+    "bench",
+    "sim",
+    "camera",
+    "perception",
+    "pipeline",
+    "io",
+    "detector",
+)
 
 
 def registered_names(kind: str) -> tuple[str, ...]:
-    """The names a registry offers: `algorithm` (planning.policies.POLICIES) or `perception`
-    (execution.perceivers.PERCEPTION_MODES). Looked up when a config is validated, not when this
-    module is imported, since the registries' modules import this one."""
+    """The names a registry offers: `algorithm` (planning.policies.POLICIES), `perception`
+    (execution.perceivers.PERCEPTION_MODES) or `detector` (perception.detectors.DETECTORS).
+    Looked up when a config is validated, not when this module is imported, since the
+    registries' modules import this one."""
     if kind == "algorithm":
         from shelfpick.planning.policies import ALGORITHM_NAMES
 
@@ -42,6 +55,10 @@ def registered_names(kind: str) -> tuple[str, ...]:
         from shelfpick.execution.perceivers import PERCEPTION_MODES
 
         return tuple(PERCEPTION_MODES)
+    if kind == "detector":
+        from shelfpick.perception.detectors import DETECTORS
+
+        return tuple(DETECTORS)
     raise KeyError(kind)
 
 
@@ -57,6 +74,7 @@ def _registered(kind: str) -> AfterValidator:
 
 AlgorithmName = Annotated[str, _registered("algorithm")]
 PerceptionMode = Annotated[str, _registered("perception")]
+DetectorName = Annotated[str, _registered("detector")]
 
 
 # Upper bounds of command-line values (the CLI's options are built before any config is read,
@@ -615,6 +633,7 @@ class FuseConfig(_Strict):
 
 
 class PerceptionConfig(_Strict):
+    detector: DetectorName
     topics: TopicsConfig
     shelf: ShelfCalibration
     cloud: CloudConfig
@@ -661,6 +680,88 @@ class IoConfig(_Strict):
     max_depth: int = Field(ge=8)  # a scene nests 5 deep, configs/ 4
 
 
+class DetectorInput(_Strict):
+    stride: int = Field(ge=1, le=8)
+    xy_centre: tuple[float, float]
+    xy_scale: float = Field(gt=0)
+    height_scale: float = Field(gt=0)
+
+
+class DetectorNet(_Strict):
+    width: int = Field(ge=2, le=128)
+    levels: int = Field(ge=1, le=6)
+
+
+class DetectorTargets(_Strict):
+    offset_scale: float = Field(gt=0)
+    size_scale: float = Field(gt=0)
+
+
+class DetectorDecode(_Strict):
+    min_foreground: float = Field(gt=0, lt=1)
+    vote_cell: float = Field(gt=0)
+    vote_blur_cells: float = Field(ge=0)
+    peak_radius: float = Field(gt=0)
+    min_votes: float = Field(gt=0)
+    assign_radius: float = Field(gt=0)
+    min_pixels: int = Field(ge=1)
+    class_confidence: float = Field(ge=0.5, le=1)
+    sigma_xy: float = Field(ge=0)
+    sigma_yaw: float = Field(ge=0)
+    sigma_extent: float = Field(ge=0)
+
+
+class DetectorData(_Strict):
+    n_objects: tuple[int, int]
+    mounts: list[Literal["fixed", "fixed_right"]] = Field(min_length=1)
+    eye_jitter: float = Field(ge=0, le=0.2)
+    target_jitter: float = Field(ge=0, le=0.2)
+    printed_fraction: float = Field(ge=0, le=1)
+    visibility_stride: int = Field(ge=1, le=16)
+    seed: int = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _n_range(self) -> DetectorData:
+        lo, hi = self.n_objects
+        if not 2 <= lo <= hi:
+            raise ValueError("n_objects must be [lo, hi] with 2 <= lo <= hi")
+        return self
+
+
+class DetectorTrain(_Strict):
+    epochs: int = Field(ge=1)
+    batch: int = Field(ge=1)
+    lr: float = Field(gt=0)
+    weight_decay: float = Field(ge=0)
+    val_fraction: float = Field(ge=0, lt=1)
+    seed: int = Field(ge=0)
+    threads: int = Field(ge=1)
+    loss_foreground: float = Field(ge=0)
+    loss_class: float = Field(ge=0)
+    loss_offset: float = Field(ge=0)
+    loss_yaw: float = Field(ge=0)
+    loss_size: float = Field(ge=0)
+
+
+class DetectorValidate(_Strict):
+    match_distance: float = Field(gt=0)
+    min_visible: float = Field(ge=0, le=1)
+
+
+class DetectorConfig(_Strict):
+    """configs/detector.yaml: the learned detector (perception/detector_*.py, docs/detector.md)."""
+
+    weights: str | None = None
+    threads: int = Field(ge=1)
+    input: DetectorInput
+    net: DetectorNet
+    targets: DetectorTargets
+    decode: DetectorDecode
+    data: DetectorData
+    train: DetectorTrain
+    validation: DetectorValidate
+
+
 class Config(_Strict):
     gripper: GripperConfig
     model: ModelConfig
@@ -672,6 +773,7 @@ class Config(_Strict):
     perception: PerceptionConfig
     pipeline: PipelineConfig
     io: IoConfig
+    detector: DetectorConfig
 
 
 def _default_dict() -> dict[str, Any]:

@@ -46,6 +46,7 @@ KINDS: dict[str, tuple[str, ...]] = {
     "animation": (".gif",),
     "markdown": (".md",),
     "bag-ros1": (".bag",),
+    "weights": (".pt",),
     "bag-ros2": (),
     "folder": (),
 }

@@ -210,6 +210,7 @@ def run(
         "workers": workers,
         "format": fmt_bag,
         "cameras": config.bench.perception.cameras,
+        "detector": config.perception.detector,
         "wall_s": time.perf_counter() - t0,
     }
     return PerceptionBench(rows, summary, settings)

@@ -12,10 +12,12 @@ from shelfpick.cli.common import (
     ListOption,
     algorithm_choice,
     config_option,
+    detector_option,
     force_option,
     get_config,
     perception_choice,
     reports_errors,
+    with_detector,
 )
 from shelfpick.config import CAMERA_MOUNTS, MAX_SHELF_SIZE
 from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
@@ -184,17 +186,18 @@ def retrieve(n, seeds, algo, perception, target_s, out, force, config_path) -> N
     help="Views recorded and fused per scene, repeatable (default: configs/bench.yaml).",
 )
 @click.option("--out", type=click.Path(file_okay=False), default="out/bench-perception", show_default=True)
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def perception(ns, instances, seed, fmt_bag, workers, cameras, out, force, config_path) -> None:
+def perception(ns, instances, seed, fmt_bag, workers, cameras, out, detector, force, config_path) -> None:
     """Recall, precision, pose and size errors, plan validity on the truth, and time per frame."""
     import os
 
     from shelfpick.bench import perception as perception_bench
 
     _check_out(out, force, config_path)
-    config = get_config(config_path)
+    config = with_detector(get_config(config_path), detector)
     if cameras:
         pc = config.bench.perception.model_copy(update={"cameras": list(cameras)})
         config = config.model_copy(update={"bench": config.bench.model_copy(update={"perception": pc})})

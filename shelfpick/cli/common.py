@@ -115,6 +115,29 @@ def algorithm_choice() -> click.Choice:
     return click.Choice(list(ALGORITHM_NAMES))
 
 
+def detector_choice() -> click.Choice:
+    """The detectors `shelfpick.perception.detectors.DETECTORS` registers."""
+    from shelfpick.perception.detectors import DETECTORS
+
+    return click.Choice(list(DETECTORS))
+
+
+def detector_option(func):
+    return click.option(
+        "--detector",
+        type=detector_choice(),
+        default=None,
+        help="How objects are found in a frame (default: configs perception.detector; docs/detector.md).",
+    )(func)
+
+
+def with_detector(config: Config, detector: str | None) -> Config:
+    """`config` with perception.detector set, when a --detector was given."""
+    if detector is None:
+        return config
+    return config.model_copy(update={"perception": config.perception.model_copy(update={"detector": detector})})
+
+
 def perception_choice() -> click.Choice:
     """The perception modes `shelfpick.execution.perceivers.PERCEPTION_MODES` registers."""
     from shelfpick.execution.perceivers import PERCEPTION_MODES

@@ -13,10 +13,12 @@ from shelfpick.cli.common import (
     ListOption,
     algorithm_choice,
     config_option,
+    detector_option,
     fail,
     get_config,
     perception_choice,
     reports_errors,
+    with_detector,
 )
 from shelfpick.config import MAX_NOISE_SIZE, MAX_NOISE_XY, MAX_NOISE_YAW
 from shelfpick.errors import EXIT_INTERRUPTED
@@ -55,6 +57,7 @@ from shelfpick.eval.journal import JOURNAL
     help="Continue the journal in --out, skipping finished episodes; refused if it was made with another "
     "--seed, --perception, --noise-* or config (--n, --instances, --algo may differ).",
 )
+@detector_option
 @config_option
 @reports_errors
 def evaluate(
@@ -71,12 +74,13 @@ def evaluate(
     workers,
     out,
     resume,
+    detector,
     config_path,
 ) -> None:
     """Success rate (with confidence interval), K, failure causes and times per algorithm and N."""
     from shelfpick.eval import sweep
 
-    config = get_config(config_path)
+    config = with_detector(get_config(config_path), detector)
     noise = {k: v for k, v in (("xy", noise_xy), ("yaw", noise_yaw), ("size", noise_size)) if v is not None}
     if noise:
         pipe = config.pipeline
@@ -110,6 +114,8 @@ def evaluate(
         for flag, value in (("--noise-xy", noise_xy), ("--noise-yaw", noise_yaw), ("--noise-size", noise_size)):
             if value is not None:
                 words += [flag, repr(value)]
+        if detector:
+            words += ["--detector", detector]
         if config_path:
             words += ["--config", config_path]
         if executor != "local":

@@ -6,6 +6,7 @@ import click
 
 from shelfpick import __version__
 from shelfpick.cli.bench_cmd import bench
+from shelfpick.cli.dataset_cmd import dataset
 from shelfpick.cli.demo_cmd import demo
 from shelfpick.cli.eval_cmd import evaluate
 from shelfpick.cli.perceive_cmd import perceive
@@ -16,6 +17,7 @@ from shelfpick.cli.retrieve_cmd import retrieve
 from shelfpick.cli.run_cmd import run
 from shelfpick.cli.scene_cmd import scene
 from shelfpick.cli.sim_cmd import sim
+from shelfpick.cli.train_cmd import train
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -24,7 +26,7 @@ def cli() -> None:
     """Get a side-grasping robot to a target buried in a cluttered shelf."""
 
 
-for command in (plan, scene, sim, record, perceive, run, retrieve, evaluate, bench, report, demo):
+for command in (plan, scene, sim, record, perceive, run, retrieve, evaluate, bench, report, demo, dataset, train):
     cli.add_command(command)
 
 

@@ -7,7 +7,15 @@ from contextlib import ExitStack
 
 import click
 
-from shelfpick.cli.common import FiniteFloat, config_option, force_option, get_config, reports_errors
+from shelfpick.cli.common import (
+    FiniteFloat,
+    config_option,
+    detector_option,
+    force_option,
+    get_config,
+    reports_errors,
+    with_detector,
+)
 from shelfpick.errors import InputError
 
 
@@ -73,10 +81,11 @@ def bag_input_error(exc: Exception, bag_path, staged_path=None) -> InputError:
     "--viz", type=click.Path(dir_okay=False), default=None, help="PNG: detections on the image and a top view."
 )
 @click.option("--json", "as_json", is_flag=True, help="Print a summary as JSON.")
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def perceive(bag_path, index, time_s, fuse, out, viz, as_json, force, config_path) -> None:
+def perceive(bag_path, index, time_s, fuse, out, viz, as_json, detector, force, config_path) -> None:
     """Detect and fit the objects in one frame of BAG (or all of them, --fuse) and write a valid
     shelfpick.scene/1 file."""
     from shelfpick.outputs import check_distinct, check_output, staged
@@ -86,7 +95,7 @@ def perceive(bag_path, index, time_s, fuse, out, viz, as_json, force, config_pat
     if viz:
         check_output(viz, inputs=[bag_path, config_path], force=force, kinds="figure")
     check_distinct(out, viz)
-    config = get_config(config_path)
+    config = with_detector(get_config(config_path), detector)
     recording = read_recording(bag_path, config)
     frame, result = perceive_bag(recording, index, time_s, fuse, config)
     with ExitStack() as outputs:  # both written in full, then both renamed into place

@@ -11,12 +11,14 @@ import click
 from shelfpick.cli.common import (
     algorithm_choice,
     config_option,
+    detector_option,
     force_option,
     get_config,
     perception_choice,
     read_scene,
     refuse_infeasible,
     reports_errors,
+    with_detector,
 )
 from shelfpick.cli.episode_output import describe_step, exit_code, verdict
 
@@ -34,10 +36,11 @@ from shelfpick.cli.episode_output import describe_step, exit_code, verdict
 @click.option("--gif", type=click.Path(dir_okay=False), default=None, help="Write an animation of the episode.")
 @click.option("--json", "as_json", is_flag=True, help="Per-step and overall report as one JSON object.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def retrieve(scene_path, algo, perception, gif, as_json, seed, force, config_path) -> None:
+def retrieve(scene_path, algo, perception, gif, as_json, seed, detector, force, config_path) -> None:
     """Retrieve the target in physics, planning only on perceived poses.
 
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause
@@ -48,7 +51,7 @@ def retrieve(scene_path, algo, perception, gif, as_json, seed, force, config_pat
 
     if gif is not None:
         check_output(gif, inputs=[scene_path, config_path], force=force, kinds="animation")
-    config = get_config(config_path)
+    config = with_detector(get_config(config_path), detector)
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

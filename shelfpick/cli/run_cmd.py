@@ -7,7 +7,15 @@ from pathlib import Path
 
 import click
 
-from shelfpick.cli.common import algorithm_choice, config_option, force_option, get_config, reports_errors
+from shelfpick.cli.common import (
+    algorithm_choice,
+    config_option,
+    detector_option,
+    force_option,
+    get_config,
+    reports_errors,
+    with_detector,
+)
 from shelfpick.cli.perceive_cmd import perceive_bag, read_recording
 
 
@@ -48,10 +56,11 @@ def _replay(recording, config, algo: str) -> list[dict]:
 @click.option("--fuse", is_flag=True, help="Perceive every frame together (a look-around from several views).")
 @click.option("--replay", is_flag=True, help="Re-perceive every recorded step and report the online decision there.")
 @click.option("--json", "as_json", is_flag=True)
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def run(bag_path, algo, index, fuse, out, replay, as_json, force, config_path) -> None:
+def run(bag_path, algo, index, fuse, out, replay, as_json, detector, force, config_path) -> None:
     """Perceive a frame of BAG, plan the removals, and write scene.json, plan.json and pictures to --out.
 
     Exit status 0 with a plan, 3 without one, 2 on bad input.
@@ -67,7 +76,7 @@ def run(bag_path, algo, index, fuse, out, replay, as_json, force, config_path) -
     from shelfpick.viz.scene_plot import draw_scene
 
     check_output(out, inputs=[bag_path, config_path], force=force, kinds="folder")
-    config = get_config(config_path)
+    config = with_detector(get_config(config_path), detector)
     recording = read_recording(bag_path, config)
     frame, seen = perceive_bag(recording, index, None, fuse, config)
     plan = plan_with(algo, seen.scene, config)

@@ -12,11 +12,13 @@ import click
 from shelfpick.cli.common import (
     algorithm_choice,
     config_option,
+    detector_option,
     force_option,
     get_config,
     read_scene,
     refuse_infeasible,
     reports_errors,
+    with_detector,
 )
 from shelfpick.cli.episode_output import describe_step, exit_code, verdict
 from shelfpick.config import CAMERA_MOUNTS
@@ -55,10 +57,11 @@ from shelfpick.errors import InputError
     show_default=True,
     help="Bag format for --record.",
 )
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, force, config_path) -> None:
+def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, detector, force, config_path) -> None:
     """Retrieve the target in physics: remove the planned obstacles into the tub, then pull it out.
 
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause
@@ -76,7 +79,7 @@ def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, for
     if record_path is not None:
         check_output(record_path, inputs=inputs, force=force, kinds=bag_kind(fmt))
     check_distinct(gif, record_path)
-    config = get_config(config_path)
+    config = with_detector(get_config(config_path), detector)
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

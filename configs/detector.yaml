@@ -1,0 +1,50 @@
+# The learned detector (issue 17; docs/detector.md): its input, network, decoding, training data and training.
+weights: null                     # a weights file (.pt); null: the weights shipped in the package
+threads: 1                        # torch CPU threads at inference (set once per process; bench workers are processes)
+input:
+  stride: 4                       # the network sees every 4th pixel: 640 x 480 -> 160 x 120
+  xy_centre: [0.0, 0.2]           # m: world x, y inputs are (v - centre) / xy_scale ...
+  xy_scale: 0.3
+  height_scale: 0.2               # m: ... heights above the board / this
+net:
+  width: 16                       # channels of the first level; doubled per level down, capped at 4x
+  levels: 4                       # encoder levels (each halves the resolution: 1/8 at 4)
+targets:
+  offset_scale: 0.1               # m: centre votes (object centre - pixel) / this
+  size_scale: 0.1                 # m: sizes (a, b, h; round: diameter twice, h) / this
+decode:
+  min_foreground: 0.5             # an object pixel's probability at least this
+  vote_cell: 0.004                # m: the grid the centre votes are counted on
+  vote_blur_cells: 1.5            # gaussian sigma of the vote smoothing, cells
+  peak_radius: 0.015              # m: a peak is the highest within this
+  min_votes: 6.0                  # summed foreground probability of the low-resolution votes in a peak
+  assign_radius: 0.04             # m: a pixel whose vote lands farther than this from every centre is no one's
+  min_pixels: 80                  # full-resolution pixels an instance needs (as segment.min_pixels)
+  class_confidence: 0.8           # hybrid: the network decides box against round when this sure
+  sigma_xy: 0.004                 # m: the learned pose_sigma floor (the median centre error on validation)
+  sigma_yaw: 0.1                  # rad
+  sigma_extent: 0.005             # m
+data:                             # shelfpick dataset generate
+  n_objects: [5, 16]              # objects per generated scene, inclusive range
+  mounts: [fixed, fixed_right]    # one frame per mount per scene
+  eye_jitter: 0.03                # m, uniform per axis: the tripod's position
+  target_jitter: 0.04             # m, uniform per axis: where it looks
+  printed_fraction: 0.5           # share of scenes with printed objects (when the simulator has them)
+  visibility_stride: 4            # visible fractions counted on every 4th pixel
+  seed: 0
+train:                            # shelfpick train detector
+  epochs: 20
+  batch: 16
+  lr: 0.003
+  weight_decay: 0.0001
+  val_fraction: 0.1               # of the scenes (both views of a scene on one side)
+  seed: 0
+  threads: 2
+  loss_foreground: 1.0
+  loss_class: 1.0
+  loss_offset: 2.0
+  loss_yaw: 0.5
+  loss_size: 1.0
+validation:
+  match_distance: 0.03            # m: a predicted centre this close to a true one is that object
+  min_visible: 0.3                # recall over objects at least this visible in the frame

@@ -14,6 +14,12 @@ from shelfpick.exports import lazy_exports
 _HOME = {
     "expected_fill": "generator",
     "generate_scene": "generator",
+    "LabelledFrame": "detector_data",
+    "dataset_frames": "detector_data",
+    "generate_dataset": "detector_data",
+    "labelled_scene_frames": "detector_data",
+    "read_frame": "detector_data",
+    "scene_plan": "detector_data",
     "BagError": "rosbag_io",
     "bag_topics": "rosbag_io",
     "read_bag": "rosbag_io",

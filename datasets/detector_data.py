@@ -30,6 +30,8 @@ __all__ = [
     "LabelledFrame",
     "dataset_frames",
     "generate_dataset",
+    "has_printed_appearance",
+    "iter_frames",
     "labelled_scene_frames",
     "read_frame",
     "scene_plan",
@@ -237,7 +239,7 @@ def generate_dataset(
     out: Path,
     seed: int,
     config: Config,
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], object] | None = None,
 ) -> dict[str, Any]:
     """`frames` labelled frames into the (new, empty) folder `out`; returns dataset.json's content."""
     per_scene = len(config.detector.data.mounts)

@@ -135,7 +135,7 @@ def _peaks(grid: _VoteGrid, votes: np.ndarray, weights: np.ndarray, config: Conf
     """Centres (K×2, strongest first) where the smoothed vote density has a local maximum."""
     dc = config.detector.decode
     ix, iy, inside = grid.cells(votes)
-    density = np.zeros((grid.ny, grid.nx), np.float32)
+    density: np.ndarray = np.zeros((grid.ny, grid.nx), np.float32)
     np.add.at(density, (iy[inside], ix[inside]), weights[inside])
     if dc.vote_blur_cells > 0:
         density = cv2.GaussianBlur(density, (0, 0), dc.vote_blur_cells)

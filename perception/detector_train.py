@@ -139,7 +139,7 @@ def _loss(out, y, tc) -> tuple[Any, dict[str, float]]:
         "size": tc.loss_size,
     }
     total = torch.stack([weights[k] * v for k, v in parts.items()]).sum()
-    return total, {k: float(v) for k, v in parts.items()}
+    return total, {k: float(v.detach()) for k, v in parts.items()}
 
 
 def _split(scenes: list[int], fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -321,8 +321,8 @@ def validate(net, settings: dict, files: list[Path], config: Config, progress=No
             if t["visible_fraction"] < v.min_visible:
                 continue
             stats[t["shape"]]["truth"] += 1
-            k = owner.get(t["index"])
-            stats[t["shape"]]["found"] += k is not None and preds[k].shape == t["shape"]
+            hit = owner.get(t["index"])
+            stats[t["shape"]]["found"] += hit is not None and preds[hit].shape == t["shape"]
         if progress is not None:
             progress("validate", i + 1, len(files))
     per_class = {

@@ -93,12 +93,16 @@ def scene_plan(index: int, seed: int, config: Config) -> dict[str, Any]:
         for mount in d.mounts
     }
     printed = bool(rng.random() < d.printed_fraction) and has_printed_appearance(config)
+    # drawn whether or not they apply, so that a scene's other draws do not depend on them
+    keep_main, lit = bool(rng.random() < 0.5), bool(rng.random() < 0.5)
     return {
         "n": int(rng.integers(lo, hi + 1)),
         "scene_seed": int(rng.integers(0, 2**31 - 1)),
         "jitter": jitter,
         "appearance": "printed" if printed else "flat",
         "appearance_seed": int(rng.integers(0, 2**31 - 1)),
+        "keep_main_colour": printed and keep_main,
+        "random_lighting": printed and lit,
     }
 
 
@@ -111,9 +115,9 @@ def _scene_config(config: Config, plan: dict[str, Any]) -> Config:
         cam = cam.model_copy(update={mount: m.model_copy(update={"eye": eye, "target": target})})
     config = config.model_copy(update={"camera": cam})
     config = _update_if_present(config, ("sim", "appearance", "mode"), plan["appearance"])
-    lit = plan["appearance"] == "printed"
-    config = _update_if_present(config, ("sim", "appearance", "lighting", "random"), lit)
-    return _update_if_present(config, ("sim", "lighting", "random"), lit)
+    if plan["appearance"] == "printed":
+        config = _update_if_present(config, ("sim", "appearance", "print", "keep_main_colour"), plan["keep_main_colour"])
+    return _update_if_present(config, ("sim", "appearance", "lighting", "random"), plan["random_lighting"])
 
 
 def _world(scene, config: Config, appearance_seed: int):
@@ -213,6 +217,8 @@ def labelled_scene_frames(index: int, seed: int, config: Config) -> list[Labelle
                 "scene_index": index,
                 "mount": mount,
                 "appearance": plan["appearance"],
+                "keep_main_colour": plan["keep_main_colour"],
+                "random_lighting": plan["random_lighting"],
                 "jitter": plan["jitter"][mount],
                 "scene": scene_to_dict(scene),
                 "objects": objects,

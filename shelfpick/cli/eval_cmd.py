@@ -12,6 +12,7 @@ from shelfpick.cli.common import (
     FiniteFloat,
     ListOption,
     algorithm_choice,
+    appearance_options,
     config_option,
     detector_option,
     fail,
@@ -57,6 +58,7 @@ from shelfpick.eval.journal import JOURNAL
     help="Continue the journal in --out, skipping finished episodes; refused if it was made with another "
     "--seed, --perception, --noise-* or config (--n, --instances, --algo may differ).",
 )
+@appearance_options
 @detector_option
 @config_option
 @reports_errors
@@ -74,13 +76,14 @@ def evaluate(
     workers,
     out,
     resume,
+    look,
     detector,
     config_path,
 ) -> None:
     """Success rate (with confidence interval), K, failure causes and times per algorithm and N."""
     from shelfpick.eval import sweep
 
-    config = with_detector(get_config(config_path), detector)
+    config = with_detector(look.apply(get_config(config_path)), detector)
     noise = {k: v for k, v in (("xy", noise_xy), ("yaw", noise_yaw), ("size", noise_size)) if v is not None}
     if noise:
         pipe = config.pipeline
@@ -116,6 +119,14 @@ def evaluate(
                 words += [flag, repr(value)]
         if detector:
             words += ["--detector", detector]
+        for flag, value in (
+            ("--appearance", look.mode),
+            ("--textures", look.textures),
+            ("--target-texture", look.target_texture),
+            ("--lighting", look.lighting),
+        ):
+            if value is not None:
+                words += [flag, value]
         if config_path:
             words += ["--config", config_path]
         if executor != "local":

@@ -35,7 +35,9 @@ data:                             # shelfpick dataset generate
 train:                            # shelfpick train detector
   epochs: 20
   batch: 16
-  lr: 0.003
+  lr: 0.005                       # peak learning rate (AdamW) ...
+  warmup_fraction: 0.1            # ... reached linearly over this share of training, then cosine to zero
+                                  # (of the steps, or of --time-limit when that comes first)
   weight_decay: 0.0001
   val_fraction: 0.1               # of the scenes (both views of a scene on one side)
   seed: 0

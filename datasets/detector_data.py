@@ -11,7 +11,6 @@ renders are the slow part, and a fraction needs no full resolution).
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 from collections.abc import Callable, Iterator
@@ -116,16 +115,16 @@ def _scene_config(config: Config, plan: dict[str, Any]) -> Config:
     config = config.model_copy(update={"camera": cam})
     config = _update_if_present(config, ("sim", "appearance", "mode"), plan["appearance"])
     if plan["appearance"] == "printed":
-        config = _update_if_present(config, ("sim", "appearance", "print", "keep_main_colour"), plan["keep_main_colour"])
+        config = _update_if_present(
+            config, ("sim", "appearance", "print", "keep_main_colour"), plan["keep_main_colour"]
+        )
     return _update_if_present(config, ("sim", "appearance", "lighting", "random"), plan["random_lighting"])
 
 
 def _world(scene, config: Config, appearance_seed: int):
     from shelfpick.execution.world import SimWorld
 
-    if "appearance_seed" in inspect.signature(SimWorld).parameters:
-        return SimWorld(scene, config, appearance_seed=appearance_seed)  # type: ignore[call-arg]
-    return SimWorld(scene, config)
+    return SimWorld(scene, config, appearance_seed=appearance_seed)
 
 
 def _alone_counts(world, mount: str, config: Config, stride: int) -> dict[str, int]:

@@ -193,31 +193,51 @@ def train_detector(
     net = DetectorNet(**arch)
     opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     steps_per_epoch = math.ceil(len(train_idx) / tc.batch)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=tc.lr, total_steps=epochs * steps_per_epoch)
+    total_steps = epochs * steps_per_epoch
     losses = []
-    done_epochs = 0
+    done_epochs, step = 0, 0
     stopped = False
+    t_train = time.perf_counter()
+
+    def progress_share() -> float:
+        """How far training is: by steps, or by the time limit when that comes first (so the
+        learning rate anneals by the deadline, not at an epoch the deadline cuts off)."""
+        share = step / total_steps
+        if time_limit_s is not None:
+            share = max(share, (time.perf_counter() - t_train) / max(time_limit_s - (t_train - t0), 1e-9))
+        return min(share, 1.0)
+
     for epoch in range(epochs):
         net.train()
         order = rng.permutation(train_idx)
         sums: dict[str, float] = {}
+        batches = 0
         for b in range(steps_per_epoch):
+            share = progress_share()
+            if share >= 1.0 and step > 0:
+                stopped = True
+                break
+            # linear warm-up, then cosine annealing to zero
+            warm = tc.warmup_fraction
+            factor = share / warm if share < warm else 0.5 * (1 + math.cos(math.pi * (share - warm) / (1 - warm)))
+            for group in opt.param_groups:
+                group["lr"] = tc.lr * max(factor, 0.01)
             idx = torch.from_numpy(order[b * tc.batch : (b + 1) * tc.batch])
             xb, yb = _augment(x[idx], y[idx], rng)
             total, parts = _loss(net(xb), yb, tc)
             opt.zero_grad()
             total.backward()
             opt.step()
-            sched.step()
+            step += 1
+            batches += 1
             for k, v in parts.items():
-                sums[k] = sums.get(k, 0.0) + v / steps_per_epoch
+                sums[k] = sums.get(k, 0.0) + v
             if progress is not None:
                 progress(f"epoch {epoch + 1}/{epochs}", b + 1, steps_per_epoch)
-            if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
-                stopped = True
-                break
+        if batches == 0:
+            break
         done_epochs = epoch + 1
-        row = {"epoch": float(done_epochs), **{f"train_{k}": v for k, v in sums.items()}}
+        row = {"epoch": float(done_epochs), **{f"train_{k}": v / batches for k, v in sums.items()}}
         if len(val_idx):
             net.eval()
             with torch.inference_mode():
@@ -246,6 +266,7 @@ def train_detector(
         "seed": seed,
         "wall_s": round(result.wall_s, 1),
         "threads": tc.threads,
+        "steps": step,
         "stopped_by_time_limit": stopped,
         "validation": validation,
         "train": tc.model_dump(),

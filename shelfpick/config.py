@@ -873,6 +873,7 @@ class DetectorTrain(_Strict):
     epochs: int = Field(ge=1)
     batch: int = Field(ge=1)
     lr: float = Field(gt=0)
+    warmup_fraction: float = Field(ge=0, lt=1)
     weight_decay: float = Field(ge=0)
     val_fraction: float = Field(ge=0, lt=1)
     seed: int = Field(ge=0)

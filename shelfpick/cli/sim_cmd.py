@@ -63,7 +63,9 @@ from shelfpick.errors import InputError
 @force_option
 @config_option
 @reports_errors
-def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, look, detector, force, config_path) -> None:
+def sim(
+    scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, look, detector, force, config_path
+) -> None:
     """Retrieve the target in physics: remove the planned obstacles into the tub, then pull it out.
 
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause

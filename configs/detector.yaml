@@ -16,8 +16,8 @@ decode:
   min_foreground: 0.5             # an object pixel's probability at least this
   vote_cell: 0.004                # m: the grid the centre votes are counted on
   vote_blur_cells: 1.5            # gaussian sigma of the vote smoothing, cells
-  peak_radius: 0.015              # m: a peak is the highest within this
-  min_votes: 6.0                  # summed foreground probability of the low-resolution votes in a peak
+  peak_radius: 0.025              # m: a peak is the highest within this (two centres are farther apart: core radii + gap)
+  min_votes: 10.0                 # summed foreground probability of the low-resolution votes in a peak
   assign_radius: 0.04             # m: a pixel whose vote lands farther than this from every centre is no one's
   min_pixels: 80                  # full-resolution pixels an instance needs (as segment.min_pixels)
   class_confidence: 0.8           # hybrid: the network decides box against round when this sure
@@ -29,12 +29,17 @@ data:                             # shelfpick dataset generate
   mounts: [fixed, fixed_right]    # one frame per mount per scene
   eye_jitter: 0.03                # m, uniform per axis: the tripod's position
   target_jitter: 0.04             # m, uniform per axis: where it looks
-  printed_fraction: 0.5           # share of scenes with printed objects (when the simulator has them)
+  printed_fraction: 0.5           # share of scenes with printed objects (sim.appearance: printed)
+  keep_main_colour_fraction: 0.5  # of those, share whose prints keep the object's palette colour as ground
+  random_lighting_fraction: 0.5   # of those, share lit by a random light (sim.appearance.lighting.random)
   visibility_stride: 4            # visible fractions counted on every 4th pixel
   seed: 0
 train:                            # shelfpick train detector
   epochs: 20
   batch: 16
+  crop: [96, 128]                 # grid rows, columns of the random crop each batch trains on (of 120 x 160)
+  mirror_fraction: 0.5            # share of frames mirrored about x = 0
+  colour_gain: [0.7, 1.3]         # each colour channel scaled by a gain drawn from this range (after permuting them)
   lr: 0.005                       # peak learning rate (AdamW) ...
   warmup_fraction: 0.1            # ... reached linearly over this share of training, then cosine to zero
                                   # (of the steps, or of --time-limit when that comes first)

@@ -93,7 +93,8 @@ def scene_plan(index: int, seed: int, config: Config) -> dict[str, Any]:
     }
     printed = bool(rng.random() < d.printed_fraction) and has_printed_appearance(config)
     # drawn whether or not they apply, so that a scene's other draws do not depend on them
-    keep_main, lit = bool(rng.random() < 0.5), bool(rng.random() < 0.5)
+    keep_main = bool(rng.random() < d.keep_main_colour_fraction)
+    lit = bool(rng.random() < d.random_lighting_fraction)
     return {
         "n": int(rng.integers(lo, hi + 1)),
         "scene_seed": int(rng.integers(0, 2**31 - 1)),

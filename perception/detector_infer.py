@@ -116,13 +116,23 @@ class _VoteGrid:
 
     def owners(self, centres: np.ndarray, radius: float) -> np.ndarray:
         """Per cell the index of the nearest centre within `radius` of the cell's middle, -1 for none."""
-        if len(centres) == 0:
-            return np.full((self.ny, self.nx), -1, np.int64)
-        gx = self.x0 + (np.arange(self.nx) + 0.5) * self.cell
-        gy = self.y0 + (np.arange(self.ny) + 0.5) * self.cell
-        d2 = (gx[None, :, None] - centres[None, None, :, 0]) ** 2 + (gy[:, None, None] - centres[None, None, :, 1]) ** 2
-        best = d2.argmin(-1)
-        return np.where(np.take_along_axis(d2, best[..., None], -1)[..., 0] <= radius * radius, best, -1)
+        table = np.full((self.ny, self.nx), -1, np.int64)
+        best = np.full((self.ny, self.nx), radius * radius, np.float64)
+        reach = int(math.ceil(radius / self.cell)) + 1
+        for k, (cx, cy) in enumerate(centres):
+            # only the cells within reach of this centre can be its
+            i0, j0 = int((cx - self.x0) / self.cell), int((cy - self.y0) / self.cell)
+            xs = slice(max(0, i0 - reach), min(self.nx, i0 + reach + 1))
+            ys = slice(max(0, j0 - reach), min(self.ny, j0 + reach + 1))
+            gx = self.x0 + (np.arange(xs.start, xs.stop) + 0.5) * self.cell
+            gy = self.y0 + (np.arange(ys.start, ys.stop) + 0.5) * self.cell
+            if len(gx) == 0 or len(gy) == 0:
+                continue
+            d2 = (gx[None, :] - cx) ** 2 + (gy[:, None] - cy) ** 2
+            closer = d2 <= best[ys, xs]
+            best[ys, xs] = np.where(closer, d2, best[ys, xs])
+            table[ys, xs] = np.where(closer, k, table[ys, xs])
+        return table
 
     def lookup(self, table: np.ndarray, votes: np.ndarray) -> np.ndarray:
         ix, iy, inside = self.cells(votes)
@@ -210,10 +220,12 @@ def decode(frame: Frame, config: Config, inp, out: np.ndarray, depth: np.ndarray
     fr, fc, pts = fr[inside], fc[inside], pts[inside]
     off_up = cv2.resize(np.ascontiguousarray(off.transpose(1, 2, 0)), (wd, h), interpolation=cv2.INTER_LINEAR)
     full_owner = grid.lookup(grid.owners(refined, dc.assign_radius), pts[:, :2] + off_up[fr, fc])
+    order = np.argsort(full_owner, kind="stable")
+    bounds = np.searchsorted(full_owner[order], np.arange(len(pooled) + 1))
     objects = []
     for j, (probs, centre, y2, y1, size, n_grid) in enumerate(pooled):
-        sel = full_owner == j
-        if sel.sum() < dc.min_pixels:
+        sel = order[bounds[j] : bounds[j + 1]]
+        if len(sel) < dc.min_pixels:
             continue
         shape = CLASSES[int(np.argmax(probs))]
         yaw = 0.0

@@ -78,7 +78,7 @@ def frame_targets(instances: np.ndarray, labels: dict, xyz: np.ndarray, rows, co
     return out
 
 
-def _load(files: list[Path], config: Config, progress) -> tuple[np.ndarray, np.ndarray, list[int]]:
+def _load(files: list[Path], config: Config, progress) -> tuple[np.ndarray, np.ndarray, list[tuple[str, int]]]:
     from shelfpick.datasets.detector_data import read_frame
     from shelfpick.perception.detector_input import network_input
 
@@ -88,18 +88,23 @@ def _load(files: list[Path], config: Config, progress) -> tuple[np.ndarray, np.n
         inp = network_input(lf.frame(), config)
         xs.append(inp.image)
         ys.append(frame_targets(lf.instances, lf.labels, inp.xyz, inp.rows, inp.cols, config))
-        scenes.append(int(lf.labels["scene_index"]))
+        scenes.append((str(f.parent), int(lf.labels["scene_index"])))
         if progress is not None:
             progress(1)
     return np.stack(xs), np.stack(ys), scenes
 
 
-def _augment(x, y, rng: np.random.Generator):
-    """Mirror about x = 0 for half the batch, permute and scale the colours of every frame."""
+def _augment(x, y, rng: np.random.Generator, tc):
+    """A random crop of the grid (the same for the batch: the network is convolutional, and a
+    smaller grid is a cheaper step), mirrored about x = 0 for half the batch, the colours of
+    every frame permuted and scaled."""
     import torch
 
-    x, y = x.clone(), y.clone()
-    flip = torch.from_numpy(rng.random(len(x)) < 0.5)
+    h, w = min(tc.crop[0], x.shape[-2]), min(tc.crop[1], x.shape[-1])
+    r0 = int(rng.integers(0, x.shape[-2] - h + 1))
+    c0 = int(rng.integers(0, x.shape[-1] - w + 1))
+    x, y = x[..., r0 : r0 + h, c0 : c0 + w].clone(), y[..., r0 : r0 + h, c0 : c0 + w].clone()
+    flip = torch.from_numpy(rng.random(len(x)) < tc.mirror_fraction)
     if flip.any():
         xf, yf = x[flip].flip(-1), y[flip].flip(-1)
         xf[:, 4] = -xf[:, 4]  # world x (centred on the shelf's middle, x = 0)
@@ -109,7 +114,7 @@ def _augment(x, y, rng: np.random.Generator):
         x[flip], y[flip] = xf, yf
     for i in range(len(x)):
         perm = torch.from_numpy(rng.permutation(3))
-        gain = torch.from_numpy(rng.uniform(0.7, 1.3, 3).astype(np.float32))[:, None, None]
+        gain = torch.from_numpy(rng.uniform(tc.colour_gain.lo, tc.colour_gain.hi, 3).astype(np.float32))[:, None, None]
         x[i, 0:3] = (x[i, 0:3][perm] * gain).clamp(0.0, 1.0)
     return x, y
 
@@ -142,26 +147,27 @@ def _loss(out, y, tc) -> tuple[Any, dict[str, float]]:
     return total, {k: float(v.detach()) for k, v in parts.items()}
 
 
-def _split(scenes: list[int], fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def _split(scenes: list[tuple[str, int]], fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Train and validation frame indices, whole scenes (dataset folder, scene index) to a side."""
     unique = sorted(set(scenes))
     rng = np.random.default_rng([seed, 0x5B1])
     n_val = int(round(fraction * len(unique)))
     if fraction > 0 and len(unique) > 1:
         n_val = max(1, n_val)
-    val_scenes = set(rng.permutation(unique)[:n_val].tolist()) if n_val else set()
+    val_scenes = {unique[i] for i in rng.permutation(len(unique))[:n_val]}
     is_val = np.array([s in val_scenes for s in scenes])
     return np.nonzero(~is_val)[0], np.nonzero(is_val)[0]
 
 
 def train_detector(
-    data: str | Path,
+    data: str | Path | list[str | Path],
     config: Config,
     epochs: int,
     seed: int,
     time_limit_s: float | None = None,
     progress: Callable[[str, int, int], Any] | None = None,
 ):
-    """(network, arch, settings, TrainResult): trained on the dataset folder `data`.
+    """(network, arch, settings, TrainResult): trained on the dataset folder(s) `data`.
 
     `progress(stage, done, total)` is told of each loaded frame and each batch."""
     import torch
@@ -172,7 +178,8 @@ def train_detector(
 
     d = config.detector
     tc = d.train
-    files = dataset_frames(data)
+    folders = data if isinstance(data, list) else [data]
+    files = [f for folder in folders for f in dataset_frames(folder)]
     t0 = time.perf_counter()
     torch.manual_seed(seed)
     torch.set_num_threads(tc.threads)
@@ -187,7 +194,7 @@ def train_detector(
     x_all, y_all, scenes = _load(files, config, loaded)
     train_idx, val_idx = _split(scenes, tc.val_fraction, seed)
     if len(train_idx) == 0:
-        raise InputError("too few scenes to keep any for training after the validation split", str(data))
+        raise InputError("too few scenes to keep any for training after the validation split", str(folders[0]))
     x, y = torch.from_numpy(x_all), torch.from_numpy(y_all)
     arch = {"in_channels": INPUT_CHANNELS, "width": d.net.width, "levels": d.net.levels}
     net = DetectorNet(**arch)
@@ -223,7 +230,7 @@ def train_detector(
             for group in opt.param_groups:
                 group["lr"] = tc.lr * max(factor, 0.01)
             idx = torch.from_numpy(order[b * tc.batch : (b + 1) * tc.batch])
-            xb, yb = _augment(x[idx], y[idx], rng)
+            xb, yb = _augment(x[idx], y[idx], rng, tc)
             total, parts = _loss(net(xb), yb, tc)
             opt.zero_grad()
             total.backward()
@@ -257,7 +264,7 @@ def train_detector(
     validation = validate(net, settings, val_files, config, progress) if val_files else {}
     result = TrainResult(done_epochs, len(train_idx), len(val_idx), time.perf_counter() - t0, losses, validation)
     result.meta = {
-        "data": str(data),
+        "data": [str(f) for f in folders],
         "frames": len(files),
         "train_frames": len(train_idx),
         "val_frames": len(val_idx),

@@ -858,6 +858,8 @@ class DetectorData(_Strict):
     eye_jitter: float = Field(ge=0, le=0.2)
     target_jitter: float = Field(ge=0, le=0.2)
     printed_fraction: float = Field(ge=0, le=1)
+    keep_main_colour_fraction: float = Field(ge=0, le=1)
+    random_lighting_fraction: float = Field(ge=0, le=1)
     visibility_stride: int = Field(ge=1, le=16)
     seed: int = Field(ge=0)
 
@@ -872,6 +874,9 @@ class DetectorData(_Strict):
 class DetectorTrain(_Strict):
     epochs: int = Field(ge=1)
     batch: int = Field(ge=1)
+    crop: tuple[Annotated[int, Field(ge=16)], Annotated[int, Field(ge=16)]]
+    mirror_fraction: float = Field(ge=0, le=1)
+    colour_gain: Range
     lr: float = Field(gt=0)
     warmup_fraction: float = Field(ge=0, lt=1)
     weight_decay: float = Field(ge=0)

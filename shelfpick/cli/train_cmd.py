@@ -15,7 +15,13 @@ def train() -> None:
 
 
 @train.command("detector")
-@click.option("--data", type=click.Path(file_okay=False), required=True, help="A `dataset generate` folder.")
+@click.option(
+    "--data",
+    type=click.Path(file_okay=False),
+    required=True,
+    multiple=True,
+    help="A `dataset generate` folder (repeat to train on several).",
+)
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="Weights file to write (.pt).")
 @click.option("--epochs", type=click.IntRange(min=1), default=None, help="Default: configs/detector.yaml train.epochs.")
 @click.option("--seed", type=click.IntRange(min=0), default=None, help="Default: configs/detector.yaml train.seed.")
@@ -36,13 +42,14 @@ def detector(data, out, epochs, seed, time_limit, as_json, force, config_path) -
 
     from shelfpick.outputs import check_output, staged
 
-    check_output(out, inputs=[data, config_path], force=force, kinds="weights")
+    check_output(out, inputs=[*data, config_path], force=force, kinds="weights")
     config = get_config(config_path)
     from shelfpick.datasets.detector_data import dataset_frames
     from shelfpick.perception.detector_net import save_detector
     from shelfpick.perception.detector_train import train_detector, validation_table
 
-    dataset_frames(data)  # an empty or missing folder is refused before torch is imported
+    for folder in data:  # an empty or missing folder is refused before torch is imported
+        dataset_frames(folder)
     tc = config.detector.train
     epochs = epochs or tc.epochs
     seed = tc.seed if seed is None else seed
@@ -60,7 +67,7 @@ def detector(data, out, epochs, seed, time_limit, as_json, force, config_path) -
         bar.update(done - bar.n)
 
     net, arch, settings, result = train_detector(
-        data, config, epochs, seed, time_limit * 60.0 if time_limit else None, progress
+        list(data), config, epochs, seed, time_limit * 60.0 if time_limit else None, progress
     )
     for bar in bars.values():
         bar.close()

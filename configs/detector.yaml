@@ -20,6 +20,7 @@ decode:
   min_votes: 10.0                 # summed foreground probability of the low-resolution votes in a peak
   assign_radius: 0.04             # m: a pixel whose vote lands farther than this from every centre is no one's
   min_pixels: 80                  # full-resolution pixels an instance needs (as segment.min_pixels)
+  colour_bin: 0.03                # chromaticity bin of an instance's dominant colour (what the target rule compares)
   class_confidence: 0.8           # hybrid: the network decides box against round when this sure
   sigma_xy: 0.004                 # m: the learned pose_sigma floor (the median centre error on validation)
   sigma_yaw: 0.1                  # rad

@@ -27,7 +27,7 @@ from shelfpick.perception.perceive import Detection, ViewDetections, at_border, 
 from shelfpick.perception.segment import Instance
 from shelfpick.perception.shape_fit import ShapeFit
 
-__all__ = ["LearnedObject", "decode", "detect_learned", "learned_objects", "run_network"]
+__all__ = ["LearnedObject", "decode", "detect_learned", "dominant_colour", "learned_objects", "run_network"]
 
 
 @dataclass
@@ -326,6 +326,22 @@ def _refit(frame: Frame, config: Config, obj: LearnedObject, inst: Instance, boa
     return fit
 
 
+def dominant_colour(rgb: np.ndarray, bin_width: float) -> np.ndarray:
+    """The mean colour (0..1) of the pixels whose chromaticity falls in the most populated bin
+    (and its eight neighbours): a printed object's ground colour, which its label, stripes and
+    logo would drag a plain mean away from. On a flat object it is the mean."""
+    f = rgb.astype(np.float64)
+    chroma = f[:, :2] / np.maximum(f.sum(axis=1, keepdims=True), 1.0)
+    cells = np.floor(chroma / bin_width).astype(np.int64)
+    n = int(math.ceil(1.0 / bin_width)) + 1
+    key = cells[:, 0] * n + cells[:, 1]
+    counts = np.bincount(key, minlength=n * n).reshape(n, n)
+    smooth = cv2.boxFilter(counts.astype(np.float32), -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    bi, bj = np.unravel_index(int(np.argmax(smooth)), smooth.shape)
+    near = (np.abs(cells[:, 0] - bi) <= 1) & (np.abs(cells[:, 1] - bj) <= 1)
+    return f[near].mean(0) / 255.0
+
+
 def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = False) -> ViewDetections:
     """The `learned` detector (`refine`: `hybrid`) on one frame, as perceive.detect returns it."""
     from shelfpick.perception.cloud import board_height
@@ -341,7 +357,7 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
     detections, scene_objects, rejected = [], [], []
     for obj in objects:
         rr, cc = obj.pixels[:, 0], obj.pixels[:, 1]
-        color = frame.rgb[rr, cc].astype(float).mean(0) / 255.0
+        color = dominant_colour(frame.rgb[rr, cc], config.detector.decode.colour_bin)
         # the instance's points are what the fits read (instance_points); the pixels' own are not kept
         inst = Instance(obj.pixels, np.empty((len(rr), 3), np.float32), color)
         occluded, hidden = occlusion(depth, obj.pixels, occ.ring_px, occ.jump)

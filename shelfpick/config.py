@@ -846,6 +846,7 @@ class DetectorDecode(_Strict):
     min_votes: float = Field(gt=0)
     assign_radius: float = Field(gt=0)
     min_pixels: int = Field(ge=1)
+    colour_bin: float = Field(gt=0, le=0.5)
     class_confidence: float = Field(ge=0.5, le=1)
     sigma_xy: float = Field(ge=0)
     sigma_yaw: float = Field(ge=0)

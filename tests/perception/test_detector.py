@@ -160,3 +160,13 @@ def test_perceive_with_missing_weights_exits_2(tmp_path):
     with pytest.raises(InputError, match="gone.pt"):
         detect(frame, with_detector(config, "learned"))
     assert np.isfinite(frame.world_from_camera).all() and Path(cfg).is_file()
+
+
+def test_an_instances_colour_is_its_ground_not_the_mean_of_its_print():
+    from shelfpick.perception.detector_infer import dominant_colour
+
+    ground, label, marks = [240, 115, 25], [250, 250, 245], [20, 20, 30]
+    rgb = np.array([ground] * 55 + [label] * 25 + [marks] * 20, np.uint8)
+    assert np.allclose(dominant_colour(rgb, 0.03), np.array(ground) / 255.0)
+    shaded = np.array([[200, 100, 50], [100, 50, 25], [160, 80, 40]], np.uint8)  # one hue, three brightnesses
+    assert np.allclose(dominant_colour(shaded, 0.03), shaded.mean(0) / 255.0)

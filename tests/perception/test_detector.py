@@ -148,7 +148,7 @@ def test_outputs_are_checked_before_work(tmp_path, tiny):
     assert r.exit_code == 2
 
 
-def test_perceive_with_missing_weights_exits_2(tmp_path):
+def test_detecting_with_missing_weights_is_an_input_error_naming_them(tmp_path):
     from shelfpick.datasets.detector_data import labelled_scene_frames
 
     cfg = tmp_path / "c.yaml"

@@ -25,7 +25,7 @@ from shelfpick.frame import Frame
 from shelfpick.perception.detector_input import filtered_depth, network_input, pixels_to_world, shelf_mask
 from shelfpick.perception.perceive import Detection, ViewDetections, at_border, occlusion, to_object
 from shelfpick.perception.segment import Instance
-from shelfpick.perception.shape_fit import ShapeFit
+from shelfpick.perception.shape_fit import UNKNOWN_YAW_SIGMA, ShapeFit
 
 __all__ = ["LearnedObject", "decode", "detect_learned", "dominant_colour", "learned_objects", "run_network"]
 
@@ -277,7 +277,7 @@ def _learned_fit(obj: LearnedObject, config: Config) -> ShapeFit:
             dc.sigma_yaw,
             sigma_extent=sigma,
         )
-    yaw_sigma = dc.sigma_yaw if obj.shape == "cup" else math.pi / math.sqrt(3.0)
+    yaw_sigma = dc.sigma_yaw if obj.shape == "cup" else UNKNOWN_YAW_SIGMA
     return ShapeFit(
         obj.shape,
         obj.x,

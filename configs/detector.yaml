@@ -19,8 +19,13 @@ decode:
   peak_radius: 0.025              # m: a peak is the highest within this (two centres are farther apart: core radii + gap)
   min_votes: 10.0                 # summed foreground probability of the low-resolution votes in a peak
   assign_radius: 0.04             # m: a pixel whose vote lands farther than this from every centre is no one's
+  footprint_margin: 0.012         # m: an instance keeps the pixels within its predicted footprint grown by this ...
+  handle_margin: 0.04             # ... a round one's by this (a cup's handle reaches 3 cm past its wall)
   min_pixels: 80                  # full-resolution pixels an instance needs (as segment.min_pixels)
   colour_bin: 0.03                # chromaticity bin of an instance's dominant colour (what the target rule compares)
+  cup_confidence: 0.8             # hybrid: a round fit without a handle seen becomes a cup when the network is more
+                                  # sure than this (1.0: never; on 30 flat scenes N = 8, 1.0 recognised 20 cups of 48
+                                  # and 0.8 37, with the same 27 valid plans)
   class_confidence: 0.8           # hybrid: the network decides box against round when this sure
   sigma_xy: 0.004                 # m: the learned pose_sigma floor (the median centre error on validation)
   sigma_yaw: 0.1                  # rad

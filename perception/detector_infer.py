@@ -236,6 +236,19 @@ def decode(frame: Frame, config: Config, inp, out: np.ndarray, depth: np.ndarray
         a, b, hh = (float(max(v, 1e-3)) for v in size)
         if shape != "box":
             a = b = 0.5 * (a + b)
+        # pixels whose point lies outside the predicted footprint (grown by the margin) are a
+        # neighbour's that the upsampled votes smeared across a boundary: the fits must not see them
+        d = pts[sel, :2] - centre
+        if shape == "box":
+            ca, sa = math.cos(yaw), math.sin(yaw)
+            u, v = d[:, 0] * ca + d[:, 1] * sa, -d[:, 0] * sa + d[:, 1] * ca
+            inside = (np.abs(u) <= 0.5 * a + dc.footprint_margin) & (np.abs(v) <= 0.5 * b + dc.footprint_margin)
+        else:
+            reach = 0.5 * a + (dc.handle_margin if shape == "cup" else dc.footprint_margin)
+            inside = (d * d).sum(1) <= reach * reach
+        sel = sel[inside]
+        if len(sel) < dc.min_pixels:
+            continue
         expected = _projected_pixels(frame, stride, float(centre[0]), float(centre[1]), yaw, (a, b, hh), shape)
         objects.append(
             LearnedObject(
@@ -319,7 +332,7 @@ def _refit(frame: Frame, config: Config, obj: LearnedObject, inst: Instance, boa
         occluded=hidden[::stride][: len(pts)] if len(pts) == len(hidden[::stride]) else None,
         family=family,
     )
-    if fit.shape == "cylinder" and obj.probs[2] >= dc.class_confidence:
+    if fit.shape == "cylinder" and obj.probs[2] > dc.cup_confidence:
         from dataclasses import replace
 
         fit = replace(fit, shape="cup", yaw=obj.yaw, sigma_yaw=p.fit.unseen_handle_sigma_yaw, handle_seen=False)

@@ -14,10 +14,12 @@ from shelfpick.cli.common import (
     algorithm_choice,
     appearance_options,
     config_option,
+    detector_option,
     fail,
     get_config,
     perception_choice,
     reports_errors,
+    with_detector,
 )
 from shelfpick.config import MAX_NOISE_SIZE, MAX_NOISE_XY, MAX_NOISE_YAW
 from shelfpick.errors import EXIT_INTERRUPTED
@@ -57,6 +59,7 @@ from shelfpick.eval.journal import JOURNAL
     "--seed, --perception, --noise-* or config (--n, --instances, --algo may differ).",
 )
 @appearance_options
+@detector_option
 @config_option
 @reports_errors
 def evaluate(
@@ -74,12 +77,13 @@ def evaluate(
     out,
     resume,
     look,
+    detector,
     config_path,
 ) -> None:
     """Success rate (with confidence interval), K, failure causes and times per algorithm and N."""
     from shelfpick.eval import sweep
 
-    config = look.apply(get_config(config_path))
+    config = with_detector(look.apply(get_config(config_path)), detector)
     noise = {k: v for k, v in (("xy", noise_xy), ("yaw", noise_yaw), ("size", noise_size)) if v is not None}
     if noise:
         pipe = config.pipeline
@@ -113,6 +117,8 @@ def evaluate(
         for flag, value in (("--noise-xy", noise_xy), ("--noise-yaw", noise_yaw), ("--noise-size", noise_size)):
             if value is not None:
                 words += [flag, repr(value)]
+        if detector:
+            words += ["--detector", detector]
         for flag, value in (
             ("--appearance", look.mode),
             ("--textures", look.textures),

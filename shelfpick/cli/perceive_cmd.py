@@ -10,10 +10,12 @@ import click
 from shelfpick.cli.common import (
     FiniteFloat,
     config_option,
+    detector_option,
     force_option,
     get_config,
     reports_errors,
     target_options,
+    with_detector,
     with_target,
 )
 from shelfpick.errors import InputError
@@ -83,10 +85,13 @@ def bag_input_error(exc: Exception, bag_path, staged_path=None) -> InputError:
 )
 @click.option("--json", "as_json", is_flag=True, help="Print a summary as JSON.")
 @target_options
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def perceive(bag_path, index, time_s, fuse, out, viz, as_json, target_rule, target_image, force, config_path) -> None:
+def perceive(
+    bag_path, index, time_s, fuse, out, viz, as_json, target_rule, target_image, detector, force, config_path
+) -> None:
     """Detect and fit the objects in one frame of BAG (or all of them, --fuse) and write a valid
     shelfpick.scene/1 file."""
     from shelfpick.outputs import check_distinct, check_output, staged
@@ -96,7 +101,7 @@ def perceive(bag_path, index, time_s, fuse, out, viz, as_json, target_rule, targ
     if viz:
         check_output(viz, inputs=[bag_path, config_path, target_image], force=force, kinds="figure")
     check_distinct(out, viz)
-    config, photo = with_target(get_config(config_path), target_rule, target_image)
+    config, photo = with_target(with_detector(get_config(config_path), detector), target_rule, target_image)
     recording = read_recording(bag_path, config)
     frame, result = perceive_bag(recording, index, time_s, fuse, config, photo)
     with ExitStack() as outputs:  # both written in full, then both renamed into place

@@ -12,6 +12,7 @@ from shelfpick.cli.common import (
     algorithm_choice,
     appearance_options,
     config_option,
+    detector_option,
     force_option,
     get_config,
     perception_choice,
@@ -19,6 +20,7 @@ from shelfpick.cli.common import (
     refuse_infeasible,
     reports_errors,
     target_options,
+    with_detector,
     with_target,
 )
 from shelfpick.cli.episode_output import describe_step, exit_code, verdict
@@ -40,11 +42,12 @@ from shelfpick.errors import InputError
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @target_options
 @appearance_options
+@detector_option
 @force_option
 @config_option
 @reports_errors
 def retrieve(
-    scene_path, algo, perception, gif, as_json, seed, target_rule, target_image, look, force, config_path
+    scene_path, algo, perception, gif, as_json, seed, target_rule, target_image, look, detector, force, config_path
 ) -> None:
     """Retrieve the target in physics, planning only on perceived poses.
 
@@ -65,7 +68,7 @@ def retrieve(
         raise InputError(
             f"--perception {perception} reads the target from the scene: name it by rule or photo only with sim-camera"
         )
-    config = look.apply(get_config(config_path))
+    config = with_detector(look.apply(get_config(config_path)), detector)
     config, _ = with_target(config, target_rule, target_image, worn=config.sim.appearance.mode == "printed")
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)

@@ -10,10 +10,12 @@ import click
 from shelfpick.cli.common import (
     algorithm_choice,
     config_option,
+    detector_option,
     force_option,
     get_config,
     reports_errors,
     target_options,
+    with_detector,
     with_target,
 )
 from shelfpick.cli.perceive_cmd import perceive_bag, read_recording
@@ -57,10 +59,13 @@ def _replay(recording, config, algo: str, target_image=None) -> list[dict]:
 @click.option("--replay", is_flag=True, help="Re-perceive every recorded step and report the online decision there.")
 @click.option("--json", "as_json", is_flag=True)
 @target_options
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def run(bag_path, algo, index, fuse, out, replay, as_json, target_rule, target_image, force, config_path) -> None:
+def run(
+    bag_path, algo, index, fuse, out, replay, as_json, target_rule, target_image, detector, force, config_path
+) -> None:
     """Perceive a frame of BAG, plan the removals, and write scene.json, plan.json and pictures to --out.
 
     Exit status 0 with a plan, 3 without one, 2 on bad input.
@@ -76,7 +81,7 @@ def run(bag_path, algo, index, fuse, out, replay, as_json, target_rule, target_i
     from shelfpick.viz.scene_plot import draw_scene
 
     check_output(out, inputs=[bag_path, config_path, target_image], force=force, kinds="folder")
-    config, photo = with_target(get_config(config_path), target_rule, target_image)
+    config, photo = with_target(with_detector(get_config(config_path), detector), target_rule, target_image)
     recording = read_recording(bag_path, config)
     frame, seen = perceive_bag(recording, index, None, fuse, config, photo)
     plan = plan_with(algo, seen.scene, config)

@@ -13,11 +13,13 @@ from shelfpick.cli.common import (
     algorithm_choice,
     appearance_options,
     config_option,
+    detector_option,
     force_option,
     get_config,
     read_scene,
     refuse_infeasible,
     reports_errors,
+    with_detector,
 )
 from shelfpick.cli.episode_output import describe_step, exit_code, verdict
 from shelfpick.config import CAMERA_MOUNTS
@@ -57,10 +59,13 @@ from shelfpick.errors import InputError
     help="Bag format for --record.",
 )
 @appearance_options
+@detector_option
 @force_option
 @config_option
 @reports_errors
-def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, look, force, config_path) -> None:
+def sim(
+    scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, look, detector, force, config_path
+) -> None:
     """Retrieve the target in physics: remove the planned obstacles into the tub, then pull it out.
 
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause
@@ -78,7 +83,7 @@ def sim(scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, loo
     if record_path is not None:
         check_output(record_path, inputs=inputs, force=force, kinds=bag_kind(fmt))
     check_distinct(gif, record_path)
-    config = look.apply(get_config(config_path))
+    config = with_detector(look.apply(get_config(config_path)), detector)
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

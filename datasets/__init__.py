@@ -27,6 +27,8 @@ _HOME = {
     "BAG_FORMATS": "bag_formats",
     "BAG_FORMAT_NAMES": "bag_formats",
     "BagFormat": "bag_formats",
+    "PACKAGE_PHOTOS": "package_photos",
+    "gather_photos": "package_photos",
 }
 
 __all__, __getattr__, __dir__ = lazy_exports(__name__, _HOME)

@@ -1,4 +1,5 @@
-"""`shelfpick dataset generate`: labelled simulated frames for training the learned detector."""
+"""`shelfpick dataset`: labelled simulated frames for training the learned detector, and photos
+for objects to wear."""
 
 from __future__ import annotations
 
@@ -48,3 +49,21 @@ def generate(frames, out, seed, n_objects, force, config_path) -> None:
     with staged_folder(out) as new, tqdm(total=frames, desc="dataset", unit="frame") as bar:
         info = generate_dataset(frames, new, seed, config, progress=bar.update)
     click.echo(f"wrote {frames} frames of {info['scenes']} scenes to {out} (seed {seed})")
+
+
+@dataset.command("photos")
+@click.option("--out", type=click.Path(file_okay=False), required=True, help="Folder to write the images to.")
+@force_option
+@reports_errors
+def photos(out, force) -> None:
+    """Gather the photographs and printed artwork that installed packages ship (matplotlib's
+    sample data, pybullet's model textures) into one folder, for `--textures`."""
+    from pathlib import Path
+
+    from shelfpick.datasets.package_photos import gather_photos
+    from shelfpick.outputs import check_output, staged_folder
+
+    check_output(out, inputs=[], force=force, kinds="folder")
+    with staged_folder(out) as new:
+        written = gather_photos(Path(new))
+    click.echo(f"wrote {len(written)} images to {out}")

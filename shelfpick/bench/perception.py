@@ -42,15 +42,12 @@ def _size_error(true, seen, yaw_gap_deg: float) -> list[float]:
     return []
 
 
-def _evaluate(args) -> dict:
-    n, instance, seed, config, fmt_bag = args
+def _evaluate(args) -> list[dict]:
+    """One scene recorded once, then perceived by each detector: the detectors see the same frames."""
+    n, instance, seed, config, fmt_bag, detectors = args
     from shelfpick.datasets.generator import generate_scene
     from shelfpick.datasets.rosbag_io import read_bag, write_bag
-    from shelfpick.errors import PerceptionError
     from shelfpick.execution.recording import record_scene
-    from shelfpick.perception.perceive import perceive_views
-    from shelfpick.planning.model import GraspModel
-    from shelfpick.planning.runner import plan_scene
 
     bc = config.bench.perception
     truth = generate_scene(n, seed, config)
@@ -62,9 +59,20 @@ def _evaluate(args) -> dict:
         frames = read_bag(bag, config.perception.topics, config.camera.frame_ids).frames
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    visible = {oid: f for oid, f in shot.visible.items()}
-    seen_ids = {oid for oid, f in visible.items() if f >= bc.min_visible}
+    return [_score(n, instance, seed, _with_detector(config, d), truth, shot, frames) for d in detectors]
+
+
+def _score(n: int, instance: int, seed: int, config: Config, truth, shot, frames) -> dict:
+    """One detector's perception of a recorded scene, matched against the truth."""
+    from shelfpick.errors import PerceptionError
+    from shelfpick.perception.perceive import perceive_views
+    from shelfpick.planning.model import GraspModel
+    from shelfpick.planning.runner import plan_scene
+
+    bc = config.bench.perception
+    seen_ids = {oid for oid, f in shot.visible.items() if f >= bc.min_visible}
     row = {
+        "detector": config.perception.detector,
         "n": n,
         "instance": instance,
         "scene_seed": seed,
@@ -191,21 +199,36 @@ class PerceptionBench:
     settings: dict
 
 
+def _with_detector(config: Config, detector: str) -> Config:
+    return config.model_copy(update={"perception": config.perception.model_copy(update={"detector": detector})})
+
+
 def run(
-    ns: list[int], instances: int, seed: int, config: Config, workers: int, fmt_bag: str = "ros2", progress: bool = True
+    ns: list[int],
+    instances: int,
+    seed: int,
+    config: Config,
+    workers: int,
+    fmt_bag: str = "ros2",
+    progress: bool = True,
+    detectors: list[str] | None = None,
 ) -> PerceptionBench:
-    jobs = [(n, i, scene_seed(seed, n, i), config, fmt_bag) for n in ns for i in range(instances)]
+    """Every detector (default: the configured one) on the same scenes, recorded the same way."""
+    detectors = detectors or [config.perception.detector]
+    jobs = [(n, i, scene_seed(seed, n, i), config, fmt_bag, detectors) for n in ns for i in range(instances)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        rows = list(
-            tqdm(
+        rows = [
+            row
+            for scene_rows in tqdm(
                 pool.map(_evaluate, jobs), total=len(jobs), desc="bench perception", unit="scene", disable=not progress
             )
-        )
+            for row in scene_rows
+        ]
     summary = []
     height_off_mm = config.bench.perception.height_off * 1e3
-    for n in ns:
-        sel = [r for r in rows if r["n"] == n]
+    for d, n in ((d, n) for d in detectors for n in ns):
+        sel = [r for r in rows if r["n"] == n and r["detector"] == d]
         vis = sum(r["visible_objects"] for r in sel)
         det = sum(r["detections"] for r in sel)
         centers = [e for r in sel for e in r["center_errors_mm"]]
@@ -216,6 +239,7 @@ def run(
         times = [r["time_s"] for r in sel if r["time_s"] is not None]
         summary.append(
             {
+                "detector": d,
                 "n": n,
                 "scenes": len(sel),
                 "recall": sum(r["found"] for r in sel) / vis if vis else None,
@@ -245,6 +269,10 @@ def run(
         "seed": seed,
         "workers": workers,
         "format": fmt_bag,
+        "detectors": detectors,
+        "appearance": config.sim.appearance.mode,
+        "textures": config.sim.appearance.textures,
+        "lighting": "random" if config.sim.appearance.lighting.random else "fixed",
         "cameras": config.bench.perception.cameras,
         "detector": config.perception.detector,
         "wall_s": time.perf_counter() - t0,
@@ -254,6 +282,7 @@ def run(
 
 def table(b: PerceptionBench) -> str:
     header = [
+        "detector",
         "N",
         "recall",
         "precision",
@@ -271,6 +300,7 @@ def table(b: PerceptionBench) -> str:
     ]
     rows = [
         [
+            str(s.get("detector", "geometric")),
             str(s["n"]),
             fmt(s["recall"], 1, 100, "%"),
             fmt(s["precision"], 1, 100, "%"),
@@ -294,12 +324,20 @@ def table(b: PerceptionBench) -> str:
 def write(b: PerceptionBench, out: Path) -> list[Path]:
     paths = write_results(out, b.settings, b.summary, b.rows, table(b))
     extra = [out / "detection_vs_n.png", out / "center_error_vs_n.png", out / "time_vs_n.png"]
-    summary = [dict(s, algorithm=key) for s in b.summary for key in ("recall", "precision", "plan_valid")]
-    for s in summary:
-        s["value"] = s[s["algorithm"]]
-    plot_vs_n(summary, ["recall", "precision", "plan_valid"], "value", "rate [%]", extra[0], scale=100)
-    rows = [dict(s, algorithm=k, value=s[k]) for s in b.summary for k in ("center_median_mm", "center_p95_mm")]
-    plot_vs_n(rows, ["center_median_mm", "center_p95_mm"], "value", "centre error [mm]", extra[1])
-    rows = [dict(s, algorithm="perception", value=s["time_median_s"]) for s in b.summary]
-    plot_vs_n(rows, ["perception"], "value", "median time per frame [s]", extra[2])
+    detectors = list(dict.fromkeys(s.get("detector", "geometric") for s in b.summary))
+
+    def series(keys: tuple[str, ...]) -> tuple[list[dict], list[str]]:
+        # one line per detector and figure: "hybrid recall", or just "recall" with one detector
+        def name(d: str, k: str) -> str:
+            return k if len(detectors) == 1 else f"{d} {k}"
+
+        rows = [dict(s, algorithm=name(s.get("detector", "geometric"), k), value=s[k]) for s in b.summary for k in keys]
+        return rows, [name(d, k) for d in detectors for k in keys]
+
+    rows, names = series(("recall", "precision", "plan_valid"))
+    plot_vs_n(rows, names, "value", "rate [%]", extra[0], scale=100)
+    rows, names = series(("center_median_mm", "center_p95_mm"))
+    plot_vs_n(rows, names, "value", "centre error [mm]", extra[1])
+    rows, names = series(("time_median_s",))
+    plot_vs_n(rows, names, "value", "median time per frame [s]", extra[2])
     return paths + extra

@@ -293,9 +293,15 @@ def eval_section(run: Run, img: Path) -> list[str]:
 def perception_section(run: Run, img: Path) -> list[str]:
     s = run.settings
     cams = " ".join(f"--camera {c}" for c in s.get("cameras", []))
+    look = f"--appearance {s.get('appearance', 'flat')}"
+    if s.get("textures"):
+        look += f" --textures {s['textures']}"
+    if s.get("lighting") == "random":
+        look += " --lighting random"
     cmd = (
         f"shelfpick bench perception --n {_ints(s['n'])} --instances {s['instances']} --seed {s['seed']} "
-        f"--format {s['format']} --workers {s['workers']} {cams}"
+        f"--format {s['format']} --workers {s['workers']} --detector {' '.join(s.get('detectors', ['geometric']))} "
+        f"{look} {cams}"
     ).strip()
     from shelfpick.bench.perception import PerceptionBench, table
 

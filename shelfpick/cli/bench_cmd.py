@@ -13,12 +13,11 @@ from shelfpick.cli.common import (
     algorithm_choice,
     appearance_options,
     config_option,
-    detector_option,
+    detector_choice,
     force_option,
     get_config,
     perception_choice,
     reports_errors,
-    with_detector,
 )
 from shelfpick.config import CAMERA_MOUNTS, MAX_SHELF_SIZE
 from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
@@ -188,18 +187,25 @@ def retrieve(n, seeds, algo, perception, target_s, out, force, config_path) -> N
 )
 @click.option("--out", type=click.Path(file_okay=False), default="out/bench-perception", show_default=True)
 @appearance_options
-@detector_option
+@click.option(
+    "--detector",
+    "detectors",
+    type=detector_choice(),
+    cls=ListOption,
+    help="Detectors compared on the same scenes, e.g. --detector geometric hybrid (default: perception.detector).",
+)
 @force_option
 @config_option
 @reports_errors
-def perception(ns, instances, seed, fmt_bag, workers, cameras, out, look, detector, force, config_path) -> None:
-    """Recall, precision, pose and size errors, plan validity on the truth, and time per frame."""
+def perception(ns, instances, seed, fmt_bag, workers, cameras, out, look, detectors, force, config_path) -> None:
+    """Recall, precision, pose and size errors, shape accuracy, plan validity on the truth, and
+    time per frame, per detector."""
     import os
 
     from shelfpick.bench import perception as perception_bench
 
     _check_out(out, force, config_path)
-    config = with_detector(look.apply(get_config(config_path)), detector)
+    config = look.apply(get_config(config_path))
     if cameras:
         pc = config.bench.perception.model_copy(update={"cameras": list(cameras)})
         config = config.model_copy(update={"bench": config.bench.model_copy(update={"perception": pc})})
@@ -211,6 +217,7 @@ def perception(ns, instances, seed, fmt_bag, workers, cameras, out, look, detect
         config,
         workers or os.cpu_count() or 1,
         fmt_bag,
+        detectors=list(detectors) or None,
     )
     paths = _write_folder(perception_bench.write, result, out)
     click.echo(perception_bench.table(result))

@@ -437,7 +437,7 @@ def test_a_wide_look_renders_the_look_again_views(monkeypatch, config):
 
     rendered = []
     monkeypatch.setattr(recording, "look_around", lambda truth, cams, cfg, rng: rendered.append(list(cams)) or [])
-    monkeypatch.setattr(perceive, "perceive_views", lambda frames, cfg: types.SimpleNamespace(scene=None))
+    monkeypatch.setattr(perceive, "perceive_views", lambda frames, cfg, photo=None: types.SimpleNamespace(scene=None))
     look = Perceiver("sim-camera", config, 0)
     look(None, [])
     look(None, [], wide=True)

@@ -69,7 +69,11 @@ results: setup
 	$(BIN)/shelfpick bench sim --n $(RESULTS_SIM_N) --instances $(RESULTS_INSTANCES) --algo optimal local --out $(RUNS)/bench-sim --force
 	$(BIN)/shelfpick eval --n 5 8 --instances $(RESULTS_INSTANCES) --algo local global optimal robust --perception noise --resume --out $(RUNS)/eval-noise
 	$(BIN)/shelfpick eval --n 5 8 --instances $(RESULTS_INSTANCES) --algo robust global --perception sim-camera --resume --out $(RUNS)/eval-sim-camera
-	$(BIN)/shelfpick bench perception --n 5 8 10 --instances $(RESULTS_INSTANCES) --out $(RUNS)/bench-perception --force
+	$(BIN)/shelfpick eval --n 5 8 --instances $(RESULTS_INSTANCES) --algo robust --perception sim-camera --appearance printed --resume --out $(RUNS)/eval-printed
+	$(BIN)/shelfpick bench perception --n 5 8 10 --instances $(RESULTS_INSTANCES) --detector geometric hybrid --out $(RUNS)/bench-perception --force
+	$(BIN)/shelfpick bench perception --n 5 8 10 --instances $(RESULTS_INSTANCES) --appearance printed --detector geometric hybrid learned --out $(RUNS)/bench-perception-printed --force
+	$(BIN)/shelfpick dataset photos --out $(RUNS)/photos --force
+	$(BIN)/shelfpick bench perception --n 5 8 10 --instances $(RESULTS_INSTANCES) --textures $(RUNS)/photos --detector geometric hybrid --out $(RUNS)/bench-perception-photos --force
 	$(BIN)/shelfpick bench retrieve --n 8 --seeds $(RESULTS_SEEDS) --out $(RUNS)/bench-retrieve --force
 	$(BIN)/shelfpick report $(RUNS) --results-page $(RESULTS_PAGE) --force
 

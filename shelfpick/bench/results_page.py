@@ -258,6 +258,12 @@ def eval_section(run: Run, img: Path) -> list[str]:
         f"shelfpick eval --n {_ints(s['n'])} --instances {s['instances']} --seed {s['seed']} "
         f"--algo {_ints(s['algorithms'])} --perception {s['perception']} --workers {s['workers']}"
     )
+    if s.get("appearance", "flat") != "flat":
+        cmd += f" --appearance {s['appearance']}"
+    if s.get("textures"):
+        cmd += f" --textures {s['textures']}"
+    if s.get("detector", "geometric") != "geometric":
+        cmd += f" --detector {s['detector']}"
     out = _header(run, cmd)
     header = ["algorithm"] + [
         c for n in s["n"] for c in (f"K (N={n})", f"K paper (N={n})", f"success (N={n})", f"success paper (N={n})")
@@ -338,7 +344,10 @@ SECTIONS = [
     Section("bench-sim", "Whole retrievals in physics (the paper's Table 3, Fig. 10b)", sim_section),
     Section("eval-noise", "Closed loop under pose noise (the paper's Table 4)", eval_section),
     Section("eval-sim-camera", "Closed loop with the camera in it", eval_section),
+    Section("eval-printed", "Closed loop on printed objects", eval_section),
     Section("bench-perception", "Perception against ground truth", perception_section),
+    Section("bench-perception-printed", "Perception of printed objects (built-in prints)", perception_section),
+    Section("bench-perception-photos", "Perception of objects wearing photographs", perception_section),
     Section("bench-retrieve", "One closed-loop episode at a time", retrieve_section),
 ]
 

@@ -160,6 +160,9 @@ def run(
         "workers": workers,
         "noise": config.pipeline.noise.model_dump(),
         "confidence": config.bench.eval.confidence,
+        "appearance": config.sim.appearance.mode,
+        "textures": config.sim.appearance.textures,
+        "detector": config.perception.detector,
     }
     return Sweep(rows, summarise(rows, ns, algos, config.bench.eval.z), settings)
 

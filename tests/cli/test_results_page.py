@@ -276,11 +276,12 @@ def test_every_section_renders_from_files_the_benchmarks_write(tmp_path):
 
     page = build_page(runs, tmp_path / "img", tmp_path / "no-manual")
     assert "Hand-written" not in page
-    assert page.count("Not measured in this results folder.") == 2  # the two larger-shelf runs
+    # the two larger-shelf runs, and the printed-object eval and perception runs
+    assert page.count("Not measured in this results folder.") == 5
     assert "| local | 10 | 100% | 100% | 2.00 (0.00) | 9.9 ms | n/f | 0.44 s | 11.4 s / 30.8 s |" in page
     assert "| global | 10 | not run | n/f |  |  | n/f |" in page
     assert "`shelfpick eval --n 5 8 --instances 1 --seed 0 --algo robust global --perception sim-camera" in page
-    assert "--camera fixed --camera fixed_right`" in page and "| 5 | 100.0% | 100.0% |" in page
+    assert "--camera fixed --camera fixed_right`" in page and "| geometric | 5 | 100.0% | 100.0% |" in page
     assert "`shelfpick bench retrieve --n 8 --seeds 1 --algo robust --perception sim-camera --target 90`" in page
     assert (tmp_path / "img" / "fig10b_sim_success_vs_n.png").exists()
     assert (tmp_path / "img" / "eval-sim-camera_success_and_k_vs_n.png").exists()

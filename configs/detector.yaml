@@ -1,5 +1,7 @@
 # The learned detector (issue 17; docs/detector.md): its input, network, decoding, training data and training.
 weights: null                     # a weights file (.pt); null: the weights shipped in the package
+views: [fixed]                    # frame kinds the network was trained on (a bag's static camera); a frame from
+                                  # another (the wrist camera, nearer and higher) is perceived by the geometric path
 threads: 1                        # torch CPU threads at inference (set once per process; bench workers are processes)
 input:
   stride: 4                       # the network sees every 4th pixel: 640 x 480 -> 160 x 120
@@ -23,9 +25,10 @@ decode:
   handle_margin: 0.04             # ... a round one's by this (a cup's handle reaches 3 cm past its wall)
   min_pixels: 80                  # full-resolution pixels an instance needs (as segment.min_pixels)
   colour_bin: 0.03                # chromaticity bin of an instance's dominant colour (what the target rule compares)
-  cup_confidence: 0.8             # hybrid: a round fit without a handle seen becomes a cup when the network is more
+  cup_confidence: 0.5             # hybrid: a round fit without a handle seen becomes a cup when the network is more
                                   # sure than this (1.0: never; on 30 flat scenes N = 8, 1.0 recognised 20 cups of 48
-                                  # and 0.8 37, with the same 27 valid plans)
+                                  # and 0.8 37, with the same 27 valid plans; on 30 printed ones, 0.8 36 of 47 and
+                                  # 0.5 43, plans valid 28 both, the same K 27 against 28)
   class_confidence: 0.8           # hybrid: the network decides box against round when this sure
   sigma_xy: 0.004                 # m: the learned pose_sigma floor (the median centre error on validation)
   sigma_yaw: 0.1                  # rad

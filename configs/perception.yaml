@@ -1,5 +1,6 @@
 # Point clouds to scene files (issue 4).
-detector: geometric               # geometric | learned | hybrid (perception/detectors.py; docs/detector.md)
+detector: hybrid                  # geometric | learned | hybrid (perception/detectors.py; docs/detector.md): hybrid
+                                  # is the best on printed objects (docs/results.md) and within 0.3 s a frame
 topics:                           # realsense-ros names; the ROS2 wrapper adds a /camera/camera/ namespace
   color: /camera/color/image_raw
   color_info: /camera/color/camera_info
@@ -60,11 +61,15 @@ target:
 look:                             # perception/appearance.py: a detection's colour histogram (target image, fusion)
   hue_bins: 18                    # 20° each
   saturation_bins: 3
-  value_bins: 3                   # pixels without a hue (white, grey, black) by brightness
+  value_bins: 6                   # pixels without a hue (white, grey, black) by brightness (objects wearing grey
+                                  # photographs, 30 scenes N = 5: 3 bins named 22 targets, 6 bins 23; built-in prints
+                                  # N = 8 the same at both)
   min_saturation: 30              # of 255: less has no hue worth binning (pale prints keep theirs: at 60, 18 of 20
                                   # random-colour printed scenes named the target, at 30, 19)
   min_value: 40                   # of 255: darker has no hue worth binning
   hue_blur: 0.25                  # of a bin's count given to each neighbouring hue bin (light shifts hues a little)
+  photo_strips: [2, 4]            # a photo is also matched by its vertical strips (k strips, alone and in neighbouring
+                                  # pairs): a camera sees one or two faces of a pack, not the whole print
 occlusion:                        # an object partly hidden behind a nearer one: its fit is a lower bound
   ring_px: 6                      # pixels around an instance's outline looked at
   jump: 0.02                      # m nearer than the instance there = an occluder

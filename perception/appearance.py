@@ -76,7 +76,25 @@ def best_look(looks: list[Look]) -> Look:
     return max(looks, key=lambda k: k.pixels)
 
 
-def image_histogram(rgb: np.ndarray, ac: LookConfig, alpha: np.ndarray | None = None) -> np.ndarray:
-    """A photo's descriptor over all its pixels, or those with non-zero alpha."""
+def image_histograms(rgb: np.ndarray, ac: LookConfig, alpha: np.ndarray | None = None) -> list[np.ndarray]:
+    """The photo's descriptor as a whole and over its vertical strips (`photo_strips`: the photo
+    cut into k strips, each strip and each pair of neighbours), as many as are not empty.
+
+    Why strips: a camera sees one or two faces of a box, or the front of a can, so a detection
+    shows part of its print; a photo of the whole pack mixes in colours of faces nobody sees.
+    Vertical strips, because a carton's faces and a can's sides lie side by side."""
     hsv = hsv_image(rgb)
-    return histogram(hsv[alpha > 0] if alpha is not None else hsv.reshape(-1, 3), ac)
+    mask = alpha > 0 if alpha is not None else np.ones(hsv.shape[:2], bool)
+    width = hsv.shape[1]
+    out = [histogram(hsv[mask], ac)]
+    for k in ac.photo_strips:
+        edges = np.linspace(0, width, k + 1).round().astype(int)
+        for i in range(k):
+            for j in (i + 1, i + 2):
+                if j > k or (j == i + 2 and k < 3):
+                    continue
+                a, b = edges[i], edges[j]
+                part = hsv[:, a:b][mask[:, a:b]]
+                if len(part):
+                    out.append(histogram(part, ac))
+    return out

@@ -116,8 +116,13 @@ def at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
 
 def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
     """The objects one frame shows, fitted, with a pose_sigma each; no target or ids yet; by the
-    configured detector (perception.detector, perception/detectors.py)."""
-    if config.perception.detector != "geometric":
+    configured detector (perception.detector, perception/detectors.py).
+
+    A frame from a kind of camera the network never saw in training (`detector.views`: the
+    shipped weights know the tripods, not the wrist camera's near, high view) goes the
+    geometric way whatever the detector: a network out of its distribution finds objects that
+    are not there, the fits do not depend on the viewpoint."""
+    if config.perception.detector != "geometric" and frame.camera in config.detector.views:
         from shelfpick.perception.detector_infer import detect_learned
 
         return detect_learned(frame, config, view, refine=config.perception.detector == "hybrid")

@@ -20,7 +20,7 @@ import numpy as np
 
 from shelfpick.config import LookConfig, TargetRule
 from shelfpick.errors import InputError, PerceptionError
-from shelfpick.perception.appearance import Look, best_look, image_histogram, similarity
+from shelfpick.perception.appearance import Look, best_look, image_histograms, similarity
 from shelfpick.scene import SceneObject
 
 
@@ -69,9 +69,10 @@ def read_target_image(path: str | Path) -> TargetImage:
 
 
 def image_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig) -> list[float]:
-    """Each detection's similarity to the photo, in the view that saw most of it."""
-    want = image_histogram(image.rgb, ac, image.alpha)
-    return [similarity(best_look(k).histogram, want) if k else 0.0 for k in looks]
+    """Each detection's similarity to the photo (to the part of it it matches best: the whole,
+    or a strip), in the view that saw most of it."""
+    wants = image_histograms(image.rgb, ac, image.alpha)
+    return [max(similarity(best_look(k).histogram, w) for w in wants) if k else 0.0 for k in looks]
 
 
 def choose_by_image(

@@ -754,6 +754,7 @@ class LookConfig(_Strict):
     min_saturation: int = Field(ge=0, le=255)
     min_value: int = Field(ge=0, le=255)
     hue_blur: float = Field(ge=0, le=0.5)
+    photo_strips: list[Annotated[int, Field(ge=1, le=16)]] = Field(max_length=4)
 
 
 class FitConfig(_Strict):
@@ -933,6 +934,7 @@ class DetectorConfig(_Strict):
 
     weights: str | None = None
     threads: int = Field(ge=1)
+    views: list[Literal["fixed", "wrist"]] = Field(min_length=1)
     input: DetectorInput
     net: DetectorNet
     targets: DetectorTargets

@@ -103,6 +103,24 @@ def test_shipped_weights_load_and_detect_on_a_rendered_frame():
     assert len(found) >= 0.6 * len(visible)
 
 
+def test_a_frame_of_a_camera_the_network_never_saw_is_perceived_geometrically():
+    import dataclasses
+
+    from shelfpick.datasets.generator import generate_scene
+    from shelfpick.execution.recording import record_scene
+    from shelfpick.perception.perceive import detect
+
+    config = load_config()
+    scene = generate_scene(5, 7, config)
+    frame = record_scene(scene, config, ["fixed"], 7).recording.frames[0]
+    wrist = dataclasses.replace(frame, camera="wrist")  # the same pixels, said to come from the wrist
+    geometric = detect(wrist, with_detector(config, "geometric")).objects
+    for name in ("learned", "hybrid"):
+        assert detect(wrist, with_detector(config, name)).objects == geometric
+    # from the tripod the network is used: its amodal boxes are not the fits
+    assert detect(frame, with_detector(config, "learned")).objects != geometric
+
+
 def test_missing_and_damaged_weights_are_input_errors_naming_the_file(tmp_path):
     from shelfpick.perception.detector_net import load_detector
 

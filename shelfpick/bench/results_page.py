@@ -299,9 +299,8 @@ def eval_section(run: Run, img: Path) -> list[str]:
 def perception_section(run: Run, img: Path) -> list[str]:
     s = run.settings
     cams = " ".join(f"--camera {c}" for c in s.get("cameras", []))
-    look = f"--appearance {s.get('appearance', 'flat')}"
-    if s.get("textures"):
-        look += f" --textures {s['textures']}"
+    # a textures folder implies the printed appearance: the command names the folder alone
+    look = f"--textures {s['textures']}" if s.get("textures") else f"--appearance {s.get('appearance', 'flat')}"
     if s.get("lighting") == "random":
         look += " --lighting random"
     cmd = (

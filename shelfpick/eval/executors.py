@@ -8,6 +8,7 @@ callback as they finish, in whatever order, and the journal records them by key.
 
 from __future__ import annotations
 
+import multiprocessing
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 
@@ -15,6 +16,10 @@ from shelfpick.errors import InputError
 
 Fn = Callable[[tuple], dict]
 OnResult = Callable[[dict], None]
+
+
+# s: how long an interrupted pool's manager thread is waited for (it takes milliseconds)
+MANAGER_JOIN_S = 5.0
 
 
 def run_local(fn: Fn, jobs: list[tuple], workers: int, on_result: OnResult) -> None:
@@ -40,8 +45,17 @@ def run_local(fn: Fn, jobs: list[tuple], workers: int, on_result: OnResult) -> N
         # thread, which waits for them: so its processes are terminated (taken before shutdown,
         # which forgets them)
         running = list((getattr(pool, "_processes", None) or {}).values())
+        manager = getattr(pool, "_executor_manager_thread", None)
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in running:
+            proc.terminate()
+        # a worker that had just finished its one episode is replaced by the manager thread; the
+        # replacement is handed its start-up data only while that thread runs, and one left without
+        # it prints a traceback when this process is gone: so the thread is let finish (it does once
+        # the terminated workers are reaped), bounded, as a stuck join must not hold up Ctrl-C
+        if manager is not None and manager.is_alive():  # Ctrl-C can come before it ever started
+            manager.join(timeout=MANAGER_JOIN_S)
+        for proc in multiprocessing.active_children():  # a replacement spawned meanwhile, too
             proc.terminate()
         for fut in futures:
             if fut not in reported and fut.done() and not fut.cancelled() and fut.exception() is None:

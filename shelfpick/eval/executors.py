@@ -8,7 +8,10 @@ callback as they finish, in whatever order, and the journal records them by key.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import signal
+import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 
@@ -16,6 +19,25 @@ from shelfpick.errors import InputError
 
 Fn = Callable[[tuple], dict]
 OnResult = Callable[[dict], None]
+
+
+@contextlib.contextmanager
+def _sigint_held():
+    """Ctrl-C held back until the block is done, then delivered.
+
+    Why: the pool starts its first worker, and its manager thread, inside `submit`. A Ctrl-C
+    landing while a worker is being spawned leaves that process unregistered, so nothing can
+    terminate it, and it prints a traceback once this process is gone. The manager thread is
+    created here, so it inherits the mask and no Ctrl-C ever lands on it while it spawns the
+    later workers."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 # s: how long an interrupted pool's manager thread is waited for (it takes milliseconds)
@@ -32,11 +54,13 @@ def run_local(fn: Fn, jobs: list[tuple], workers: int, on_result: OnResult) -> N
     """
     # one process per episode: nothing an episode leaves in PyBullet or OMPL (both process-wide)
     # can reach the next; the episode's randomness comes from its own seed either way
-    pool = ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1)
     futures: list[Future] = []
     reported: set[Future] = set()
+    with _sigint_held():
+        pool = ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1)
     try:
-        futures = [pool.submit(fn, job) for job in jobs]
+        with _sigint_held():
+            futures = [pool.submit(fn, job) for job in jobs]
         for fut in as_completed(futures):
             reported.add(fut)
             on_result(fut.result())

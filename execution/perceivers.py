@@ -55,20 +55,19 @@ def _photo(path: str):
     return read_target_image(path)
 
 
-def target_photo(truth: SimWorld, config: Config):
+def target_photo(textures: dict[str, np.ndarray], target: str, config: Config):
     """What names the target to a camera under rule `image`: the configured photo, else the image
-    the simulator dresses the target in (`world.textures`, printed appearance); None under the
-    other rules."""
+    the simulator dresses the target in (`textures`: `world.textures` or `SceneShot.textures`,
+    printed appearance); None under the other rules."""
     t = config.perception.target
     if t.rule != "image":
         return None
     if t.image is not None:
         return _photo(t.image)
-    textures = getattr(truth, "textures", None) or {}
-    if truth.scene.target in textures:
+    if target in textures:
         from shelfpick.perception.target_image import TargetImage
 
-        return TargetImage.of_array(textures[truth.scene.target], "the simulator's target texture")
+        return TargetImage.of_array(textures[target], "the simulator's target texture")
     return None  # perception says what is missing
 
 
@@ -78,7 +77,10 @@ def _camera(truth: SimWorld, present: list[str], config: Config, rng: np.random.
 
     p = config.pipeline
     frames = look_around(truth, p.robust.look_again_cameras if wide else p.cameras, config, rng)
-    return perceive_views(frames, config, target_photo(truth, config)).scene
+    photo = (
+        target_photo(truth.textures, truth.scene.target, config) if config.perception.target.rule == "image" else None
+    )
+    return perceive_views(frames, config, photo).scene
 
 
 @dataclass(frozen=True)

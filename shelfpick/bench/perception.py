@@ -65,6 +65,7 @@ def _evaluate(args) -> list[dict]:
 def _score(n: int, instance: int, seed: int, config: Config, truth, shot, frames) -> dict:
     """One detector's perception of a recorded scene, matched against the truth."""
     from shelfpick.errors import PerceptionError
+    from shelfpick.execution.perceivers import target_photo
     from shelfpick.perception.perceive import perceive_views
     from shelfpick.planning.model import GraspModel
     from shelfpick.planning.runner import plan_scene
@@ -83,7 +84,7 @@ def _score(n: int, instance: int, seed: int, config: Config, truth, shot, frames
     }
     t0 = time.perf_counter()
     try:
-        result = perceive_views(frames, config, _target_photo(shot, truth.target, config))
+        result = perceive_views(frames, config, target_photo(shot.textures, truth.target, config))
         detections, error = result.detections, None
     except PerceptionError as exc:
         result, detections, error = None, getattr(exc, "detections", []), str(exc)
@@ -164,17 +165,6 @@ def _score(n: int, instance: int, seed: int, config: Config, truth, shot, frames
 
 def _height(obj) -> float:
     return float(obj.size[2]) if obj.shape == "box" else float(obj.height)
-
-
-def _target_photo(shot, target: str, config: Config):
-    """Under target rule `image` with no photo configured, the image the simulator dressed the
-    target in (printed appearance): the photo a user would hold up; None otherwise."""
-    t = config.perception.target
-    if t.rule != "image" or t.image is not None or target not in shot.textures:
-        return None
-    from shelfpick.perception.target_image import TargetImage
-
-    return TargetImage.of_array(shot.textures[target], "the target's texture")
 
 
 def _as_object(det):

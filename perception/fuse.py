@@ -20,7 +20,12 @@ tight σ on a span that is cut short. Where both fits measured an axis, the long
 with its centre coordinate: occlusion, a far end seen obliquely and the silhouette's lost edge
 pixels all shorten a span and nothing lengthens one (on 60 stored two-tripod frames, no
 measured extent read more than 2 mm long, 45 % read more than 2 mm short). Of a cup and a cylinder fitted to one object, the cup is
-kept: a handle one view saw is there, the other view just had it behind the body.
+kept: a handle one view saw is there, the other view just had it behind the body; of two cups,
+the one whose view saw the handle gives the yaw (the other's is a guess).
+
+A fit the image border cut off is left out when another view's fit of the object saw more of
+it; when the other view saw only a sliver (an object at one image's edge, half hidden from the
+other tripod), the border fit is the better one and stands, merged as above.
 """
 
 from __future__ import annotations
@@ -121,6 +126,10 @@ def _one_object(
         best, other = old, new
     if {best[1].shape, other[1].shape} == {"cup", "cylinder"} and other[1].shape == "cup":
         best, other = other, best
+    if best[1].shape == other[1].shape == "cup" and other[0].fit.handle_seen and not best[0].fit.handle_seen:
+        # the handle's direction is what a cup's grasp turns on, and only a view that saw the
+        # handle measured it: the other's yaw is a guess with a 60° sigma
+        best, other = other, best
     both = (
         merged_box(best[1], other[1], math.radians(fc.max_axis_gap_deg), fc.guessed_extent_sigma)
         if best[1].shape == other[1].shape == "box"
@@ -140,11 +149,12 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     if len(views) == 1:
         return views[0]
     detections, objects, rejected = [], [], []
+    cut_off: list[tuple[int, Detection, SceneObject]] = []
     for k, view in enumerate(views):
         rejected += view.rejected
         for det, obj in zip(view.detections, view.objects):
             if det.truncated:
-                rejected.append(f"view {k}: an instance cut off by the image border")
+                cut_off.append((k, det, obj))
                 continue
             match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
             if match is not None:
@@ -166,4 +176,13 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
                 detections[other], objects[other] = _seen_by_both(det, detections[other]), obj
             else:
                 detections[other] = _seen_by_both(detections[other], det)
+    for k, det, obj in cut_off:
+        # an object at one image's border may be seen whole there and only as a sliver past its
+        # neighbours from the other tripod: the border fit then saw more of it and is merged in
+        # (its extents cut by the border read short, and a longer span measured elsewhere stands)
+        match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
+        if match is None or _quality(det, obj) <= _quality(detections[match], objects[match]):
+            rejected.append(f"view {k}: an instance cut off by the image border")
+            continue
+        detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)
     return ViewDetections(detections, objects, rejected)

@@ -419,6 +419,46 @@ def test_a_handle_one_view_saw_survives_fusion_with_a_fuller_view_that_had_it_hi
     assert fuse_views([_view((thin, 0.4)), _view((body, 0.6))], FC).objects == [body]
 
 
+def test_of_two_cup_fits_the_one_that_saw_the_handle_gives_the_yaw(config):
+    FC = config.perception.fuse
+    from types import SimpleNamespace
+
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.perception.perceive import Detection, ViewDetections
+
+    def view(obj, covered, handle_seen):
+        fit = SimpleNamespace(visible_fraction=covered, handle_seen=handle_seen)
+        return ViewDetections([Detection(None, fit, looks=_looks(obj))], [obj], [])
+
+    # the fuller view had the handle behind the body and guessed its direction 20° off
+    guessed = _sig(cup("?", 0.0, 0.2, 2.0, r=0.033), 0.001)
+    measured = _sig(cup("?", 0.001, 0.2, 1.65, r=0.033), 0.002)
+    for views in (
+        [view(guessed, 0.6, False), view(measured, 0.4, True)],
+        [view(measured, 0.4, True), view(guessed, 0.6, False)],
+    ):
+        assert fuse_views(views, FC).objects == [measured]
+    # both saw it: the fuller one stands
+    assert fuse_views([view(guessed, 0.6, True), view(measured, 0.4, True)], FC).objects == [guessed]
+
+
+def test_an_object_whole_at_one_image_border_beats_a_sliver_of_it_from_the_other_view(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+
+    # the left tripod sees the box whole at its image's edge; the right one a sliver past a neighbour
+    from shelfpick.scene import PoseSigma
+
+    guessed = config.perception.fuse.guessed_extent_sigma
+    whole = box("?", -0.246, 0.297, 0.085, 0.041).moved(pose_sigma=PoseSigma(0.001, 0.001, 0.01, (0.0013, 0.0013)))
+    sliver = box("?", -0.25, 0.309, 0.066, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.0013, guessed)))
+    assert fuse_views([_view((whole, 0.5, True)), _view((sliver, 0.26))], FC).objects == [whole]
+    # a border fit that saw less than the other view stays out
+    assert fuse_views([_view((sliver.moved(size=(0.066, 0.05, 0.1)), 0.2, True)), _view((whole, 0.5))], FC).objects == [
+        whole
+    ]
+
+
 def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views

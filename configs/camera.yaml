@@ -22,4 +22,9 @@ wrist:                            # optical frame in the wrist_camera link (the 
   view_seed: [-0.1, -0.9, -0.07, -3.06, -2.93, 3.40, 1.23]   # IK starts here (then home, then random):
                                   # the view folds the arm near its joint limits, where random restarts often miss
 look_period_s: 1.0                # s between the views of a look-around (the arm moving the wrist camera)
-frame_ids: {world: world, camera: camera_color_optical_frame}
+frame_ids:                        # TF frames in bags (docs/recordings.md); a camera's own frames are <camera_name>_link, ...
+  world: world                    # the shelf frame: the board's top surface at z = 0
+  base: base_link                 # the robot's base (panda_link0 on a Panda): --extrinsics hangs a camera on it
+  base_height: 0.0                # m: the base's origin above the board (its x, y: perception.shelf.robot_base)
+  base_yaw_deg: 90.0              # the base's x axis turned from the world's: the arm faces the shelf along +y
+  color_in_link: [0.0, 0.015, 0.0]  # m: a D435's colour imager in its camera_link, as record writes the tree

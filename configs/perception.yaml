@@ -1,11 +1,14 @@
 # Point clouds to scene files (issue 4).
 detector: hybrid                  # geometric | learned | hybrid (perception/detectors.py; docs/detector.md): hybrid
                                   # is the best on printed objects (docs/results.md) and within 0.3 s a frame
-topics:                           # realsense-ros names; the ROS2 wrapper adds a /camera/camera/ namespace
-  color: /camera/color/image_raw
-  color_info: /camera/color/camera_info
-  depth: /camera/aligned_depth_to_color/image_raw
-  depth_info: /camera/aligned_depth_to_color/camera_info
+topics:                           # realsense-ros names (docs/recordings.md); camera topics are relative to the
+  color: color/image_raw          # camera's namespace, /<camera_name>/<camera_name>/ (ROS 2) or /<camera_name>/ (ROS 1)
+  color_info: color/camera_info
+  depth: aligned_depth_to_color/image_raw       # used when present (align_depth.enable:=true) ...
+  depth_info: aligned_depth_to_color/camera_info
+  depth_raw: depth/image_rect_raw               # ... otherwise this, registered into the colour camera
+  depth_raw_info: depth/camera_info
+  depth_to_color: extrinsics/depth_to_color     # the wrapper's depth -> colour extrinsics, if /tf_static lacks them
   tf: /tf
   tf_static: /tf_static
   ground_truth: /shelfpick/ground_truth

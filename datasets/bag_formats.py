@@ -10,7 +10,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["BAG_FORMATS", "BAG_FORMAT_NAMES", "ROS1_SUFFIX", "BagFormat"]
+__all__ = [
+    "BAG_FORMATS",
+    "BAG_FORMAT_NAMES",
+    "DEFAULT_ROS_DISTRO",
+    "ROS1_SUFFIX",
+    "ROS_DISTROS",
+    "ROS_DISTRO_NAMES",
+    "BagFormat",
+    "RosDistro",
+]
 
 # ROS1 readers tell a bag by this suffix alone; a ROS2 bag is a directory with no suffix.
 ROS1_SUFFIX = ".bag"
@@ -37,3 +46,23 @@ BAG_FORMATS: dict[str, BagFormat] = {
     "ros1": BagFormat(ros1=True, storage=None, description="ROS1 .bag file"),
 }
 BAG_FORMAT_NAMES = tuple(BAG_FORMATS)
+
+
+@dataclass(frozen=True)
+class RosDistro:
+    """What a ROS 2 release's rosbag2 reads: the newest metadata version it parses (Humble
+    reads QoS profiles as one YAML string, which version 9 made a list), the message
+    definitions it ships (a rosbags type store name), and whether its MCAP plugin records each
+    channel's type hash."""
+
+    metadata_version: int
+    typestore: str
+    mcap_type_hash: bool
+
+
+ROS_DISTROS: dict[str, RosDistro] = {
+    "humble": RosDistro(metadata_version=8, typestore="ROS2_HUMBLE", mcap_type_hash=False),
+    "jazzy": RosDistro(metadata_version=9, typestore="ROS2_JAZZY", mcap_type_hash=True),
+}
+ROS_DISTRO_NAMES = tuple(ROS_DISTROS)
+DEFAULT_ROS_DISTRO = "humble"  # the LTS release realsense-ros and most robots run; Jazzy reads its bags too

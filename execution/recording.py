@@ -8,6 +8,7 @@ the configured viewing pose, found by checked IK.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -45,12 +46,14 @@ def capture(
         tripod = getattr(config.camera, mount)
         with preserved(world):
             world.set_arm(tripod.arm_park)
-            # in a bag every tripod is a "fixed" camera: its pose is static, which is all that tells it apart
-            return cam.render(world.client, cam.tripod_pose(tripod), config.camera, rng, stamp, "fixed", light)
-    if mount == "wrist":
+            # in a bag every tripod is a "fixed" camera (its pose is static), under its own camera_name
+            frame, seg = cam.render(world.client, cam.tripod_pose(tripod), config.camera, rng, stamp, "fixed", light)
+    elif mount == "wrist":
         pose = cam.wrist_pose(world.client, world.robot.body, world.robot.camera, config.camera)
-        return cam.render(world.client, pose, config.camera, rng, stamp, mount, light)
-    raise ValueError(f"camera must be one of {', '.join(MOUNTS)}, not {mount!r}")
+        frame, seg = cam.render(world.client, pose, config.camera, rng, stamp, mount, light)
+    else:
+        raise ValueError(f"camera must be one of {', '.join(MOUNTS)}, not {mount!r}")
+    return dataclasses.replace(frame, camera_name=mount), seg
 
 
 def wrist_view_q(world: SimWorld, config: Config, rng: np.random.Generator) -> np.ndarray:

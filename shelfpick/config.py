@@ -649,8 +649,21 @@ class WristMount(_Strict):
 
 
 class FrameIds(_Strict):
+    """TF frame names in bags (docs/recordings.md); a camera's own frames are named after its
+    realsense-ros camera_name, and read from its images' headers."""
+
     world: str = Field(min_length=1)
-    camera: str = Field(min_length=1)
+    base: str = Field(min_length=1)
+    base_height: float
+    base_yaw_deg: float = Field(ge=-180, le=180)
+    color_in_link: tuple[float, float, float]
+
+    @field_validator("world", "base")
+    @classmethod
+    def _tf2_name(cls, name: str) -> str:
+        if name.startswith("/"):
+            raise ValueError("a tf2 frame name has no leading slash")
+        return name
 
 
 class CameraConfig(_Strict):
@@ -676,14 +689,35 @@ class CameraConfig(_Strict):
         return self
 
 
+# Topics under a camera's namespace, as realsense-ros names them, and the bag-wide ones.
+CAMERA_TOPICS = ("color", "color_info", "depth", "depth_info", "depth_raw", "depth_raw_info", "depth_to_color")
+
+
 class TopicsConfig(_Strict):
+    """Camera topics are relative to the camera's namespace (`/<camera_name>/<camera_name>/` in
+    ROS 2, `/<camera_name>/` in ROS 1, found in the bag); tf, tf_static and ground_truth are absolute."""
+
     color: str = Field(min_length=1)
     color_info: str = Field(min_length=1)
     depth: str = Field(min_length=1)
     depth_info: str = Field(min_length=1)
+    depth_raw: str = Field(min_length=1)
+    depth_raw_info: str = Field(min_length=1)
+    depth_to_color: str = Field(min_length=1)
     tf: str = Field(min_length=1)
     tf_static: str = Field(min_length=1)
     ground_truth: str = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _relative(self) -> TopicsConfig:
+        for role in CAMERA_TOPICS:
+            topic = getattr(self, role)
+            if topic.startswith("/"):
+                raise ValueError(f"{role} is relative to the camera's namespace (e.g. color/image_raw), not {topic}")
+        for role in ("tf", "tf_static", "ground_truth"):
+            if not getattr(self, role).startswith("/"):
+                raise ValueError(f"{role} must be an absolute topic (starting with /)")
+        return self
 
 
 class ShelfCalibration(_Strict):

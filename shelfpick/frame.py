@@ -37,6 +37,9 @@ class Frame:
     world_from_camera: np.ndarray
     stamp_ns: int
     camera: str = "fixed"  # which mount took it: "fixed" or "wrist"
+    # The realsense-ros camera_name it is recorded under: its topics' namespace and its frames'
+    # prefix in a bag (the simulator's mount name: fixed, fixed_right, wrist). None: the kind.
+    camera_name: str | None = None
 
     def __post_init__(self):
         h, w = self.intrinsics.height, self.intrinsics.width

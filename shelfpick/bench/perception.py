@@ -45,8 +45,9 @@ def _size_error(true, seen, yaw_gap_deg: float) -> list[float]:
 def _evaluate(args) -> list[dict]:
     """One scene recorded once, then perceived by each detector: the detectors see the same frames."""
     n, instance, seed, config, fmt_bag, detectors = args
+    from shelfpick.datasets.bag_reader import read_bag
+    from shelfpick.datasets.bag_writer import write_bag
     from shelfpick.datasets.generator import generate_scene
-    from shelfpick.datasets.rosbag_io import read_bag, write_bag
     from shelfpick.execution.recording import record_scene
 
     bc = config.bench.perception

@@ -23,6 +23,28 @@ config_option = click.option(
 
 force_option = click.option("--force", is_flag=True, help="Replace outputs that already exist.")
 
+extrinsics_option = click.option(
+    "--extrinsics",
+    "extrinsics_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Hand-eye calibration YAML (easy_handeye's; docs/recordings.md): the camera's pose on the robot "
+    "base (camera.frame_ids.base), for a bag whose TF has no world frame.",
+)
+
+
+def ros_distro_option(func):
+    from shelfpick.datasets.bag_formats import DEFAULT_ROS_DISTRO, ROS_DISTRO_NAMES
+
+    return click.option(
+        "--ros-distro",
+        "ros_distro",
+        type=click.Choice(ROS_DISTRO_NAMES),
+        default=DEFAULT_ROS_DISTRO,
+        show_default=True,
+        help="The ROS 2 release whose rosbag2 must open the bag (its metadata version; Jazzy also reads Humble's).",
+    )(func)
+
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
     click.echo(f"shelfpick: error: {message}", err=True)

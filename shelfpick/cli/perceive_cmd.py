@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from contextlib import ExitStack
+from pathlib import Path
 
 import click
 
@@ -11,6 +12,7 @@ from shelfpick.cli.common import (
     FiniteFloat,
     config_option,
     detector_option,
+    extrinsics_option,
     force_option,
     get_config,
     reports_errors,
@@ -50,25 +52,37 @@ def perceive_bag(recording, index: int | None, time_s: float | None, fuse: bool,
     return frame, perceive(frame, config, target_image)
 
 
-def read_recording(bag_path: str, config):
-    """A bag's frames, or exit status 2 with the bag reader's one-line reason."""
-    from shelfpick.datasets.rosbag_io import BagError, read_bag
+def read_recording(bag_path: str, config, extrinsics_path: str | None = None):
+    """A bag's frames, or exit status 2 with the bag reader's one-line reason; posed through
+    the hand-eye calibration in `extrinsics_path` when given."""
+    from shelfpick.datasets.bag_common import BagError
+    from shelfpick.datasets.bag_reader import read_bag
+    from shelfpick.datasets.extrinsics import load_extrinsics
 
+    extrinsics = load_extrinsics(extrinsics_path) if extrinsics_path is not None else None
     try:
-        return read_bag(bag_path, config.perception.topics, config.camera.frame_ids)
+        return read_bag(
+            bag_path,
+            config.perception.topics,
+            config.camera.frame_ids,
+            extrinsics=extrinsics,
+            robot_base=config.perception.shelf.robot_base,
+        )
     except BagError as exc:
         raise bag_input_error(exc, bag_path) from None
 
 
 def bag_input_error(exc: Exception, bag_path, staged_path=None) -> InputError:
     """The bag reader's or writer's message, naming the bag once: most of its messages already
-    start with the path, and the source prefix would repeat it. A writer's message about the
+    start with the path (as the reader spells it, which may differ from how the user did: a
+    trailing slash, ./), and the source prefix would repeat it. A writer's message about the
     staging path it was given (`shelfpick.outputs.staged`) names the real one instead."""
-    message, prefix = str(exc), f"{bag_path}: "
+    message = str(exc)
     if staged_path is not None:
         message = message.replace(str(staged_path), str(bag_path))
-    while message.startswith(prefix):
-        message = message[len(prefix) :]
+    prefixes = {f"{bag_path}: ", f"{Path(bag_path)}: "}
+    while any(message.startswith(p) for p in prefixes):
+        message = message[len(next(p for p in prefixes if message.startswith(p))) :]
     return InputError(message, str(bag_path))
 
 
@@ -84,25 +98,39 @@ def bag_input_error(exc: Exception, bag_path, staged_path=None) -> InputError:
     "--viz", type=click.Path(dir_okay=False), default=None, help="PNG: detections on the image and a top view."
 )
 @click.option("--json", "as_json", is_flag=True, help="Print a summary as JSON.")
+@extrinsics_option
 @target_options
 @detector_option
 @force_option
 @config_option
 @reports_errors
 def perceive(
-    bag_path, index, time_s, fuse, out, viz, as_json, target_rule, target_image, detector, force, config_path
+    bag_path,
+    index,
+    time_s,
+    fuse,
+    out,
+    viz,
+    as_json,
+    extrinsics_path,
+    target_rule,
+    target_image,
+    detector,
+    force,
+    config_path,
 ) -> None:
     """Detect and fit the objects in one frame of BAG (or all of them, --fuse) and write a valid
     shelfpick.scene/1 file."""
     from shelfpick.outputs import check_distinct, check_output, staged
     from shelfpick.scene_io import save_scene
 
-    check_output(out, inputs=[bag_path, config_path, target_image], force=force, kinds="scene")
+    inputs = [bag_path, config_path, target_image, extrinsics_path]
+    check_output(out, inputs=inputs, force=force, kinds="scene")
     if viz:
-        check_output(viz, inputs=[bag_path, config_path, target_image], force=force, kinds="figure")
+        check_output(viz, inputs=inputs, force=force, kinds="figure")
     check_distinct(out, viz)
     config, photo = with_target(with_detector(get_config(config_path), detector), target_rule, target_image)
-    recording = read_recording(bag_path, config)
+    recording = read_recording(bag_path, config, extrinsics_path)
     frame, result = perceive_bag(recording, index, time_s, fuse, config, photo)
     with ExitStack() as outputs:  # both written in full, then both renamed into place
         save_scene(result.scene, outputs.enter_context(staged(out)))

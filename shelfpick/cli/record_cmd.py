@@ -14,6 +14,7 @@ from shelfpick.cli.common import (
     get_config,
     read_scene,
     reports_errors,
+    ros_distro_option,
 )
 from shelfpick.config import CAMERA_MOUNTS
 from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
@@ -48,18 +49,20 @@ from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
     show_default=True,
     help="Seeds the depth noise, and the prints the objects wear.",
 )
+@ros_distro_option
 @appearance_options
 @force_option
 @config_option
 @reports_errors
-def record(scene_path, out, fmt, cameras, seed, look, force, config_path) -> None:
+def record(scene_path, out, fmt, cameras, seed, ros_distro, look, force, config_path) -> None:
     """Headless render of SCENE at rest, written with realsense-ros topics and types; the scene
     itself goes on the ground-truth topic for evaluation (perception never reads it).
 
     With a printed appearance, the image the target wears is written beside the bag as
     `<bag name>.target.png`: a photo of the target, for naming it by its picture."""
     from shelfpick.cli.perceive_cmd import bag_input_error
-    from shelfpick.datasets.rosbag_io import BagError, write_bag
+    from shelfpick.datasets.bag_common import BagError
+    from shelfpick.datasets.bag_writer import write_bag
     from shelfpick.execution.recording import RecordingError, record_scene
     from shelfpick.outputs import bag_kind, check_distinct, check_output, staged
 
@@ -75,7 +78,9 @@ def record(scene_path, out, fmt, cameras, seed, look, force, config_path) -> Non
         bag = outputs.enter_context(staged(out))
         try:
             shot = record_scene(scene, config, list(cameras), seed)
-            write_bag(bag, shot.recording, fmt, config.perception.topics, config.camera.frame_ids)
+            write_bag(
+                bag, shot.recording, fmt, config.perception.topics, config.camera.frame_ids, ros_distro=ros_distro
+            )
         except (BagError, RecordingError) as exc:
             raise bag_input_error(exc, out, bag) from None
         if photo is not None:

@@ -11,6 +11,7 @@ from shelfpick.cli.common import (
     algorithm_choice,
     config_option,
     detector_option,
+    extrinsics_option,
     force_option,
     get_config,
     reports_errors,
@@ -58,13 +59,26 @@ def _replay(recording, config, algo: str, target_image=None) -> list[dict]:
 @click.option("--fuse", is_flag=True, help="Perceive every frame together (a look-around from several views).")
 @click.option("--replay", is_flag=True, help="Re-perceive every recorded step and report the online decision there.")
 @click.option("--json", "as_json", is_flag=True)
+@extrinsics_option
 @target_options
 @detector_option
 @force_option
 @config_option
 @reports_errors
 def run(
-    bag_path, algo, index, fuse, out, replay, as_json, target_rule, target_image, detector, force, config_path
+    bag_path,
+    algo,
+    index,
+    fuse,
+    out,
+    replay,
+    as_json,
+    extrinsics_path,
+    target_rule,
+    target_image,
+    detector,
+    force,
+    config_path,
 ) -> None:
     """Perceive a frame of BAG, plan the removals, and write scene.json, plan.json and pictures to --out.
 
@@ -80,9 +94,9 @@ def run(
     from shelfpick.viz.perception_plot import draw_perception
     from shelfpick.viz.scene_plot import draw_scene
 
-    check_output(out, inputs=[bag_path, config_path, target_image], force=force, kinds="folder")
+    check_output(out, inputs=[bag_path, config_path, target_image, extrinsics_path], force=force, kinds="folder")
     config, photo = with_target(with_detector(get_config(config_path), detector), target_rule, target_image)
-    recording = read_recording(bag_path, config)
+    recording = read_recording(bag_path, config, extrinsics_path)
     frame, seen = perceive_bag(recording, index, None, fuse, config, photo)
     plan = plan_with(algo, seen.scene, config)
     folder = Path(out)

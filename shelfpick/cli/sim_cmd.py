@@ -19,6 +19,7 @@ from shelfpick.cli.common import (
     read_scene,
     refuse_infeasible,
     reports_errors,
+    ros_distro_option,
     with_detector,
 )
 from shelfpick.cli.episode_output import describe_step, exit_code, verdict
@@ -58,13 +59,14 @@ from shelfpick.errors import InputError
     show_default=True,
     help="Bag format for --record.",
 )
+@ros_distro_option
 @appearance_options
 @detector_option
 @force_option
 @config_option
 @reports_errors
 def sim(
-    scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, look, detector, force, config_path
+    scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, ros_distro, look, detector, force, config_path
 ) -> None:
     """Retrieve the target in physics: remove the planned obstacles into the tub, then pull it out.
 
@@ -101,7 +103,8 @@ def sim(
             camera=cam,
         )
         if cam is not None:
-            from shelfpick.datasets.rosbag_io import BagError, write_bag
+            from shelfpick.datasets.bag_common import BagError
+            from shelfpick.datasets.bag_writer import write_bag
             from shelfpick.frame import Recording
             from shelfpick.scene_io import scene_to_dict
 
@@ -113,6 +116,7 @@ def sim(
                     fmt,
                     config.perception.topics,
                     config.camera.frame_ids,
+                    ros_distro=ros_distro,
                 )
             except BagError as exc:
                 raise bag_input_error(exc, record_path, bag) from None

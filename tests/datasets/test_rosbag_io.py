@@ -17,7 +17,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
-from shelfpick.datasets import rosbag_io
+from shelfpick.datasets import bag_writer
+from shelfpick.datasets.bag_common import tf_from_matrix
 from shelfpick.datasets.bag_formats import BAG_FORMATS
 from shelfpick.datasets.rosbag_io import BagError, bag_topics, read_bag, write_bag
 from shelfpick.frame import Frame, Intrinsics, Recording
@@ -52,6 +53,12 @@ def _frame(rng: np.random.Generator, pose: np.ndarray, stamp_ns: int, camera: st
     rgb = rng.integers(0, 256, (HEIGHT, WIDTH, 3), dtype=np.uint8)
     depth = rng.integers(0, 2**16, (HEIGHT, WIDTH), dtype=np.uint16)
     return Frame(rgb, depth, K, pose, stamp_ns, camera)
+
+
+def _topic(topics, role: str, camera: str = "fixed", ros1: bool = False) -> str:
+    """Where the writer puts a camera's topic: the ROS2 wrapper's /<name>/<name>/, ROS1's /<name>/."""
+    ns = f"/{camera}" if ros1 else f"/{camera}/{camera}"
+    return f"{ns}/{getattr(topics, role)}"
 
 
 def _recording(ground_truth: str | None = GROUND_TRUTH) -> Recording:
@@ -153,11 +160,18 @@ def test_lone_storage_file_is_read(tmp_path, topics, frame_ids, fmt, suffix):
 @pytest.mark.parametrize("fmt,name", FORMATS)
 def test_bag_topics_are_realsense_types(tmp_path, topics, frame_ids, fmt, name):
     write_bag(tmp_path / name, _recording(), fmt, topics, frame_ids)
-    assert bag_topics(tmp_path / name) == {
-        topics.color: "sensor_msgs/msg/Image",
-        topics.depth: "sensor_msgs/msg/Image",
-        topics.color_info: "sensor_msgs/msg/CameraInfo",
-        topics.depth_info: "sensor_msgs/msg/CameraInfo",
+    ros1 = BAG_FORMATS[fmt].ros1
+    per_camera = {
+        _topic(topics, role, camera, ros1): kind
+        for camera in ("fixed", "wrist")
+        for role, kind in [
+            ("color", "sensor_msgs/msg/Image"),
+            ("depth", "sensor_msgs/msg/Image"),
+            ("color_info", "sensor_msgs/msg/CameraInfo"),
+            ("depth_info", "sensor_msgs/msg/CameraInfo"),
+        ]
+    }
+    assert bag_topics(tmp_path / name) == per_camera | {
         topics.tf: "tf2_msgs/msg/TFMessage",
         topics.tf_static: "tf2_msgs/msg/TFMessage",
         topics.ground_truth: "std_msgs/msg/String",
@@ -167,36 +181,106 @@ def test_bag_topics_are_realsense_types(tmp_path, topics, frame_ids, fmt, name):
 def test_written_messages_follow_realsense_ros(good_bag, topics, frame_ids):
     seen: dict[str, list] = {}
     _rewrite(good_bag, good_bag.parent / "copy", edit=lambda t, m: seen.setdefault(t, []).append(m))
-    color, depth, info = seen[topics.color][0], seen[topics.depth][0], seen[topics.color_info][0]
-    assert (color.encoding, color.step, color.header.frame_id) == ("rgb8", 3 * WIDTH, frame_ids.camera)
+    color, depth = seen[_topic(topics, "color")][0], seen[_topic(topics, "depth")][0]
+    info = seen[_topic(topics, "color_info")][0]
+    assert (color.encoding, color.step, color.header.frame_id) == ("rgb8", 3 * WIDTH, "fixed_color_optical_frame")
     assert (depth.encoding, depth.step, depth.is_bigendian) == ("16UC1", 2 * WIDTH, 0)
+    assert depth.header.frame_id == "fixed_color_optical_frame"  # aligned depth is in the colour frame
     assert info.distortion_model == "plumb_bob" and not info.d.any() and (info.width, info.height) == (WIDTH, HEIGHT)
     np.testing.assert_array_equal(info.k, K.k.ravel())
-    (static,) = seen[topics.tf_static]  # the fixed frame only, once
-    tf = static.transforms[0]
-    assert (tf.header.frame_id, tf.child_frame_id) == (frame_ids.world, frame_ids.camera)
-    assert len(seen[topics.tf]) == 2 and len(seen[topics.ground_truth]) == 1
+    (static,) = seen[topics.tf_static]  # the whole static tree in one latched message
+    links = {(t.header.frame_id, t.child_frame_id) for t in static.transforms}
+    for cam in ("fixed", "wrist"):
+        assert {
+            (f"{cam}_link", f"{cam}_color_frame"),
+            (f"{cam}_color_frame", f"{cam}_color_optical_frame"),
+            (f"{cam}_link", f"{cam}_depth_frame"),
+            (f"{cam}_depth_frame", f"{cam}_depth_optical_frame"),
+            (f"{cam}_link", f"{cam}_aligned_depth_to_color_frame"),
+        } <= links
+    assert (frame_ids.world, "fixed_link") in links and (frame_ids.world, "wrist_link") not in links
+    (moving,) = seen[topics.tf]  # the wrist's link, at its one frame
+    assert [(t.header.frame_id, t.child_frame_id) for t in moving.transforms] == [(frame_ids.world, "wrist_link")]
+    assert len(seen[topics.ground_truth]) == 1
 
 
-def test_pose_only_on_tf_static_reads_as_fixed_camera(tmp_path, good_bag, topics, frame_ids):
-    bag = _rewrite(good_bag, tmp_path / "static", rename=lambda t: None if t == topics.tf else t)
-    frames = read_bag(bag, topics, frame_ids).frames
-    assert [f.camera for f in frames] == ["fixed", "fixed"]
-    np.testing.assert_allclose(frames[1].world_from_camera, frames[0].world_from_camera, atol=1e-12)
+def _legacy_bag(path: Path, recording: Recording, topics) -> Path:
+    """A bag as shelfpick wrote them before the TF tree: one set of /camera/ topics for every
+    frame, one world -> camera_color_optical_frame on /tf per frame and once more on /tf_static
+    per fixed pose."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    T = store.types
+    optical = "camera_color_optical_frame"
+
+    def header(stamp):
+        return T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](*divmod(stamp, 10**9)), optical)
+
+    def tf(stamp, pose):
+        (x, y, z), (qx, qy, qz, qw) = tf_from_matrix(pose)
+        h = dataclasses.replace(header(stamp), frame_id="world")
+        g = T["geometry_msgs/msg/Transform"](
+            T["geometry_msgs/msg/Vector3"](x, y, z), T["geometry_msgs/msg/Quaternion"](qx, qy, qz, qw)
+        )
+        return T["tf2_msgs/msg/TFMessage"]([T["geometry_msgs/msg/TransformStamped"](h, optical, g)])
+
+    def info(stamp, k):
+        roi = T["sensor_msgs/msg/RegionOfInterest"](0, 0, 0, 0, False)
+        p = np.array([[k.fx, 0, k.cx, 0], [0, k.fy, k.cy, 0], [0, 0, 1, 0]], float).ravel()
+        return T["sensor_msgs/msg/CameraInfo"](
+            header(stamp), k.height, k.width, "plumb_bob", np.zeros(5), k.k.ravel(), np.eye(3).ravel(), p, 0, 0, roi
+        )
+
+    def image(stamp, pixels, encoding, bpp):
+        h, w = pixels.shape[:2]
+        data = np.frombuffer(np.ascontiguousarray(pixels).tobytes(), np.uint8)
+        return T["sensor_msgs/msg/Image"](header(stamp), h, w, encoding, 0, bpp * w, data)
+
+    with Writer2(path, version=9) as writer:
+        conns = {}
+
+        def put(topic, stamp, msg):
+            kind = msg.__msgtype__
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, kind, typestore=store)
+            writer.write(conns[topic], stamp, store.serialize_cdr(msg, kind))
+
+        if recording.ground_truth is not None:
+            first = min(f.stamp_ns for f in recording.frames)
+            put(topics.ground_truth, first, T["std_msgs/msg/String"](recording.ground_truth))
+        for f in sorted(recording.frames, key=lambda f: f.stamp_ns):
+            if f.camera == "fixed":
+                put(topics.tf_static, f.stamp_ns, tf(f.stamp_ns, f.world_from_camera))
+        for f in sorted(recording.frames, key=lambda f: f.stamp_ns):
+            s = f.stamp_ns
+            put(f"/camera/{topics.color}", s, image(s, f.rgb, "rgb8", 3))
+            put(f"/camera/{topics.color_info}", s, info(s, f.intrinsics))
+            put(f"/camera/{topics.depth}", s, image(s, f.depth_mm.astype("<u2"), "16UC1", 2))
+            put(f"/camera/{topics.depth_info}", s, info(s, f.intrinsics))
+            put(topics.tf, s, tf(s, f.world_from_camera))
+    return path
 
 
-def test_realsense_ros2_namespace_is_found(tmp_path, good_bag, topics, frame_ids):
-    def namespaced(topic: str) -> str:
-        return topic.replace("/camera/", "/camera/camera/", 1)
+def test_a_bag_written_before_the_tf_tree_still_reads(tmp_path, topics, frame_ids):
+    bag = _legacy_bag(tmp_path / "old", _recording(), topics)
+    got = read_bag(bag, topics, frame_ids)
+    _assert_same(got, _recording())
+    assert {f.camera_name for f in got.frames} == {"camera"}
 
-    bag = _rewrite(good_bag, tmp_path / "ns", rename=namespaced)
-    assert "/camera/camera/color/image_raw" in bag_topics(bag)
-    _assert_same(read_bag(bag, topics, frame_ids), _recording())
+
+def test_the_ros1_namespace_is_found_in_a_ros2_bag(tmp_path, good_bag, topics, frame_ids):
+    def one_level(topic: str) -> str:
+        return topic.replace("/fixed/fixed/", "/fixed/", 1).replace("/wrist/wrist/", "/wrist/", 1)
+
+    bag = _rewrite(good_bag, tmp_path / "ns", rename=one_level)
+    assert _topic(topics, "color", ros1=True) in bag_topics(bag)
+    got = read_bag(bag, topics, frame_ids)
+    _assert_same(got, _recording())
+    assert [f.camera_name for f in got.frames] == ["fixed", "wrist"]
 
 
 def test_bgr8_colour_is_converted_to_rgb(tmp_path, good_bag, topics, frame_ids):
     def to_bgr(topic, msg):
-        if topic != topics.color:
+        if topic != _topic(topics, "color"):
             return msg
         bgr = msg.data.reshape(HEIGHT, WIDTH, 3)[:, :, ::-1].ravel().copy()
         return dataclasses.replace(msg, encoding="bgr8", data=bgr)
@@ -207,7 +291,7 @@ def test_bgr8_colour_is_converted_to_rgb(tmp_path, good_bag, topics, frame_ids):
 
 def test_big_endian_mono16_depth_is_accepted(tmp_path, good_bag, topics, frame_ids):
     def to_big_endian(topic, msg):
-        if topic != topics.depth:
+        if topic != _topic(topics, "depth"):
             return msg
         swapped = msg.data.view("<u2").astype(">u2").view(np.uint8).copy()
         return dataclasses.replace(msg, encoding="mono16", is_bigendian=1, data=swapped)
@@ -220,7 +304,7 @@ def test_nearby_stamps_pair_and_unpaired_colour_is_dropped(tmp_path, good_bag, t
     first = min(f.stamp_ns for f in _recording().frames)
 
     def jitter(topic, msg):
-        if topic != topics.depth:
+        if not topic.endswith(topics.depth):
             return msg
         if msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == first:
             return None  # the first colour image has no depth
@@ -259,7 +343,7 @@ def test_crash_while_writing_leaves_no_bag(tmp_path, topics, frame_ids, monkeypa
         if len(calls) == 2:
             raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(rosbag_io, "_write_frame", crash_on_second)
+    monkeypatch.setattr(bag_writer, "_write_frame", crash_on_second)
     with pytest.raises(BagError, match="disk on fire"):
         write_bag(tmp_path / "rec.bag", _recording(), "ros1", topics, frame_ids)
     assert list(tmp_path.iterdir()) == []
@@ -292,15 +376,22 @@ def test_non_rigid_pose_and_empty_recording_are_refused(tmp_path, topics, frame_
 
 
 def test_missing_topic_is_named(tmp_path, good_bag, topics, frame_ids):
-    bag = _rewrite(good_bag, tmp_path / "noinfo", rename=lambda t: None if t == topics.color_info else t)
+    info = _topic(topics, "color_info")
+    bag = _rewrite(good_bag, tmp_path / "noinfo", rename=lambda t: None if t == info else t)
     message = _read_error(bag, topics, frame_ids)
-    assert f"required topic {topics.color_info}" in message and "missing" in message
-    assert topics.color in message and topics.tf in message  # lists what the bag does have
+    assert f"required topic {info}" in message and "missing" in message
+    assert _topic(topics, "color") in message and topics.tf in message  # lists what the bag does have
+
+
+def test_no_colour_topic_is_named(tmp_path, good_bag, topics, frame_ids):
+    bag = _rewrite(good_bag, tmp_path / "nocolour", rename=lambda t: None if t.endswith(topics.color) else t)
+    message = _read_error(bag, topics, frame_ids)
+    assert f"required topic {topics.color} is missing" in message and "/<camera_name>/<camera_name>/" in message
 
 
 @pytest.mark.parametrize("role,encoding", [("depth", "32FC1"), ("color", "mono8")])
 def test_unsupported_encoding_is_named(tmp_path, good_bag, topics, frame_ids, role, encoding):
-    topic = getattr(topics, role)
+    topic = _topic(topics, role)
     bag = _rewrite(
         good_bag, tmp_path / "enc", edit=lambda t, m: dataclasses.replace(m, encoding=encoding) if t == topic else m
     )
@@ -311,7 +402,7 @@ def test_unsupported_encoding_is_named(tmp_path, good_bag, topics, frame_ids, ro
 
 def test_mismatched_sizes_are_named(tmp_path, good_bag, topics, frame_ids):
     def shrink_depth(topic, msg):
-        if topic != topics.depth:
+        if topic != _topic(topics, "depth"):
             return msg
         w, h = WIDTH // 2, HEIGHT // 2
         return dataclasses.replace(msg, width=w, height=h, step=2 * w, data=msg.data[: 2 * w * h].copy())
@@ -322,10 +413,11 @@ def test_mismatched_sizes_are_named(tmp_path, good_bag, topics, frame_ids):
 
 
 def test_image_data_length_is_checked(tmp_path, good_bag, topics, frame_ids):
+    colour = _topic(topics, "color")
     bag = _rewrite(
         good_bag,
         tmp_path / "short",
-        edit=lambda t, m: dataclasses.replace(m, data=m.data[:-1].copy()) if t == topics.color else m,
+        edit=lambda t, m: dataclasses.replace(m, data=m.data[:-1].copy()) if t == colour else m,
     )
     assert "image data is" in _read_error(bag, topics, frame_ids)
 
@@ -335,23 +427,24 @@ def test_no_camera_pose_without_tf_topics(tmp_path, good_bag, topics, frame_ids)
     assert "no camera pose" in _read_error(bag, topics, frame_ids)
 
 
-def test_no_camera_pose_when_transform_is_to_another_frame(tmp_path, good_bag, topics, frame_ids):
-    def other_child(topic, msg):
+def test_a_missing_world_link_is_named(tmp_path, good_bag, topics, frame_ids):
+    def no_world(topic, msg):
         if topic not in (topics.tf, topics.tf_static):
             return msg
-        return dataclasses.replace(
-            msg, transforms=[dataclasses.replace(x, child_frame_id="camera_link") for x in msg.transforms]
-        )
+        kept = [x for x in msg.transforms if x.header.frame_id != frame_ids.world]
+        return dataclasses.replace(msg, transforms=kept) if kept else None
 
-    message = _read_error(_rewrite(good_bag, tmp_path / "other", edit=other_child), topics, frame_ids)
-    assert "no camera pose" in message and f"{frame_ids.world} -> camera_link" in message
+    message = _read_error(_rewrite(good_bag, tmp_path / "other", edit=no_world), topics, frame_ids)
+    assert "no camera pose" in message
+    assert "fixed_color_optical_frame's tree ends at fixed_link" in message
+    assert f"the link {frame_ids.world} -> fixed_link (or one above it) is missing" in message
 
 
 def test_empty_bag_has_no_frames(tmp_path, good_bag, topics, frame_ids):
     bag = _rewrite(good_bag, tmp_path / "empty", edit=lambda t, m: None)
     assert set(bag_topics(bag)) == set(bag_topics(good_bag))
     message = _read_error(bag, topics, frame_ids)
-    assert "no frames" in message and topics.color in message
+    assert "no frames" in message and _topic(topics, "color") in message
 
 
 def test_truncated_ros1_bag(tmp_path, topics, frame_ids):
@@ -422,7 +515,7 @@ def test_no_warnings_on_a_clean_read(good_bag, topics, frame_ids):
 
 
 def test_frames_sharing_a_stamp_are_refused(tmp_path, topics, frame_ids):
-    first, second = _recording().frames
-    twin = dataclasses.replace(second, stamp_ns=first.stamp_ns)
-    with pytest.raises(BagError, match=f"two frames share stamp {first.stamp_ns}"):
-        write_bag(tmp_path / "rec", Recording([first, twin]), "ros2", topics, frame_ids)
+    _, fixed = _recording().frames
+    twin = dataclasses.replace(fixed, rgb=fixed.rgb[::-1].copy())
+    with pytest.raises(BagError, match=f"two frames of camera fixed share stamp {fixed.stamp_ns}"):
+        write_bag(tmp_path / "rec", Recording([fixed, twin]), "ros2", topics, frame_ids)

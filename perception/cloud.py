@@ -2,7 +2,7 @@
 
 The shelf's geometry is known from calibration (the workspace and shelf sizes in configs);
 perception crops to the volume objects can stand in and drops the board, whose height it
-re-estimates with a RANSAC plane (open3d) so that a slightly tilted or offset board does not
+re-estimates with a RANSAC plane (seeded, deterministic) so that a slightly tilted or offset board does not
 leave a skin of points on every object's foot.
 """
 
@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import open3d as o3d
 
 from shelfpick.frame import Frame
 
@@ -84,15 +83,41 @@ def instance_points(frame: Frame, pixels: np.ndarray, window_px: int) -> np.ndar
     return _to_world(frame, rows.astype(np.float32), cols.astype(np.float32), z.astype(np.float32))
 
 
+# RANSAC candidates drawn for the board's plane, and how many are scored at once (bounds memory:
+# a chunk costs chunk x points floats).
+PLANE_ITERATIONS = 200
+PLANE_CHUNK = 25
+
+
+def _plane_ransac(points: np.ndarray, distance: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(unit normal n, offset d with n.p + d = 0) and inlier mask of the plane most points lie
+    within `distance` of. Drawn from a seeded generator and scored in a fixed order, so the
+    same points give the same plane on every run (open3d's segment_plane, threaded, did not:
+    2 different planes in 20 runs with its seed set)."""
+    rng = np.random.default_rng(seed)
+    triples = points[rng.integers(0, len(points), (PLANE_ITERATIONS, 3))]
+    normals = np.cross(triples[:, 1] - triples[:, 0], triples[:, 2] - triples[:, 0])
+    length = np.linalg.norm(normals, axis=1)
+    ok = length > 0
+    normals = np.where(ok[:, None], normals / np.where(ok, length, 1.0)[:, None], 0.0)
+    offsets = -np.einsum("ij,ij->i", normals, triples[:, 0])
+    counts = np.zeros(PLANE_ITERATIONS, dtype=np.int64)
+    for start in range(0, PLANE_ITERATIONS, PLANE_CHUNK):
+        n, d = normals[start : start + PLANE_CHUNK], offsets[start : start + PLANE_CHUNK]
+        counts[start : start + PLANE_CHUNK] = (np.abs(points @ n.T + d) < distance).sum(axis=0)
+    counts[~ok] = -1
+    best = int(np.argmax(counts))  # the first of equals: a fixed order, not a race
+    inliers = np.abs(points @ normals[best] + offsets[best]) < distance
+    return normals[best], inliers
+
+
 def board_height(points: np.ndarray, band: float, distance: float, seed: int) -> float:
     """The board's height near the calibrated z = 0, from a RANSAC plane through the points there."""
-    near = points[np.abs(points[:, 2]) < band]
+    near = points[np.abs(points[:, 2]) < band].astype(np.float64)
     if len(near) < 3:
         return 0.0
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near.astype(np.float64)))
-    o3d.utility.random.seed(seed)
-    (a, b, c, d), inliers = pc.segment_plane(distance_threshold=distance, ransac_n=3, num_iterations=200)
-    if abs(c) < 0.9 or len(inliers) < len(near) // 4:  # not a horizontal plane: keep calibration
+    normal, inliers = _plane_ransac(near, distance, seed)
+    if abs(normal[2]) < 0.9 or inliers.sum() < len(near) // 4:  # not a horizontal plane: keep calibration
         return 0.0
     return float(np.median(near[inliers, 2]))
 

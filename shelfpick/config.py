@@ -27,20 +27,6 @@ from pydantic import (
 from shelfpick.bounded import Refused, parse_yaml, read_bounded
 from shelfpick.errors import ConfigError
 
-SECTIONS = (
-    "gripper",
-    "model",
-    "planner",
-    "generator",
-    "bench",
-    "sim",
-    "camera",
-    "perception",
-    "pipeline",
-    "io",
-    "detector",
-)
-
 
 def registered_names(kind: str) -> tuple[str, ...]:
     """The names a registry offers: `algorithm` (planning.policies.POLICIES), `perception`
@@ -990,6 +976,11 @@ class Config(_Strict):
     pipeline: PipelineConfig
     io: IoConfig
     detector: DetectorConfig
+
+
+# The config's sections, as the model declares them: --config's help and the override check
+# name exactly these, so a section added to Config can never be left out of either.
+SECTIONS: tuple[str, ...] = tuple(Config.model_fields)
 
 
 def _default_dict() -> dict[str, Any]:

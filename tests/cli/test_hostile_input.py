@@ -253,3 +253,15 @@ def test_mutated_files_give_only_documented_exits(scene, config, text_edit):
                 json.loads(line)["status"] in ("ok", "error", "infeasible", "failed")
                 for line in res.stdout.splitlines()
             )
+
+
+def test_config_help_names_every_section_of_the_config():
+    from click.testing import CliRunner
+
+    from shelfpick.cli.main import cli
+    from shelfpick.config import Config
+
+    out = " ".join(CliRunner().invoke(cli, ["perceive", "--help"]).output.split())
+    listed = out[out.index("sections of configs/") :]
+    for section in Config.model_fields:
+        assert section in listed

@@ -748,3 +748,13 @@ def test_an_unknown_distro_is_refused(tmp_path, written, config):
 
 def test_the_extrinsics_dataclass_is_public():
     assert Extrinsics("a", "b", np.eye(4)).parent == "a"
+
+
+def test_perceiving_one_bag_twice_writes_the_same_bytes(tmp_path, shot, geometric):
+    from shelfpick.perception.perceive import perceive
+    from shelfpick.scene_io import save_scene
+
+    frame, _ = shot
+    for name in ("a.json", "b.json"):
+        save_scene(perceive(frame, geometric).scene, tmp_path / name)
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()

@@ -265,3 +265,15 @@ def test_config_help_names_every_section_of_the_config():
     listed = out[out.index("sections of configs/") :]
     for section in Config.model_fields:
         assert section in listed
+
+
+def test_a_bag_path_typed_with_a_trailing_slash_is_named_once(tmp_path):
+    from click.testing import CliRunner
+
+    from shelfpick.cli.main import cli
+
+    (tmp_path / "rs_tree").mkdir()
+    typed = f"{tmp_path / 'rs_tree'}/"
+    res = CliRunner().invoke(cli, ["perceive", typed, "--out", str(tmp_path / "x.json")])
+    assert res.exit_code == 2 and "not a bag" in res.output
+    assert res.output.count(str(tmp_path / "rs_tree")) == 1, res.output

@@ -57,7 +57,21 @@ target:
   position: null                  # [x, y] for rule: nearest
   image: null                     # a photo of the target (PNG/JPEG) for rule: image (or perceive --target-image)
   min_image_score: 0.5            # rule image: the best detection's appearance similarity (0..1) must reach this ...
-  image_margin: 0.05              # ... and beat the second best by this much, or the target is ambiguous
+  image_margin: 0.05              # ... and beat the second best by this much, or colour leaves the target open and
+                                  # local features are asked (features:)
+  features:                       # rule image, when colour leaves it open: SIFT keypoints of the photo matched in each
+                                  # detection's crop, verified by one affine map (perception/target_features.py)
+    photo_sides: [256, 384]       # px, the photo's longer side at each level it is matched at (one level alone named
+                                  # one target fewer of 88 on photographs; 256 and 512 the same as these, at 1.9 × the cost)
+    contrast_threshold: 0.01      # SIFT's (OpenCV's default 0.04): rendered prints are shaded and low in contrast
+    ratio: 0.8                    # Lowe's ratio test: the nearest photo descriptor this much nearer than the second
+    ransac_px: 2.0                # camera px: a match agrees with the affine map this close
+    ransac_iterations: 2000       # at most (OpenCV stops sooner once 99 % sure); its generator is seeded alike at
+                                  # every call, so the same frames give the same counts
+    min_inliers: 8                # this many verified matches name a detection (no non-target reached 7: 1188 of them
+                                  # in 176 benchmark scenes) ...
+    inlier_lead: 1.5              # ... unless another reaches min_inliers too and the best has not this many times its
+    tie_inliers: 3                # of detections equally alike in colour, the one with this many more verified matches
 look:                             # perception/appearance.py: a detection's colour histogram (target image, fusion)
   hue_bins: 18                    # 20° each
   saturation_bins: 3
@@ -70,6 +84,10 @@ look:                             # perception/appearance.py: a detection's colo
   hue_blur: 0.25                  # of a bin's count given to each neighbouring hue bin (light shifts hues a little)
   photo_strips: [2, 4]            # a photo is also matched by its vertical strips (k strips, alone and in neighbouring
                                   # pairs): a camera sees one or two faces of a pack, not the whole print
+  photo_shading: [0.6, 0.7, 0.8, 0.9, 1.0]  # ... and at each of these brightnesses: a face is lit at a fraction of the
+                                  # photo's light (PyBullet's ambient 0.6 up to full), white print turns grey
+  crop_margin_px: 8               # a look keeps the frame's colour this far around the detection (SIFT finds no
+                                  # keypoint within 5 px of an image's border)
 occlusion:                        # an object partly hidden behind a nearer one: its fit is a lower bound
   ring_px: 6                      # pixels around an instance's outline looked at
   jump: 0.02                      # m nearer than the instance there = an occluder

@@ -387,7 +387,7 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
             fit,
             view=view,
             truncated=at_border(obj.pixels, frame, p.fuse.border_px),
-            looks=[look_of(hsv, obj.pixels, view, p.look)],
+            looks=[look_of(hsv, obj.pixels, view, p.look, frame.rgb)],
         )
         detections.append(det)
         scene_objects.append(to_object(fit, color, occluded, occ))

@@ -179,7 +179,7 @@ def detect_geometric(frame: Frame, config: Config, view: int = 0) -> ViewDetecti
                 fit,
                 view=view,
                 truncated=at_border(inst.pixels, frame, p.fuse.border_px),
-                looks=[look_of(hsv, inst.pixels, view, p.look)],
+                looks=[look_of(hsv, inst.pixels, view, p.look, frame.rgb)],
             )
         )
         objects.append(to_object(fit, inst.color, occluded, occ))

@@ -1,26 +1,37 @@
 """The target named by a photo of it: rule `image`.
 
-Every detection is scored by how alike its look and the photo's colours are (appearance.py),
-in the view that saw most of it. Colour histograms alone, no local features: at the tripods'
-range a box face is 40-80 pixels wide, about two of ORB's 31-pixel patches, while a histogram
-is the same at any scale and on any visible part of a print (local features were not tried).
-The best detection must reach `min_image_score` (else the photo shows nothing on the shelf)
-and beat the second by `image_margin` (else two objects wear the same print and the photo
-cannot say which): both are errors that say so, as a robot should rather stop than fetch the
-wrong box.
+Colour first: every detection is scored by how alike its colours and the photo's are
+(appearance.py: the whole photo and its strips, at the brightnesses a shelf's light gives a
+face), in the view that saw most of it. A histogram is the same at any scale and on any visible
+part of a print, and costs nothing more once a detection's look is taken. When the best reaches
+`min_image_score` and leads the second by `image_margin`, it is the target.
+
+Colour leaves it open when the best falls short (a grey print under a dim light) or another is
+as alike (two grey prints; a textured photo whose colours are everybody's). Then local features
+decide (target_features.py): a detection whose crop shares at least `min_inliers` verified
+matches with the photo is the target, one of several colour-tied detections with `tie_inliers`
+more than each other is too. Colour first rather than features first: on the benchmark both
+named the same targets, and features cost a SIFT pass over every detection's crop.
+
+No match, or two equally good, is an error that says so, as a robot should rather stop than
+fetch the wrong box: no detection alike enough in colour nor in features, two colour-tied
+detections that features do not tell apart, or two that both share `min_inliers` matches with
+the photo and neither `inlier_lead` times the other's.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
-from shelfpick.config import LookConfig, TargetRule
+from shelfpick.config import LookConfig, TargetFeatures, TargetRule
 from shelfpick.errors import InputError, PerceptionError
 from shelfpick.perception.appearance import Look, best_look, image_histograms, similarity
+from shelfpick.perception.target_features import Keypoints, photo_keypoints, region_keypoints, verified_matches
 from shelfpick.scene import SceneObject
 
 
@@ -32,6 +43,22 @@ class TargetImage:
     rgb: np.ndarray
     alpha: np.ndarray | None
     name: str
+    _memo: dict[tuple[str, str], Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def histograms(self, ac: LookConfig) -> list[np.ndarray]:
+        """The photo's colour descriptors (appearance.image_histograms), worked out once per photo."""
+        key = ("histograms", ac.model_dump_json())
+        if key not in self._memo:
+            self._memo[key] = image_histograms(self.rgb, ac, self.alpha)
+        return self._memo[key]
+
+    def keypoints(self, fc: TargetFeatures) -> list[Keypoints]:
+        """The photo's local features at each level (target_features.photo_keypoints), found once
+        per photo: a run that perceives many frames with one photo pays for them once."""
+        key = ("keypoints", fc.model_dump_json())
+        if key not in self._memo:
+            self._memo[key] = photo_keypoints(self.rgb, self.alpha, fc)
+        return self._memo[key]
 
     @staticmethod
     def of_array(image: np.ndarray, name: str = "given in memory") -> TargetImage:
@@ -70,9 +97,31 @@ def read_target_image(path: str | Path) -> TargetImage:
 
 def image_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig) -> list[float]:
     """Each detection's similarity to the photo (to the part of it it matches best: the whole,
-    or a strip), in the view that saw most of it."""
-    wants = image_histograms(image.rgb, ac, image.alpha)
+    or a strip, at some brightness), in the view that saw most of it."""
+    wants = image.histograms(ac)
     return [max(similarity(best_look(k).histogram, w) for w in wants) if k else 0.0 for k in looks]
+
+
+def feature_matches(looks: list[list[Look]], image: TargetImage, fc: TargetFeatures) -> list[int]:
+    """Each detection's verified feature matches with the photo, in the view that saw most of it
+    (0 for a look without its crop)."""
+    photo = image.keypoints(fc)
+    out = []
+    for k in looks:
+        look = best_look(k) if k else None
+        if look is None or look.crop is None or look.mask is None:
+            out.append(0)
+            continue
+        out.append(verified_matches(photo, region_keypoints(look.crop, look.mask, fc), fc))
+    return out
+
+
+def _at(obj: SceneObject) -> str:
+    return f"({obj.x:.3f}, {obj.y:.3f}) m"
+
+
+def _features(n: int) -> str:
+    return f"{n} matched feature{'' if n == 1 else 's'}"
 
 
 def choose_by_image(
@@ -83,19 +132,38 @@ def choose_by_image(
     if not objects:
         raise PerceptionError("no objects were detected in the shelf")
     scores = image_scores(looks, image, ac)
-    order = np.argsort(scores)[::-1]
-    best = int(order[0])
+    order = [int(i) for i in np.argsort(-np.asarray(scores), kind="stable")]
+    best = order[0]
+    tied = [i for i in order if scores[best] - scores[i] < tc.image_margin]
+    if scores[best] >= tc.min_image_score and len(tied) == 1:
+        return best
+    fc = tc.features
+    matches = feature_matches(looks, image, fc)
+    sure = sorted((i for i in order if matches[i] >= fc.min_inliers), key=lambda i: -matches[i])
+    if sure:
+        rivals = [i for i in sure[1:] if matches[i] * fc.inlier_lead > matches[sure[0]]]
+        if rivals:
+            a, b = objects[sure[0]], objects[rivals[0]]
+            raise PerceptionError(
+                f"two detected objects match the target image {image.name} equally well: at {_at(a)} "
+                f"({_features(matches[sure[0]])}) and at {_at(b)} ({_features(matches[rivals[0]])}); "
+                f"the best must have {fc.inlier_lead:g} times as many"
+            )
+        return sure[0]
     if scores[best] < tc.min_image_score:
         raise PerceptionError(
             f"no detected object matches the target image {image.name} "
-            f"(best score {scores[best]:.2f}, needs {tc.min_image_score:g})"
+            f"(best score {scores[best]:.2f}, needs {tc.min_image_score:g}; "
+            f"at most {_features(max(matches))}, {fc.min_inliers} would name it)"
         )
-    if len(order) > 1 and scores[best] - scores[int(order[1])] < tc.image_margin:
-        second = int(order[1])
-        a, b = objects[best], objects[second]
-        raise PerceptionError(
-            f"two detected objects match the target image {image.name} equally well: at "
-            f"({a.x:.3f}, {a.y:.3f}) m (score {scores[best]:.2f}) and at ({b.x:.3f}, {b.y:.3f}) m "
-            f"(score {scores[second]:.2f}); the best must lead by {tc.image_margin:g}"
-        )
-    return best
+    lead = max(tied, key=lambda i: matches[i])  # the first in colour order among equals
+    if all(matches[lead] - matches[i] >= fc.tie_inliers for i in tied if i != lead):
+        return lead
+    second = next(i for i in tied if i != best)
+    a, b = objects[best], objects[second]
+    raise PerceptionError(
+        f"two detected objects match the target image {image.name} equally well: at {_at(a)} "
+        f"(score {scores[best]:.2f}, {_features(matches[best])}) and at {_at(b)} "
+        f"(score {scores[second]:.2f}, {_features(matches[second])}); the best must lead by "
+        f"{tc.image_margin:g} in colour or by {fc.tie_inliers} matched features"
+    )

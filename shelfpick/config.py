@@ -728,6 +728,20 @@ class SegmentConfig(_Strict):
     appendage_share: float = Field(ge=0, le=1)
 
 
+class TargetFeatures(_Strict):
+    """perception/target_features.py: the photo's local features matched in a detection's crop,
+    asked when colours leave the target open (rule image)."""
+
+    photo_sides: list[Annotated[int, Field(ge=16, le=4096)]] = Field(min_length=1, max_length=4)
+    contrast_threshold: float = Field(gt=0, le=1)
+    ratio: float = Field(gt=0, lt=1)
+    ransac_px: float = Field(gt=0)
+    ransac_iterations: int = Field(ge=1)
+    min_inliers: int = Field(ge=3)  # an affine map needs three matches to be fitted at all
+    inlier_lead: float = Field(ge=1)
+    tie_inliers: int = Field(ge=1)
+
+
 class TargetRule(_Strict):
     id: str = Field(min_length=1)
     rule: TargetRuleName
@@ -737,6 +751,7 @@ class TargetRule(_Strict):
     image: str | None = Field(default=None, min_length=1)
     min_image_score: float = Field(ge=0, le=1)
     image_margin: float = Field(ge=0, le=1)
+    features: TargetFeatures
 
     @model_validator(mode="after")
     def _position(self) -> TargetRule:
@@ -755,6 +770,8 @@ class LookConfig(_Strict):
     min_value: int = Field(ge=0, le=255)
     hue_blur: float = Field(ge=0, le=0.5)
     photo_strips: list[Annotated[int, Field(ge=1, le=16)]] = Field(max_length=4)
+    photo_shading: list[Annotated[float, Field(gt=0, le=2)]] = Field(min_length=1, max_length=16)
+    crop_margin_px: int = Field(ge=0, le=64)
 
 
 class FitConfig(_Strict):

@@ -186,3 +186,115 @@ def test_perceive_names_the_target_by_a_photo_file_or_the_config(tmp_path, confi
     assert run("perceive", bag, "--out", tmp_path / "c.json", "--target-image", photo).exit_code == 0
     t = load_scene(tmp_path / "c.json").get("target")
     assert math.hypot(t.x - 0.1, t.y - 0.2) < 0.01
+
+
+# --- colours at a shelf's light, and local features where colours tie ---------------------------
+
+
+def test_a_photo_is_compared_at_each_brightness_a_face_may_be_lit_at(config):
+    """White print seen at 60 % of the photo's light is a mid grey: brightness bin 3 of 6, not 5."""
+    from shelfpick.perception.appearance import image_histograms
+
+    ac = config.perception.look.model_copy(update={"photo_strips": [], "photo_shading": [0.6, 1.0]})
+    dim, full = image_histograms(np.full((4, 4, 3), 255, np.uint8), ac)
+    grey = ac.hue_bins * ac.saturation_bins  # the brightness bins follow the hue × saturation ones
+    assert dim[grey + 3] == 1.0 and dim.sum() == 1.0  # 255 · 0.6 = 153: 153 · 6 // 256 = 3
+    assert full[grey + 5] == 1.0 and full.sum() == 1.0
+
+
+def test_a_look_keeps_the_frame_around_its_pixels(config):
+    from shelfpick.perception.appearance import hsv_image, look_of
+
+    ac = config.perception.look.model_copy(update={"crop_margin_px": 2})
+    rgb = np.arange(20 * 20 * 3, dtype=np.uint8).reshape(20, 20, 3)
+    look = look_of(hsv_image(rgb), np.array([[5, 5], [6, 7], [19, 6]]), 0, ac, rgb)
+    assert look.crop is not None and look.mask is not None
+    assert look.crop.shape == (17, 7, 3)  # rows 3..19 (the image ends there), columns 3..9
+    assert (look.crop == rgb[3:20, 3:10]).all()
+    assert sorted(map(tuple, np.argwhere(look.mask))) == [(2, 2), (3, 4), (16, 3)]
+
+
+def _pattern(seed: int, size: int = 256) -> np.ndarray:
+    """A grey print of blobs and bars: corners and edges for SIFT, no hue."""
+    rng = np.random.default_rng(seed)
+    img = np.full((size, size, 3), 235, np.uint8)
+    for _ in range(60):
+        grey = int(rng.integers(0, 200))
+        x, y = (int(v) for v in rng.integers(0, size, 2))
+        if rng.random() < 0.5:
+            cv2.circle(img, (x, y), int(rng.integers(4, 20)), (grey,) * 3, -1)
+        else:
+            cv2.rectangle(img, (x, y), (x + int(rng.integers(6, 40)), y + int(rng.integers(6, 40))), (grey,) * 3, -1)
+    return img
+
+
+def _shuffled(img: np.ndarray, block: int = 32) -> np.ndarray:
+    """The same pixels, its blocks in another order: the same colours, another pattern."""
+    n = img.shape[0] // block
+    tiles = [img[r * block : (r + 1) * block, c * block : (c + 1) * block] for r in range(n) for c in range(n)]
+    order = np.random.default_rng(1).permutation(len(tiles))
+    return np.vstack([np.hstack([tiles[order[r * n + c]] for c in range(n)]) for r in range(n)])
+
+
+def _seen(img: np.ndarray, config, margin: int = 8):
+    """The look of an object wearing `img`, seen at half its size (blocks of 32 px become 16: the
+    area average stays within blocks, so a shuffled print's histogram stays the same)."""
+    from shelfpick.perception.appearance import hsv_image, look_of
+
+    small = cv2.resize(img, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+    frame = np.pad(small, ((margin, margin), (margin, margin), (0, 0)))
+    pixels = np.argwhere(np.pad(np.ones(small.shape[:2], bool), margin))
+    return [look_of(hsv_image(frame), pixels, 0, config.perception.look, frame)]
+
+
+@pytest.fixture(scope="module")
+def same_colours(config):
+    """Two objects whose prints have exactly the same colours, laid out differently."""
+    from shelfpick.perception.target_image import image_scores
+
+    plain = _pattern(0)
+    prints = {"plain": plain, "shuffled": _shuffled(plain)}
+    looks = [_seen(prints["plain"], config), _seen(prints["shuffled"], config)]
+    scores = image_scores(looks, TargetImage.of_array(plain), config.perception.look)
+    assert scores[0] == scores[1]  # colour alone cannot tell them apart
+    return [box("a", -0.1, 0.2, 0.06, 0.05), box("b", 0.1, 0.2, 0.06, 0.05)], looks, prints
+
+
+@pytest.mark.parametrize("by", ["min_inliers", "tie_inliers"])
+def test_features_name_which_of_two_equally_coloured_objects_wears_the_photo(same_colours, config, by):
+    from shelfpick.perception.target_image import choose_by_image, feature_matches
+
+    objects, looks, prints = same_colours
+    t = config.perception.target
+    if by == "tie_inliers":  # no detection sure on its own: the colour tie is broken by the lead in matches
+        t = t.model_copy(update={"features": t.features.model_copy(update={"min_inliers": 1000})})
+    for want, name in enumerate(prints):
+        photo = TargetImage.of_array(prints[name], name)
+        matches = feature_matches(looks, photo, t.features)
+        assert matches[want] >= config.perception.target.features.min_inliers > matches[1 - want], matches
+        assert choose_by_image(objects, looks, photo, t, config.perception.look) == want
+        # and the same again: RANSAC is seeded
+        assert feature_matches(looks, photo, t.features) == matches
+
+
+def test_two_objects_wearing_the_same_pattern_are_still_an_error(same_colours, config):
+    from shelfpick.perception.target_image import choose_by_image
+
+    objects, looks, prints = same_colours
+    twice = [looks[0], looks[0]]
+    with pytest.raises(PerceptionError, match="equally well") as err:
+        choose_by_image(
+            objects, twice, TargetImage.of_array(prints["plain"]), config.perception.target, config.perception.look
+        )
+    assert "(-0.100, 0.200) m" in str(err.value) and "(0.100, 0.200) m" in str(err.value)
+    assert "matched features" in str(err.value)
+
+
+def test_a_photo_neither_colours_nor_features_match_is_an_error_saying_both(same_colours, config):
+    from shelfpick.perception.target_image import choose_by_image
+
+    objects, looks, _ = same_colours
+    red = TargetImage.of_array(print_image(RED_GREEN, "blocks"), "red.png")
+    with pytest.raises(PerceptionError, match=r"no detected object matches the target image red\.png") as err:
+        choose_by_image(objects, looks, red, config.perception.target, config.perception.look)
+    assert "matched feature" in str(err.value) and "would name it" in str(err.value)

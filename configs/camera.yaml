@@ -24,7 +24,6 @@ wrist:                            # optical frame in the wrist_camera link (the 
 look_period_s: 1.0                # s between the views of a look-around (the arm moving the wrist camera)
 frame_ids:                        # TF frames in bags (docs/recordings.md); a camera's own frames are <camera_name>_link, ...
   world: world                    # the shelf frame: the board's top surface at z = 0
-  base: base_link                 # the robot's base (panda_link0 on a Panda): --extrinsics hangs a camera on it
-  base_height: 0.0                # m: the base's origin above the board (its x, y: perception.shelf.robot_base)
-  base_yaw_deg: 90.0              # the base's x axis turned from the world's: the arm faces the shelf along +y
+  base: base_link                 # the robot's base (panda_link0 on a Panda): --extrinsics hangs a camera on it;
+                                  # where it stands in the world: cell.robot (configs/cell.yaml)
   color_in_link: [0.0, 0.015, 0.0]  # m: a D435's colour imager in its camera_link, as record writes the tree

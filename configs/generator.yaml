@@ -1,8 +1,6 @@
-# Random instances as in the paper (Sec. IV-A2): objects on a width x depth area of the shelf,
-# cylinders, cups and boxes, the target a box; no overlaps and a minimum gap between footprints.
-width: 0.6              # m, along x (centred on 0)
-depth: 0.4              # m, along y (from the shelf front at y = 0)
-robot_base_y: -0.3      # m, robot base at (0, robot_base_y)
+# Random instances as in the paper (Sec. IV-A2): objects on the cell's workspace (configs/cell.yaml,
+# 0.6 x 0.4 m), cylinders, cups and boxes, the target a box; no overlaps and a minimum gap between
+# footprints. The robot stands at the cell's robot base.
 gap: 0.005              # m, smallest distance between two footprints
 placement_tries: 200    # random positions tried per object before the attempt restarts
 max_attempts: 2000      # whole-scene attempts before generation fails with an error

@@ -12,13 +12,10 @@ topics:                           # realsense-ros names (docs/recordings.md); ca
   tf: /tf
   tf_static: /tf_static
   ground_truth: /shelfpick/ground_truth
-shelf:                            # calibration: where the shelf is in the world frame
-  workspace_x: [-0.3, 0.3]
-  workspace_y: [0.0, 0.4]
-  robot_base: [0.0, -0.3]
-  z_max: 0.37                     # m above the board: below the top board's underside
+# where the shelf is (workspace, top board, robot base): the cell (configs/cell.yaml, --cell FILE)
 cloud:
   surface_clearance: 0.004        # points this close above the board belong to it
+  top_clearance: 0.01             # points this close below the top board's underside (cell.shelf.clear_height) are dropped
   crop_margin: 0.01               # m beyond the workspace still kept (fits near the edge)
   plane_band: 0.02                # the board's RANSAC plane is fitted to points within this of z = 0
   plane_distance: 0.003           # RANSAC inlier distance
@@ -117,3 +114,11 @@ fuse:                             # perception/fuse.py: several views of one sti
   max_axis_gap_deg: 10.0          # two box fits of one object whose axes agree this well are merged axis by axis:
   guessed_extent_sigma: 0.01      # m; the better fit's extents with at least this sigma (guessed, as the
                                   # prior depth's 2 cm) are taken from the other fit where it measured them
+calibration:                      # shelfpick cell show: the cloud over the declared shelf (docs/cell.md)
+  tolerance: 0.01                 # m outside the shelf's inner faces a point still counts as inside (noise on the
+                                  # board's top and the walls' faces)
+  max_points: 20000               # points drawn per view, evenly thinned
+  surface_band: 0.03              # m: the points within this of a declared surface (the board's top, a wall's inner
+                                  # face) say where that surface really is ...
+  surface_flatness: 0.005         # m: ... when they lie this close to one plane (robust σ; a seen face's points
+                                  # spread 1-2 mm in simulation, objects standing near a declared place 14-24 mm)

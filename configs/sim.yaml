@@ -3,19 +3,8 @@ physics:
   time_step: 0.004166666666666667   # 1/240 s, PyBullet's default
   gravity: -9.81
   settle_steps: 120                 # steps to let a freshly built world come to rest
-shelf:
-  board_thickness: 0.02
-  clear_height: 0.38                # board top to the top board's underside: too low for any overhead
-                                    # grasp (a 0.2 m object + 0.156 m gripper + wrist), room for the elbow
-  wall_thickness: 0.02
-  back_gap: 0.03                    # from the workspace's back edge to the back wall
-  side_gap: 0.08                    # from the workspace's side edges to the side walls: the
-                                    # planar model knows no walls, so leave the fingers room
-tub:
-  offset_x: 0.40                    # beside the shelf: from the workspace's right edge
-  y: -0.3
-  size: [0.40, 0.40, 0.05]          # inner x, y and wall height
-  wall: 0.01
+# The shelf, the robot's base and the tub's place and size are the cell's (configs/cell.yaml).
+tub:                                # how the arm puts removed obstacles down in the cell's drop-off tub
   release_heights: [0.01, 0.02, 0.03, 0.04]   # the object's bottom above the tub's floor when let go, lowest
                                     # the arm reaches straight down first: set down upright inside the rim, not dropped
                                     # over it (a tall object dropped topples out); a filling tub leaves the wrist,
@@ -29,7 +18,6 @@ tub:
   carry_clearance: 0.03             # m: carried to above a spot, the object's bottom this far over the rim
   back_off: 0.08                    # rise straight up this much after letting go
 robot:
-  base_z: 0.0                       # height of the Panda's base above the shelf surface
   home: [0.0, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]
   joint_speed: 1.5                  # rad/s, max joint velocity when driving a path
   arm_force: 240.0                  # N·m, motor limit per joint

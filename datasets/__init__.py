@@ -14,6 +14,7 @@ from shelfpick.exports import lazy_exports
 _HOME = {
     "expected_fill": "generator",
     "generate_scene": "generator",
+    "generator_workspace": "generator",
     "LabelledFrame": "detector_data",
     "dataset_frames": "detector_data",
     "generate_dataset": "detector_data",
@@ -23,7 +24,6 @@ _HOME = {
     "BagError": "bag_common",
     "bag_topics": "bag_reader",
     "read_bag": "bag_reader",
-    "world_from_base": "bag_reader",
     "write_bag": "bag_writer",
     "Extrinsics": "extrinsics",
     "load_extrinsics": "extrinsics",

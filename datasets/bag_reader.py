@@ -8,7 +8,7 @@ paired with the depth image and camera infos nearest in stamp, and posed by the 
 (tf_tree.py): the colour optical frame its header names, looked up in `frame_ids.world` at its
 stamp. A recording without a world frame is posed through the robot's base: `--extrinsics`
 supplies base -> camera_link, or the arm's own TF (base -> ... -> hand -> camera_link) does,
-and the base stands in the world where the shelf calibration says. A camera is "fixed" when
+and the base stands in the world where the cell says (cell.robot). A camera is "fixed" when
 every link of that chain is static, "wrist" when one moves.
 
 Depth: `topics.depth` (aligned to colour by the wrapper) when the bag has it, else
@@ -23,7 +23,6 @@ held in memory.
 
 from __future__ import annotations
 
-import math
 import os
 import warnings
 from collections import Counter, defaultdict
@@ -36,7 +35,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from shelfpick.config import CAMERA_TOPICS, FrameIds, TopicsConfig
+from shelfpick.cell import world_from_base
+from shelfpick.config import CAMERA_TOPICS, CellRobot, FrameIds, TopicsConfig
 from shelfpick.datasets import depth_registration as reg
 from shelfpick.datasets.bag_common import (
     CAMERA_INFO,
@@ -426,25 +426,13 @@ def _collect(
 # Assembling frames
 
 
-def world_from_base(frame_ids: FrameIds, robot_base: Sequence[float]) -> np.ndarray:
-    """Where the robot's base stands in the world (shelf) frame: at the shelf calibration's
-    robot_base, `base_height` above the board, turned `base_yaw_deg` about the vertical."""
-    yaw = math.radians(frame_ids.base_yaw_deg)
-    m = np.eye(4)
-    m[:2, :2] = [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]
-    m[:3, 3] = [float(robot_base[0]), float(robot_base[1]), frame_ids.base_height]
-    return m
-
-
-def _calibrate(
-    tree: TfTree, frame_ids: FrameIds, extrinsics: Extrinsics | None, robot_base: Sequence[float] | None
-) -> None:
+def _calibrate(tree: TfTree, frame_ids: FrameIds, extrinsics: Extrinsics | None, robot: CellRobot | None) -> None:
     """The calibration file's link, and world -> base where the bag has no world frame."""
     if extrinsics is not None:
         tree.replace_static(extrinsics.parent, extrinsics.child, extrinsics.parent_from_child)
     world, base = frame_ids.world, frame_ids.base
-    if not tree.has(world) and tree.has(base) and robot_base is not None:
-        tree.add(world, base, 0, world_from_base(frame_ids, robot_base), static=True)
+    if not tree.has(world) and tree.has(base) and robot is not None:
+        tree.add(world, base, 0, world_from_base(robot), static=True)
 
 
 def _same_camera(a: Intrinsics, b: Intrinsics) -> bool:
@@ -588,7 +576,7 @@ def read_bag(
     frame_ids: FrameIds,
     *,
     extrinsics: Extrinsics | None = None,
-    robot_base: Sequence[float] | None = None,
+    robot: CellRobot | None = None,
     tolerance_ns: int = STAMP_TOLERANCE_NS,
 ) -> Recording:
     """The recording in a ROS1 .bag, a ROS2 bag directory (sqlite3 or mcap) or a lone .db3/.mcap.
@@ -596,8 +584,8 @@ def read_bag(
     Each colour image is paired with the depth image and camera infos nearest in stamp (within
     `tolerance_ns`) and posed by the TF tree at its stamp; colour images lacking one of these
     (typically at the start of a real recording) are dropped with a warning. `extrinsics` adds
-    (or replaces) one link of the tree, a hand-eye calibration's; `robot_base` (x, y in the
-    world) places the robot's base frame when the bag has no world frame."""
+    (or replaces) one link of the tree, a hand-eye calibration's; `robot` (the cell's,
+    `config.cell.robot`) places the robot's base frame when the bag has no world frame."""
     path = _bag_path(path)
     _check_distinct_topics(topics)
     with _open_reader(path) as reader:
@@ -606,7 +594,7 @@ def read_bag(
         shared = _shared_topics(path, topics, available)
         streams = _collect(reader, path, cameras, shared, tolerance_ns)
     try:
-        _calibrate(streams.tree, frame_ids, extrinsics, robot_base)  # type: ignore[arg-type]
+        _calibrate(streams.tree, frame_ids, extrinsics, robot)  # type: ignore[arg-type]
     except BagError as exc:
         raise BagError(f"{path}: {exc}") from None
     frames, _ = _assemble(path, streams, cameras, frame_ids.world, tolerance_ns)

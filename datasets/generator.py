@@ -119,14 +119,22 @@ def expected_fill(n: int, gen: GeneratorConfig, area: float) -> float:
     return (target + (n - 1) * mean) / area
 
 
+def generator_workspace(config: Config, width: float | None = None, depth: float | None = None) -> Workspace:
+    """The cell's workspace (config.cell), or one `width` wide about its middle and `depth` deep
+    from its front edge. No walls: a scene without them stands between the cell's."""
+    (x0, x1), (y0, y1) = config.cell.workspace.x, config.cell.workspace.y
+    x = (x0, x1) if width is None else ((x0 + x1) / 2 - width / 2, (x0 + x1) / 2 + width / 2)
+    return Workspace(x, (y0, y1) if depth is None else (y0, y0 + depth))
+
+
 def generate_scene(n: int, seed: int, config: Config, width: float | None = None, depth: float | None = None) -> Scene:
-    """A scene of n objects (the target included); the same (n, seed, config) gives the same scene."""
+    """A scene of n objects (the target included) on the cell's workspace (`width` and `depth`
+    change its size), the robot at the cell's base; the same (n, seed, config) gives the same scene."""
     if n < 2:
         raise GenerationError("a scene needs at least 2 objects (the target and one obstacle)")
     gen = config.generator
-    width = gen.width if width is None else width
-    depth = gen.depth if depth is None else depth
-    ws = Workspace((-width / 2, width / 2), (0.0, depth))
+    ws = generator_workspace(config, width, depth)
+    width, depth = ws.width, ws.depth
     fill = expected_fill(n, gen, width * depth)
     if fill > gen.max_fill:
         # Random sequential placement jams near this density: fail now, not after every attempt.
@@ -134,7 +142,7 @@ def generate_scene(n: int, seed: int, config: Config, width: float | None = None
             f"{n} objects would cover {fill:.0%} of a {width:g} x {depth:g} m shelf "
             f"(generator.max_fill is {gen.max_fill:.0%}); try a wider shelf"
         )
-    base = (0.0, gen.robot_base_y)
+    base = config.cell.robot.base
     rng = np.random.default_rng(seed)
     for _ in range(gen.max_attempts):
         objects, prints = [], []

@@ -73,7 +73,7 @@ def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config
     if u[1] >= 0:
         raise MotionError("the approach direction does not lead out of the shelf front")
     d_front = max((grasp_pos[1] - (world.shelf_front_y - g.pregrasp_clearance)) / -u[1], 0.0)
-    x0, x1 = world.shelf_box[0] + g.wall_clearance, world.shelf_box[1] - g.wall_clearance
+    x0, x1 = world.wall_x[0] + g.wall_clearance, world.wall_x[1] - g.wall_clearance
     if abs(u[0]) < 1e-9:
         d_wall = math.inf
     else:
@@ -87,7 +87,7 @@ def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config
 def exit_position(world: SimWorld, pos: np.ndarray, config: Config) -> np.ndarray:
     """A point straight in front of the shelf opening, for a held object whose approach began inside."""
     g = config.sim.grasp
-    x0, x1 = world.shelf_box[0] + g.wall_clearance, world.shelf_box[1] - g.wall_clearance
+    x0, x1 = world.wall_x[0] + g.wall_clearance, world.wall_x[1] - g.wall_clearance
     return np.array([float(np.clip(pos[0], x0, x1)), world.shelf_front_y - g.pregrasp_clearance, pos[2]])
 
 

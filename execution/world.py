@@ -1,9 +1,10 @@
 """The simulated shelf world, built from any `shelfpick.scene/1` scene.
 
-A board the objects stand on (its top is z = 0, the scene's frame), a back wall, side walls
-and a top board low enough that no overhead grasp fits (the paper's assumption iv), a tub
-beside the shelf for removed obstacles, the objects as rigid bodies, and the Panda with its
-2F-85 at the scene's robot base. Each world owns its own PyBullet client, so several can
+The cell's shelf (config.cell, shelfpick.cell): a board the objects stand on (its top is z = 0,
+the scene's frame), a back wall and side walls (the scene's, else the cell's), a top board low
+enough that no overhead grasp fits (the paper's assumption iv), the cell's tub beside the shelf
+for removed obstacles, the objects as rigid bodies, and the Panda with its 2F-85 at the scene's
+robot base, at the cell's height and yaw. Each world owns its own PyBullet client, so several can
 live in one process (tests, benchmarks) without sharing state.
 """
 
@@ -16,6 +17,7 @@ from functools import cached_property
 import numpy as np
 import pybullet as pb
 
+from shelfpick.cell import drop_off_centre, scene_walls
 from shelfpick.config import Config
 from shelfpick.execution.appearance import main_colour
 from shelfpick.execution.dressing import Dresser
@@ -103,26 +105,33 @@ class SimWorld:
         return body
 
     def _build_shelf(self) -> None:
-        ws, sh = self.scene.workspace, self.sim.shelf
-        t, h = sh.board_thickness, sh.clear_height
-        x0, x1 = ws.x[0] - sh.side_gap, ws.x[1] + sh.side_gap
-        y0, y1 = ws.y[0], ws.y[1] + sh.back_gap
+        """The cell's shelf (config.cell) round the scene: its walls (`scene_walls`), or only the
+        boards on an open table. The board and the top board reach under and over the walls."""
+        ws, cell = self.scene.workspace, self.config.cell
+        tb, h = cell.shelf.board_thickness, cell.shelf.clear_height
+        walls = scene_walls(ws, cell)
+        if walls is None:
+            (x0, x1), (y0, y1), t = ws.x, ws.y, 0.0
+        else:
+            x0, x1, y0, y1, t = walls.left, walls.right, ws.y[0], walls.back, walls.thickness
         cx, cy, hx, hy = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
-        self._box("board", [hx + t, hy + t / 2, t / 2], [cx, cy + t / 2, -t / 2])
-        self._box("top", [hx + t, hy + t / 2, t / 2], [cx, cy + t / 2, h + t / 2])
-        self._box("back", [hx + t, t / 2, h / 2 + t], [cx, y1 + t / 2, h / 2])
-        self._box("left", [t / 2, hy + t / 2, h / 2 + t], [x0 - t / 2, cy + t / 2, h / 2])
-        self._box("right", [t / 2, hy + t / 2, h / 2 + t], [x1 + t / 2, cy + t / 2, h / 2])
+        self._box("board", [hx + t, hy + t / 2, tb / 2], [cx, cy + t / 2, -tb / 2])
+        self._box("top", [hx + t, hy + t / 2, tb / 2], [cx, cy + t / 2, h + tb / 2])
+        if walls is not None:
+            self._box("back", [hx + t, t / 2, h / 2 + tb], [cx, y1 + t / 2, h / 2])
+            self._box("left", [t / 2, hy + t / 2, h / 2 + tb], [x0 - t / 2, cy + t / 2, h / 2])
+            self._box("right", [t / 2, hy + t / 2, h / 2 + tb], [x1 + t / 2, cy + t / 2, h / 2])
         self.shelf_front_y = y0
         self.shelf_box = (x0, x1, y0, y1, h)
+        # the side walls' inner faces an approach line may run into (none on an open table)
+        self.wall_x = (-math.inf, math.inf) if walls is None else (x0, x1)
 
     def _build_tub(self) -> None:
-        tub, ws = self.sim.tub, self.scene.workspace
-        ix, iy, wall_h = tub.size
-        w = tub.wall
-        cx = ws.x[1] + tub.offset_x
-        cy = tub.y
-        z0 = -self.sim.shelf.board_thickness
+        drop = self.config.cell.drop_off
+        ix, iy, wall_h = drop.size
+        w = drop.wall
+        cx, cy = drop_off_centre(self.scene.workspace, self.config.cell)
+        z0 = drop.z
         rgba = (0.3, 0.3, 0.3, 1.0)
         self._box("tub_floor", [ix / 2 + w, iy / 2 + w, w / 2], [cx, cy, z0 + w / 2], rgba)
         self._box("tub_n", [ix / 2 + w, w / 2, wall_h / 2], [cx, cy + iy / 2 + w / 2, z0 + w + wall_h / 2], rgba)
@@ -203,11 +212,12 @@ class SimWorld:
     def _load_robot(self) -> Robot:
         c = self.client
         bx, by = self.scene.robot_base
-        # the Panda faces +x by default: turn it to face the shelf along +y
+        mount = self.config.cell.robot
+        # the Panda faces its base frame's +x: turned by the cell's yaw (90°: facing the shelf along +y)
         body = pb.loadURDF(
             str(robot_urdf_path()),
-            [bx, by, self.sim.robot.base_z],
-            pb.getQuaternionFromEuler([0, 0, math.pi / 2]),
+            [bx, by, mount.height],
+            pb.getQuaternionFromEuler([0, 0, math.radians(mount.yaw_deg)]),
             useFixedBase=True,
             flags=pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS,
             physicsClientId=c,

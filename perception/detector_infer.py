@@ -102,11 +102,11 @@ class _VoteGrid:
 
     @classmethod
     def of(cls, config: Config) -> _VoteGrid:
-        dc, p = config.detector.decode, config.perception
-        margin = p.cloud.crop_margin + dc.assign_radius
-        x0, y0 = p.shelf.workspace_x[0] - margin, p.shelf.workspace_y[0] - margin
-        nx = int(math.ceil((p.shelf.workspace_x[1] + margin - x0) / dc.vote_cell))
-        ny = int(math.ceil((p.shelf.workspace_y[1] + margin - y0) / dc.vote_cell))
+        dc, ws = config.detector.decode, config.cell.workspace
+        margin = config.perception.cloud.crop_margin + dc.assign_radius
+        x0, y0 = ws.x[0] - margin, ws.y[0] - margin
+        nx = int(math.ceil((ws.x[1] + margin - x0) / dc.vote_cell))
+        ny = int(math.ceil((ws.y[1] + margin - y0) / dc.vote_cell))
         return cls(x0, y0, dc.vote_cell, nx, ny)
 
     def cells(self, votes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

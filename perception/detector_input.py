@@ -52,7 +52,7 @@ def shelf_mask(xyz: np.ndarray, config: Config) -> np.ndarray:
     """Points an object may own: inside the workspace (with the crop margin), above the board's
     surface clearance and below the shelf's top (the board at its calibrated z = 0)."""
     p = config.perception
-    (x0, x1), (y0, y1), m = p.shelf.workspace_x, p.shelf.workspace_y, p.cloud.crop_margin
+    (x0, x1), (y0, y1), m = config.cell.workspace.x, config.cell.workspace.y, p.cloud.crop_margin
     with np.errstate(invalid="ignore"):
         return (
             (xyz[..., 0] >= x0 - m)
@@ -60,7 +60,7 @@ def shelf_mask(xyz: np.ndarray, config: Config) -> np.ndarray:
             & (xyz[..., 1] >= y0 - m)
             & (xyz[..., 1] <= y1 + m)
             & (xyz[..., 2] > p.cloud.surface_clearance)
-            & (xyz[..., 2] < p.shelf.z_max)
+            & (xyz[..., 2] < config.cloud_z_max)
         )
 
 

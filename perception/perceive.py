@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from shelfpick.cell import cell_workspace
 from shelfpick.config import Config, OcclusionConfig
 from shelfpick.errors import ConfigError, FitError, PerceptionError
 from shelfpick.frame import Frame
@@ -22,7 +23,7 @@ from shelfpick.perception.cloud import instance_points, shelf_cloud
 from shelfpick.perception.scene_build import build_scene, choose_target, make_valid
 from shelfpick.perception.segment import Instance, instances
 from shelfpick.perception.shape_fit import ShapeFit
-from shelfpick.scene import PoseSigma, Scene, SceneObject, Workspace
+from shelfpick.scene import PoseSigma, Scene, SceneObject
 
 
 @dataclass
@@ -101,11 +102,6 @@ def to_object(fit: ShapeFit, color: np.ndarray, occluded: float, occ: OcclusionC
     )
 
 
-def _workspace(p) -> Workspace:
-    """The shelf's workspace from the perception calibration."""
-    return Workspace(tuple(p.shelf.workspace_x), tuple(p.shelf.workspace_y))
-
-
 def at_border(pixels: np.ndarray, frame: Frame, border_px: int) -> bool:
     h, w = frame.intrinsics.height, frame.intrinsics.width
     rows, cols = pixels[:, 0], pixels[:, 1]
@@ -132,12 +128,12 @@ def detect(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
 def detect_geometric(frame: Frame, config: Config, view: int = 0) -> ViewDetections:
     """Segmentation at depth and colour jumps, and a shape fitted to each part."""
     p = config.perception
-    ws = _workspace(p)
+    ws = config.cell.workspace
     cloud = shelf_cloud(
         frame,
         ws.x,
         ws.y,
-        p.shelf.z_max,
+        config.cloud_z_max,
         p.cloud.surface_clearance,
         p.cloud.crop_margin,
         p.cloud.plane_band,
@@ -209,7 +205,7 @@ def assemble(seen: ViewDetections, config: Config, t0: float, target_image=None)
     """Detections to a valid scene: the target by the configured rule (or the photo
     `target_image`: a `TargetImage` or an RGB array), overlaps separated, ids in reading order."""
     p = config.perception
-    ws = _workspace(p)
+    ws = cell_workspace(config.cell)
     detections, objects = seen.detections, seen.objects
     if not detections:
         raise PerceptionError("no objects were detected in the shelf volume")
@@ -220,7 +216,7 @@ def assemble(seen: ViewDetections, config: Config, t0: float, target_image=None)
         exc.detections = detections  # what was seen is still worth evaluating
         raise
     objects = make_valid(objects, ws, p.layout.step, p.layout.max_iterations, config.model.geometry_eps)
-    scene = build_scene(objects, target, ws, tuple(p.shelf.robot_base), t.id)
+    scene = build_scene(objects, target, ws, config.cell.robot.base, t.id)
     # same order as build_scene's ids
     order = sorted(range(len(objects)), key=lambda i: (round(objects[i].x, 3), round(objects[i].y, 3)))
     for obj, i in zip(scene.objects, order):

@@ -8,6 +8,7 @@ fell back to a default would change results without anyone noticing.
 from __future__ import annotations
 
 import math
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args
@@ -18,6 +19,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    PositiveFloat,
     ValidationError,
     ValidationInfo,
     field_validator,
@@ -220,9 +222,6 @@ class BoxRanges(_Strict):
 
 
 class GeneratorConfig(_Strict):
-    width: float = Field(gt=0)
-    depth: float = Field(gt=0)
-    robot_base_y: float
     gap: float = Field(ge=0)
     placement_tries: int = Field(gt=0)
     max_attempts: int = Field(gt=0)
@@ -344,19 +343,9 @@ class PhysicsConfig(_Strict):
     settle_steps: int = Field(ge=0)
 
 
-class ShelfConfig(_Strict):
-    board_thickness: float = Field(gt=0)
-    clear_height: float = Field(gt=0)
-    wall_thickness: float = Field(gt=0)
-    back_gap: float = Field(ge=0)
-    side_gap: float = Field(ge=0)
-
-
 class TubConfig(_Strict):
-    offset_x: float = Field(gt=0)
-    y: float
-    size: tuple[float, float, float]
-    wall: float = Field(gt=0)
+    """How the arm uses the drop-off tub; where the tub is and its size are the cell's (cell.drop_off)."""
+
     release_heights: list[float] = Field(min_length=1)
     drop_headings_deg: list[float]
     spot_offset: float = Field(ge=0)
@@ -366,18 +355,8 @@ class TubConfig(_Strict):
     carry_clearance: float = Field(ge=0)
     back_off: float = Field(ge=0)
 
-    @model_validator(mode="after")
-    def _inside_the_rim(self) -> TubConfig:
-        if any(h < 0 or h >= self.size[2] for h in self.release_heights):
-            raise ValueError(
-                f"release_heights must lie in [0, the tub's wall height {self.size[2]}): "
-                "an object let go above the rim may topple out"
-            )
-        return self
-
 
 class RobotConfig(_Strict):
-    base_z: float
     home: tuple[float, float, float, float, float, float, float]
     joint_speed: float = Field(gt=0)
     arm_force: float = Field(gt=0)
@@ -599,7 +578,6 @@ class AppearanceConfig(_Strict):
 
 class SimConfig(_Strict):
     physics: PhysicsConfig
-    shelf: ShelfConfig
     tub: TubConfig
     robot: RobotConfig
     objects: ObjectPhysics
@@ -640,8 +618,6 @@ class FrameIds(_Strict):
 
     world: str = Field(min_length=1)
     base: str = Field(min_length=1)
-    base_height: float
-    base_yaw_deg: float = Field(ge=-180, le=180)
     color_in_link: tuple[float, float, float]
 
     @field_validator("world", "base")
@@ -706,15 +682,9 @@ class TopicsConfig(_Strict):
         return self
 
 
-class ShelfCalibration(_Strict):
-    workspace_x: tuple[float, float]
-    workspace_y: tuple[float, float]
-    robot_base: tuple[float, float]
-    z_max: float = Field(gt=0)
-
-
 class CloudConfig(_Strict):
     surface_clearance: float = Field(ge=0)
+    top_clearance: float = Field(ge=0)
     crop_margin: float = Field(ge=0)
     plane_band: float = Field(gt=0)
     plane_distance: float = Field(gt=0)
@@ -822,10 +792,18 @@ class FuseConfig(_Strict):
     same_look_gap: float = Field(ge=0)
 
 
+class CalibrationViewConfig(_Strict):
+    """`shelfpick cell show`: the cloud drawn over the declared shelf (docs/cell.md)."""
+
+    tolerance: float = Field(ge=0)
+    max_points: int = Field(ge=100)
+    surface_band: float = Field(gt=0)
+    surface_flatness: float = Field(gt=0)
+
+
 class PerceptionConfig(_Strict):
     detector: DetectorName
     topics: TopicsConfig
-    shelf: ShelfCalibration
     cloud: CloudConfig
     segment: SegmentConfig
     target: TargetRule
@@ -835,6 +813,7 @@ class PerceptionConfig(_Strict):
     occlusion: OcclusionConfig
     layout: LayoutConfig
     fuse: FuseConfig
+    calibration: CalibrationViewConfig
 
 
 class NoiseConfig(_Strict):
@@ -964,6 +943,123 @@ class DetectorConfig(_Strict):
     validation: DetectorValidate
 
 
+def _at(path: str, message: str) -> ValueError:
+    """A check across fields, blaming one of them: reported at that field's path under the
+    model that checks it (`cell.walls.left: ...`), not at the model's own (`_describe`)."""
+    return ValueError(f"{path}: {message}")
+
+
+class CellWorkspace(_Strict):
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if value[1] <= value[0]:
+            raise ValueError(f"must be [min, max] with max > min, got {list(value)}")
+        return value
+
+
+class CellShelf(_Strict):
+    board_thickness: float = Field(gt=0)
+    clear_height: float = Field(gt=0)
+
+
+class CellWalls(_Strict):
+    """The inner faces of the side walls (x) and the back wall (y), as a scene's `workspace.walls`."""
+
+    left: float
+    right: float
+    back: float
+    thickness: float = Field(gt=0)
+
+
+class CellRobot(_Strict):
+    """The robot's base frame (camera.frame_ids.base) in the shelf frame."""
+
+    base: tuple[float, float]
+    height: float
+    yaw_deg: float = Field(ge=-180, le=180)
+
+
+class CellDropOff(_Strict):
+    x: float
+    y: float
+    z: float
+    size: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
+    wall: float = Field(gt=0)
+
+    def outer(self) -> tuple[float, float, float, float]:
+        """(x0, x1, y0, y1) of the tub's outside."""
+        hx, hy = self.size[0] / 2 + self.wall, self.size[1] / 2 + self.wall
+        return (self.x - hx, self.x + hx, self.y - hy, self.y + hy)
+
+
+class CellConfig(_Strict):
+    """configs/cell.yaml, or a `--cell FILE`: the user's shelf in the shelf frame (docs/cell.md).
+    Every part of the project that needs the shelf's geometry reads it here."""
+
+    workspace: CellWorkspace
+    shelf: CellShelf
+    walls: CellWalls | None  # None: an open table (`walls: none`)
+    robot: CellRobot
+    drop_off: CellDropOff
+
+    @field_validator("walls", mode="before")
+    @classmethod
+    def _open_table(cls, value: Any) -> Any:
+        if value is None:
+            raise ValueError("give left, right, back and thickness, or `none` for an open table")
+        if isinstance(value, str):
+            if value != "none":
+                raise ValueError(f"must be a mapping of left, right, back and thickness, or none; got {value!r}")
+            return None
+        return value
+
+    @model_validator(mode="after")
+    def _fits_together(self) -> CellConfig:
+        (x0, x1), (y0, y1) = self.workspace.x, self.workspace.y
+        w = self.walls
+        if w is not None:
+            if w.left > x0:
+                raise _at("walls.left", f"{w.left:g} must be <= workspace x_min {x0:g} (a wall inside the workspace)")
+            if w.right < x1:
+                raise _at("walls.right", f"{w.right:g} must be >= workspace x_max {x1:g} (a wall inside the workspace)")
+            if w.back < y1:
+                raise _at("walls.back", f"{w.back:g} must be >= workspace y_max {y1:g} (a wall inside the workspace)")
+        bx, by = self.robot.base
+        if x0 <= bx <= x1 and y0 <= by <= y1:
+            raise _at("robot.base", f"[{bx:g}, {by:g}] lies inside the workspace: the arm stands outside it")
+        sx0, sx1, sy0, sy1 = self.outline()
+        tx0, tx1, ty0, ty1 = self.drop_off.outer()
+        if tx0 < sx1 and sx0 < tx1 and ty0 < sy1 and sy0 < ty1:
+            raise _at(
+                "drop_off",
+                f"the tub (x {tx0:g}..{tx1:g}, y {ty0:g}..{ty1:g}) overlaps the shelf "
+                f"(x {sx0:g}..{sx1:g}, y {sy0:g}..{sy1:g}): put it beside the shelf",
+            )
+        if tx0 <= bx <= tx1 and ty0 <= by <= ty1:
+            raise _at("drop_off", f"the robot's base [{bx:g}, {by:g}] stands in the tub")
+        return self
+
+    def to_data(self) -> dict[str, Any]:
+        """The cell as a cell file holds it (`walls: none` for an open table)."""
+        data = self.model_dump(mode="json")
+        if self.walls is None:
+            data["walls"] = "none"
+        return data
+
+    def outline(self) -> tuple[float, float, float, float]:
+        """(x0, x1, y0, y1) the shelf's board and walls cover seen from above: the walls' outer
+        faces, or the workspace on an open table."""
+        (x0, x1), (y0, y1) = self.workspace.x, self.workspace.y
+        if self.walls is None:
+            return (x0, x1, y0, y1)
+        t = self.walls.thickness
+        return (self.walls.left - t, self.walls.right + t, y0, self.walls.back + t)
+
+
 class Config(_Strict):
     gripper: GripperConfig
     model: ModelConfig
@@ -976,6 +1072,26 @@ class Config(_Strict):
     pipeline: PipelineConfig
     io: IoConfig
     detector: DetectorConfig
+    cell: CellConfig
+
+    @model_validator(mode="after")
+    def _the_cell_fits(self) -> Config:
+        """Settings of other sections bounded by the cell's geometry."""
+        rim = self.cell.drop_off.size[2]
+        if any(h < 0 or h >= rim for h in self.sim.tub.release_heights):
+            raise _at(
+                "sim.tub.release_heights",
+                f"must lie in [0, the tub's wall height {rim:g} (cell.drop_off.size[2])): "
+                "an object let go above the rim may topple out",
+            )
+        if self.perception.cloud.top_clearance >= self.cell.shelf.clear_height:
+            raise _at("perception.cloud.top_clearance", "must be below cell.shelf.clear_height")
+        return self
+
+    @property
+    def cloud_z_max(self) -> float:
+        """The highest a point perception keeps may stand: below the top board's underside."""
+        return self.cell.shelf.clear_height - self.perception.cloud.top_clearance
 
 
 # The config's sections, as the model declares them: --config's help and the override check
@@ -998,35 +1114,97 @@ def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _describe(err: ValidationError) -> str:
+# a message `_at` made: the field's path under the model, then what is wrong with it
+_AT_FIELD = re.compile(r"^([A-Za-z_]\w*(?:\.[A-Za-z_]\w*|\[\d+\])*): (.+)$", re.DOTALL)
+
+
+def _describe(err: ValidationError, prefix: str = "") -> str:
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith("function-"))
+        loc = ".".join(str(p) for p in (prefix, *e["loc"]) if p and not str(p).startswith("function-"))
         msg = e["msg"].removeprefix("Value error, ")
+        at = _AT_FIELD.match(msg)
+        if at:
+            loc, msg = f"{loc}.{at[1]}" if loc else at[1], at[2]
         lines.append(f"{loc}: {msg}" if loc else msg)
     return "; ".join(lines)
 
 
-def load_config(path: str | Path | None = None) -> Config:
-    """The project defaults, overridden section by section by the YAML file at `path`."""
+# Keys that have moved into the cell: a config file still setting one is told where it went
+# rather than only that the key is unknown.
+MOVED_TO_CELL = {
+    ("sim", "shelf"): "cell.shelf (board_thickness, clear_height) and cell.walls (absolute inner faces)",
+    ("sim", "tub", "offset_x"): "cell.drop_off.x (the tub's centre, absolute)",
+    ("sim", "tub", "y"): "cell.drop_off.y",
+    ("sim", "tub", "size"): "cell.drop_off.size",
+    ("sim", "tub", "wall"): "cell.drop_off.wall",
+    ("sim", "robot", "base_z"): "cell.robot.height",
+    ("perception", "shelf"): "cell.workspace, cell.robot.base, and perception.cloud.top_clearance for z_max",
+    ("generator", "width"): "cell.workspace.x",
+    ("generator", "depth"): "cell.workspace.y",
+    ("generator", "robot_base_y"): "cell.robot.base",
+    ("camera", "frame_ids", "base_height"): "cell.robot.height",
+    ("camera", "frame_ids", "base_yaw_deg"): "cell.robot.yaw_deg",
+}
+
+
+def _moved(override: dict[str, Any]) -> str | None:
+    for path, where in MOVED_TO_CELL.items():
+        node: Any = override
+        for key in path:
+            if not isinstance(node, dict) or key not in node:
+                break
+            node = node[key]
+        else:
+            return f"{'.'.join(path)}: moved to {where} (docs/cell.md)"
+    return None
+
+
+def _read_yaml(path: str | Path, limits: IoConfig, what: str) -> Any:
+    try:
+        text = read_bounded(path, limits.max_config_bytes, "io.max_config_bytes", what)
+        return parse_yaml(text, limits.max_depth)
+    except Refused as exc:
+        raise ConfigError(str(exc), str(path)) from None
+
+
+def load_cell(path: str | Path, limits: IoConfig | None = None) -> CellConfig:
+    """A cell file (`--cell FILE`: the shape of configs/cell.yaml, every key given: a key left
+    out would silently be the simulated shelf's), checked alone; errors name the file and the
+    field (`cell.walls.left: ...`)."""
+    limits = limits or IoConfig.model_validate(_default_dict()["io"])
+    data = _read_yaml(path, limits, "cell file")
+    if not isinstance(data, dict):
+        raise ConfigError("a cell file is a mapping (workspace, shelf, walls, robot, drop_off)", str(path))
+    try:
+        return CellConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_describe(exc, "cell"), str(path)) from None
+
+
+def load_config(path: str | Path | None = None, cell: str | Path | None = None) -> Config:
+    """The project defaults, overridden section by section by the YAML file at `path`, the
+    cell section replaced whole by the cell file at `cell` (`load_cell`)."""
     data = _default_dict()
-    source = "configs/"
+    sources = []
+    # the bounds on reading a config file are the project's own (configs/io.yaml), not the file's
+    limits = IoConfig.model_validate(data["io"])
     if path is not None:
-        source = str(path)
-        # the bounds on reading a config file are the project's own (configs/io.yaml), not the file's
-        limits = IoConfig.model_validate(data["io"])
-        try:
-            text = read_bounded(path, limits.max_config_bytes, "io.max_config_bytes", "config")
-            override = parse_yaml(text, limits.max_depth) or {}
-        except Refused as exc:
-            raise ConfigError(str(exc), source) from None
+        sources.append(str(path))
+        override = _read_yaml(path, limits, "config") or {}
         if not isinstance(override, dict):
-            raise ConfigError("a config file is a mapping of sections", source)
+            raise ConfigError("a config file is a mapping of sections", str(path))
+        moved = _moved(override)
+        if moved:
+            raise ConfigError(moved, str(path))
         unknown = sorted(set(override) - set(SECTIONS), key=str)
         if unknown:
-            raise ConfigError(f"{unknown[0]}: unknown section (known: {', '.join(SECTIONS)})", source)
+            raise ConfigError(f"{unknown[0]}: unknown section (known: {', '.join(SECTIONS)})", str(path))
         data = _merge(data, override)
+    if cell is not None:
+        sources.append(str(cell))
+        data["cell"] = load_cell(cell, limits).to_data()
     try:
         return Config.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(_describe(exc), source) from None
+        raise ConfigError(_describe(exc), ", ".join(sources) or "configs/") from None

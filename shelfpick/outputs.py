@@ -42,6 +42,7 @@ PathLike = str | os.PathLike[str]
 # What each kind of output may be called. A folder kind (`FOLDER_KINDS`) has no extension rule.
 KINDS: dict[str, tuple[str, ...]] = {
     "scene": (".json",),
+    "cell": (".yaml", ".yml"),
     "figure": (".png", ".pdf", ".svg"),
     "animation": (".gif",),
     "markdown": (".md",),

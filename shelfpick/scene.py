@@ -70,9 +70,26 @@ class SceneObject:
 
 
 @dataclass(frozen=True)
+class Walls:
+    """The inner faces of the shelf's side walls (x) and back wall (y), in the world frame."""
+
+    left: float
+    right: float
+    back: float
+    thickness: float
+
+
+# `workspace.walls` of a scene on an open table
+NO_WALLS: Literal["none"] = "none"
+
+
+@dataclass(frozen=True)
 class Workspace:
     x: tuple[float, float]
     y: tuple[float, float]
+    # the shelf's walls; NO_WALLS: an open table; None: not given, the configured cell's apply
+    # (shelfpick.cell.scene_walls)
+    walls: Walls | Literal["none"] | None = None
 
     @property
     def width(self) -> float:

@@ -16,7 +16,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from shelfpick.bounded import Refused, parse_json, read_bounded
 from shelfpick.config import Config, load_config
@@ -25,11 +25,13 @@ from shelfpick.geometry import bounds, footprint, footprints_overlap
 from shelfpick.scene import (
     DEFAULT_HANDLE_LENGTH,
     DEFAULT_HANDLE_WIDTH,
+    NO_WALLS,
     SCHEMA,
     SHAPES,
     PoseSigma,
     Scene,
     SceneObject,
+    Walls,
     Workspace,
 )
 
@@ -45,7 +47,7 @@ _SHAPE_KEYS = {
 @dataclass(frozen=True)
 class SceneRules:
     """What a scene file must satisfy beyond the schema: the reading bounds (configs/io.yaml)
-    and the physical limits of the cell (configs/sim.yaml, configs/gripper.yaml)."""
+    and the physical limits of the cell (configs/cell.yaml, configs/sim.yaml, configs/gripper.yaml)."""
 
     max_bytes: int
     max_depth: int
@@ -58,7 +60,7 @@ class SceneRules:
         return cls(
             max_bytes=config.io.max_scene_bytes,
             max_depth=config.io.max_depth,
-            max_height=config.sim.shelf.clear_height - config.sim.grasp.lift,
+            max_height=config.cell.shelf.clear_height - config.sim.grasp.lift,
             min_height=config.sim.grasp.min_height,
             min_width=config.gripper.min_width,
         )
@@ -141,6 +143,26 @@ def _color(value: Any, where: str) -> tuple[float, float, float]:
     return rgb
 
 
+def _walls(value: Any, x: tuple[float, float], y: tuple[float, float]) -> Walls | Literal["none"]:
+    """`workspace.walls`: the inner faces outside the workspace (at its edge at the nearest), or
+    "none". Footprints lie inside the workspace, so none can cross a wall."""
+    where = "workspace.walls"
+    if value == NO_WALLS:
+        return NO_WALLS
+    if not isinstance(value, dict):
+        raise SceneError(where, f'must be {{"left", "right", "back", "thickness"}} or "{NO_WALLS}", got {_show(value)}')
+    w = _mapping(value, where, {"left", "right", "back", "thickness"})
+    left, right, back = (_number(_required(w, k, where), f"{where}.{k}") for k in ("left", "right", "back"))
+    thickness = _number(_required(w, "thickness", where), f"{where}.thickness", positive=True)
+    if left > x[0]:
+        raise SceneError(f"{where}.left", f"{left:g} lies inside the workspace (x from {x[0]:g})")
+    if right < x[1]:
+        raise SceneError(f"{where}.right", f"{right:g} lies inside the workspace (x up to {x[1]:g})")
+    if back < y[1]:
+        raise SceneError(f"{where}.back", f"{back:g} lies inside the workspace (y up to {y[1]:g})")
+    return Walls(left, right, back, thickness)
+
+
 def _object(data: Any, where: str) -> SceneObject:
     if not isinstance(data, dict):
         raise SceneError(where, "must be an object")
@@ -213,7 +235,7 @@ def _check_cell(scene: Scene, rules: SceneRules) -> None:
             raise SceneError(
                 height,
                 f"{o.top:g} m is taller than the shelf's opening takes: at most {rules.max_height:g} m "
-                "(sim.shelf.clear_height less sim.grasp.lift, the lift before pulling out)",
+                "(cell.shelf.clear_height less sim.grasp.lift, the lift before pulling out)",
             )
         if o.top < rules.min_height:
             raise SceneError(
@@ -261,11 +283,10 @@ def scene_from_dict(data: Any, eps: float = 0.0, rules: SceneRules | None = None
     schema = _required(data, "schema", "")
     if schema != SCHEMA:
         raise SceneError("schema", f"must be {SCHEMA!r}, got {_show(schema)}")
-    ws = _mapping(_required(data, "workspace", ""), "workspace", {"x", "y"})
-    workspace = Workspace(
-        _interval(_required(ws, "x", "workspace"), "workspace.x"),
-        _interval(_required(ws, "y", "workspace"), "workspace.y"),
-    )
+    ws = _mapping(_required(data, "workspace", ""), "workspace", {"x", "y", "walls"})
+    x = _interval(_required(ws, "x", "workspace"), "workspace.x")
+    y = _interval(_required(ws, "y", "workspace"), "workspace.y")
+    workspace = Workspace(x, y, _walls(ws["walls"], x, y) if "walls" in ws else None)
     robot = _mapping(_required(data, "robot", ""), "robot", {"base"})
     base = _pair(_required(robot, "base", "robot"), "robot.base")
     objects_raw = _required(data, "objects", "")
@@ -328,10 +349,24 @@ def object_to_dict(o: SceneObject) -> dict[str, Any]:
     return out
 
 
+def workspace_to_dict(ws: Workspace) -> dict[str, Any]:
+    out: dict[str, Any] = {"x": list(ws.x), "y": list(ws.y)}
+    if isinstance(ws.walls, Walls):
+        out["walls"] = {
+            "left": ws.walls.left,
+            "right": ws.walls.right,
+            "back": ws.walls.back,
+            "thickness": ws.walls.thickness,
+        }
+    elif ws.walls is not None:
+        out["walls"] = ws.walls
+    return out
+
+
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
     return {
         "schema": SCHEMA,
-        "workspace": {"x": list(scene.workspace.x), "y": list(scene.workspace.y)},
+        "workspace": workspace_to_dict(scene.workspace),
         "robot": {"base": list(scene.robot_base)},
         "target": scene.target,
         "objects": [object_to_dict(o) for o in scene.objects],

@@ -17,7 +17,7 @@ from tqdm import tqdm
 from shelfpick.bench.plots import plot_vs_n, write_results
 from shelfpick.bench.stats import fmt, markdown_table, mean_std, quantile
 from shelfpick.config import Config
-from shelfpick.datasets.generator import generate_scene
+from shelfpick.datasets.generator import generate_scene, generator_workspace
 from shelfpick.planning.model import GraspModel
 from shelfpick.planning.policies import check_algorithm, plan_with
 from shelfpick.planning.runner import reference_optimum
@@ -83,8 +83,8 @@ def run(
         "instances": instances,
         "seed": seed,
         "algorithms": algorithms,
-        "width": width if width is not None else config.generator.width,
-        "depth": config.generator.depth,
+        "width": width if width is not None else generator_workspace(config).width,
+        "depth": generator_workspace(config).depth,
         "config": config.model_dump(by_alias=True),
     }
     return PlannerBench(rows, summarise(rows, algorithms, ns, config.bench.time_quantile), settings)

@@ -21,6 +21,15 @@ config_option = click.option(
     help=f"YAML file overriding sections of configs/ ({', '.join(SECTIONS)}).",
 )
 
+cell_option = click.option(
+    "--cell",
+    "cell_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="YAML file describing your shelf in the shelf frame: workspace, boards, walls, robot base, drop-off "
+    "(the shape of configs/cell.yaml, every key given; docs/cell.md). Replaces the config's cell section.",
+)
+
 force_option = click.option("--force", is_flag=True, help="Replace outputs that already exist.")
 
 extrinsics_option = click.option(
@@ -95,8 +104,8 @@ def refuse_infeasible(scene: Scene, config: Config, algo: str) -> None:
         fail(f"no plan exists: {result.reason}", EXIT_NO_PLAN)
 
 
-def get_config(path: str | None) -> Config:
-    return load_config(path)
+def get_config(path: str | None, cell_path: str | None = None) -> Config:
+    return load_config(path, cell_path)
 
 
 def read_scene(path: str, config: Config) -> Scene:

@@ -6,6 +6,7 @@ import click
 
 from shelfpick import __version__
 from shelfpick.cli.bench_cmd import bench
+from shelfpick.cli.cell_cmd import cell
 from shelfpick.cli.dataset_cmd import dataset
 from shelfpick.cli.demo_cmd import demo
 from shelfpick.cli.eval_cmd import evaluate
@@ -26,7 +27,7 @@ def cli() -> None:
     """Get a side-grasping robot to a target buried in a cluttered shelf."""
 
 
-for command in (plan, scene, sim, record, perceive, run, retrieve, evaluate, bench, report, demo, dataset, train):
+for command in (plan, scene, cell, sim, record, perceive, run, retrieve, evaluate, bench, report, demo, dataset, train):
     cli.add_command(command)
 
 

@@ -10,6 +10,7 @@ import click
 
 from shelfpick.cli.common import (
     FiniteFloat,
+    cell_option,
     config_option,
     detector_option,
     extrinsics_option,
@@ -66,7 +67,7 @@ def read_recording(bag_path: str, config, extrinsics_path: str | None = None):
             config.perception.topics,
             config.camera.frame_ids,
             extrinsics=extrinsics,
-            robot_base=config.perception.shelf.robot_base,
+            robot=config.cell.robot,
         )
     except BagError as exc:
         raise bag_input_error(exc, bag_path) from None
@@ -101,6 +102,7 @@ def bag_input_error(exc: Exception, bag_path, staged_path=None) -> InputError:
 @extrinsics_option
 @target_options
 @detector_option
+@cell_option
 @force_option
 @config_option
 @reports_errors
@@ -116,6 +118,7 @@ def perceive(
     target_rule,
     target_image,
     detector,
+    cell_path,
     force,
     config_path,
 ) -> None:
@@ -124,12 +127,12 @@ def perceive(
     from shelfpick.outputs import check_distinct, check_output, staged
     from shelfpick.scene_io import save_scene
 
-    inputs = [bag_path, config_path, target_image, extrinsics_path]
+    inputs = [bag_path, config_path, cell_path, target_image, extrinsics_path]
     check_output(out, inputs=inputs, force=force, kinds="scene")
     if viz:
         check_output(viz, inputs=inputs, force=force, kinds="figure")
     check_distinct(out, viz)
-    config, photo = with_target(with_detector(get_config(config_path), detector), target_rule, target_image)
+    config, photo = with_target(with_detector(get_config(config_path, cell_path), detector), target_rule, target_image)
     recording = read_recording(bag_path, config, extrinsics_path)
     frame, result = perceive_bag(recording, index, time_s, fuse, config, photo)
     with ExitStack() as outputs:  # both written in full, then both renamed into place

@@ -9,6 +9,7 @@ import click
 
 from shelfpick.cli.common import (
     appearance_options,
+    cell_option,
     config_option,
     force_option,
     get_config,
@@ -51,10 +52,11 @@ from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
 )
 @ros_distro_option
 @appearance_options
+@cell_option
 @force_option
 @config_option
 @reports_errors
-def record(scene_path, out, fmt, cameras, seed, ros_distro, look, force, config_path) -> None:
+def record(scene_path, out, fmt, cameras, seed, ros_distro, look, cell_path, force, config_path) -> None:
     """Headless render of SCENE at rest, written with realsense-ros topics and types; the scene
     itself goes on the ground-truth topic for evaluation (perception never reads it).
 
@@ -66,9 +68,9 @@ def record(scene_path, out, fmt, cameras, seed, ros_distro, look, force, config_
     from shelfpick.execution.recording import RecordingError, record_scene
     from shelfpick.outputs import bag_kind, check_distinct, check_output, staged
 
-    inputs = [scene_path, config_path, look.textures, look.target_texture]
+    inputs = [scene_path, config_path, cell_path, look.textures, look.target_texture]
     check_output(out, inputs=inputs, force=force, kinds=bag_kind(fmt))
-    config = look.apply(get_config(config_path))
+    config = look.apply(get_config(config_path, cell_path))
     photo = target_photo_path(out) if config.sim.appearance.printed else None
     if photo is not None:
         check_output(photo, inputs=inputs, force=force, kinds="figure")

@@ -11,6 +11,7 @@ import click
 from shelfpick.cli.common import (
     algorithm_choice,
     appearance_options,
+    cell_option,
     config_option,
     detector_option,
     force_option,
@@ -43,11 +44,24 @@ from shelfpick.errors import InputError
 @target_options
 @appearance_options
 @detector_option
+@cell_option
 @force_option
 @config_option
 @reports_errors
 def retrieve(
-    scene_path, algo, perception, gif, as_json, seed, target_rule, target_image, look, detector, force, config_path
+    scene_path,
+    algo,
+    perception,
+    gif,
+    as_json,
+    seed,
+    target_rule,
+    target_image,
+    look,
+    detector,
+    cell_path,
+    force,
+    config_path,
 ) -> None:
     """Retrieve the target in physics, planning only on perceived poses.
 
@@ -60,7 +74,7 @@ def retrieve(
     if gif is not None:
         check_output(
             gif,
-            inputs=[scene_path, config_path, look.textures, look.target_texture, target_image],
+            inputs=[scene_path, config_path, cell_path, look.textures, look.target_texture, target_image],
             force=force,
             kinds="animation",
         )
@@ -68,7 +82,7 @@ def retrieve(
         raise InputError(
             f"--perception {perception} reads the target from the scene: name it by rule or photo only with sim-camera"
         )
-    config = with_detector(look.apply(get_config(config_path)), detector)
+    config = with_detector(look.apply(get_config(config_path, cell_path)), detector)
     config, _ = with_target(config, target_rule, target_image, worn=config.sim.appearance.mode == "printed")
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)

@@ -9,6 +9,7 @@ import click
 
 from shelfpick.cli.common import (
     algorithm_choice,
+    cell_option,
     config_option,
     detector_option,
     extrinsics_option,
@@ -62,6 +63,7 @@ def _replay(recording, config, algo: str, target_image=None) -> list[dict]:
 @extrinsics_option
 @target_options
 @detector_option
+@cell_option
 @force_option
 @config_option
 @reports_errors
@@ -77,6 +79,7 @@ def run(
     target_rule,
     target_image,
     detector,
+    cell_path,
     force,
     config_path,
 ) -> None:
@@ -94,8 +97,9 @@ def run(
     from shelfpick.viz.perception_plot import draw_perception
     from shelfpick.viz.scene_plot import draw_scene
 
-    check_output(out, inputs=[bag_path, config_path, target_image, extrinsics_path], force=force, kinds="folder")
-    config, photo = with_target(with_detector(get_config(config_path), detector), target_rule, target_image)
+    inputs = [bag_path, config_path, cell_path, target_image, extrinsics_path]
+    check_output(out, inputs=inputs, force=force, kinds="folder")
+    config, photo = with_target(with_detector(get_config(config_path, cell_path), detector), target_rule, target_image)
     recording = read_recording(bag_path, config, extrinsics_path)
     frame, seen = perceive_bag(recording, index, None, fuse, config, photo)
     plan = plan_with(algo, seen.scene, config)

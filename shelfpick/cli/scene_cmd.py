@@ -9,6 +9,7 @@ import click
 from shelfpick.cli.common import (
     FiniteFloat,
     algorithm_choice,
+    cell_option,
     config_option,
     force_option,
     get_config,
@@ -33,11 +34,18 @@ def scene() -> None:
 @click.option("--seed", type=click.IntRange(min=0), required=True)
 @click.option("--out", type=click.Path(dir_okay=False), default=None, help="Scene file to write (default: stdout).")
 @click.option(
-    "--width", type=FiniteFloat(min=0, min_open=True, max=MAX_SHELF_SIZE), default=None, help="Shelf width [m]."
+    "--width",
+    type=FiniteFloat(min=0, min_open=True, max=MAX_SHELF_SIZE),
+    default=None,
+    help="Workspace width [m] about the cell's middle (default: the cell's).",
 )
 @click.option(
-    "--depth", type=FiniteFloat(min=0, min_open=True, max=MAX_SHELF_SIZE), default=None, help="Shelf depth [m]."
+    "--depth",
+    type=FiniteFloat(min=0, min_open=True, max=MAX_SHELF_SIZE),
+    default=None,
+    help="Workspace depth [m] from the cell's front edge (default: the cell's).",
 )
+@cell_option
 @force_option
 @config_option
 @reports_errors
@@ -47,13 +55,14 @@ def generate(
     out: str | None,
     width: float | None,
     depth: float | None,
+    cell_path: str | None,
     force: bool,
     config_path: str | None,
 ) -> None:
-    """A random instance as in the paper (Sec. IV-A2); the same seed gives the same scene."""
+    """A random instance as in the paper (Sec. IV-A2) on the cell's workspace; the same seed gives the same scene."""
     if out:
-        check_output(out, inputs=[config_path], force=force, kinds="scene")
-    config = get_config(config_path)
+        check_output(out, inputs=[config_path, cell_path], force=force, kinds="scene")
+    config = get_config(config_path, cell_path)
     s = generate_scene(n, seed, config, width=width, depth=depth)
     if out:
         with staged(out) as tmp:

@@ -12,6 +12,7 @@ import click
 from shelfpick.cli.common import (
     algorithm_choice,
     appearance_options,
+    cell_option,
     config_option,
     detector_option,
     force_option,
@@ -62,11 +63,26 @@ from shelfpick.errors import InputError
 @ros_distro_option
 @appearance_options
 @detector_option
+@cell_option
 @force_option
 @config_option
 @reports_errors
 def sim(
-    scene_path, algo, gui, gif, as_json, seed, record_path, camera, fmt, ros_distro, look, detector, force, config_path
+    scene_path,
+    algo,
+    gui,
+    gif,
+    as_json,
+    seed,
+    record_path,
+    camera,
+    fmt,
+    ros_distro,
+    look,
+    detector,
+    cell_path,
+    force,
+    config_path,
 ) -> None:
     """Retrieve the target in physics: remove the planned obstacles into the tub, then pull it out.
 
@@ -79,13 +95,13 @@ def sim(
 
     if gui and not os.environ.get("DISPLAY"):
         raise InputError("--gui needs a display, and DISPLAY is not set (run headless without --gui)")
-    inputs = [scene_path, config_path, look.textures, look.target_texture]
+    inputs = [scene_path, config_path, cell_path, look.textures, look.target_texture]
     if gif is not None:
         check_output(gif, inputs=inputs, force=force, kinds="animation")
     if record_path is not None:
         check_output(record_path, inputs=inputs, force=force, kinds=bag_kind(fmt))
     check_distinct(gif, record_path)
-    config = with_detector(look.apply(get_config(config_path)), detector)
+    config = with_detector(look.apply(get_config(config_path, cell_path)), detector)
     scene = read_scene(scene_path, config)
     refuse_infeasible(scene, config, algo)
     progress = None if as_json else (lambda step: click.echo(describe_step(step)))

@@ -42,6 +42,22 @@ def test_round_trip_is_exact(tmp_path):
     assert not (tmp_path / "out.json.tmp").exists()
 
 
+def _walls(**changes):
+    return {"left": -0.38, "right": 0.38, "back": 0.43, "thickness": 0.02} | changes
+
+
+def test_walls_round_trip_and_default_to_absent():
+    from shelfpick.scene import NO_WALLS, Walls
+
+    assert scene_from_dict(spec_example()).workspace.walls is None  # absent: the configured cell's
+    for walls, want in ((_walls(left=-0.3), Walls(-0.3, 0.38, 0.43, 0.02)), ("none", NO_WALLS)):
+        data = _mutate(lambda d, w=walls: d["workspace"].update(walls=w))
+        scene = scene_from_dict(data)
+        assert scene.workspace.walls == want  # a wall at the workspace's edge is not inside it
+        assert scene_to_dict(scene)["workspace"] == data["workspace"]
+        assert scene_from_dict(scene_to_dict(scene)) == scene
+
+
 def _mutate(fn):
     data = spec_example()
     fn(data)
@@ -81,6 +97,17 @@ REJECTIONS = [
         lambda d: d["objects"][1].update(pose_sigma={"x": 0, "y": 0, "yaw": 0, "extent": [0.01]}),
         "objects[1].pose_sigma.extent",
     ),
+    ("walls not a mapping", lambda d: d["workspace"].update(walls="open"), "workspace.walls"),
+    (
+        "wall missing",
+        lambda d: d["workspace"].update(walls={"left": -0.4, "right": 0.4, "back": 0.5}),
+        "workspace.walls.thickness",
+    ),
+    ("wall inside", lambda d: d["workspace"].update(walls=_walls(left=-0.25)), "workspace.walls.left"),
+    ("right wall inside", lambda d: d["workspace"].update(walls=_walls(right=0.29)), "workspace.walls.right"),
+    ("back wall inside", lambda d: d["workspace"].update(walls=_walls(back=0.39)), "workspace.walls.back"),
+    ("thin wall", lambda d: d["workspace"].update(walls=_walls(thickness=0)), "workspace.walls.thickness"),
+    ("unknown wall", lambda d: d["workspace"].update(walls=_walls(front=0.0)), "workspace.walls.front"),
     (
         "negative pose sigma extent",
         lambda d: d["objects"][1].update(pose_sigma={"x": 0, "y": 0, "yaw": 0, "extent": [0.01, -0.01]}),
@@ -181,7 +208,7 @@ def test_physical_limits_follow_the_config(tmp_path, config):
     from shelfpick.scene_io import SceneRules
 
     rules = SceneRules.from_config(config)
-    assert rules.max_height == pytest.approx(config.sim.shelf.clear_height - config.sim.grasp.lift)
+    assert rules.max_height == pytest.approx(config.cell.shelf.clear_height - config.sim.grasp.lift)
     assert rules.min_height == config.sim.grasp.min_height and rules.min_width == config.gripper.min_width
     # the generator's ranges lie within them, so every generated scene loads
     g = config.generator

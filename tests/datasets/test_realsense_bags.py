@@ -23,6 +23,7 @@ from rosbags.rosbag1 import Writer as Writer1
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from scipy.spatial.transform import Rotation
 
+from shelfpick.cell import world_from_base
 from shelfpick.cli.common import with_detector
 from shelfpick.cli.main import cli
 from shelfpick.datasets import (
@@ -33,7 +34,6 @@ from shelfpick.datasets import (
     load_extrinsics,
     read_bag,
     register_depth,
-    world_from_base,
     write_bag,
 )
 from shelfpick.datasets.bag_formats import BAG_FORMATS, ROS_DISTROS
@@ -410,7 +410,7 @@ def _perceived(path: Path, config, **kwargs):
     from shelfpick.perception.perceive import perceive
 
     (frame,) = read_bag(
-        path, config.perception.topics, config.camera.frame_ids, robot_base=config.perception.shelf.robot_base, **kwargs
+        path, config.perception.topics, config.camera.frame_ids, robot=config.cell.robot, **kwargs
     ).frames
     return frame, perceive(frame, config).scene
 
@@ -440,7 +440,7 @@ def test_a_realsense_tree_under_world_and_base_link(tmp_path, shot, geometric):
 def test_only_the_cameras_tree_plus_extrinsics_through_the_cli(tmp_path, shot, geometric):
     frame, want = shot
     path = _write_realsense(tmp_path / "rs_tree.mcap", frame, world_chain=None)
-    base_from_link = np.linalg.inv(world_from_base(geometric.camera.frame_ids, geometric.perception.shelf.robot_base))
+    base_from_link = np.linalg.inv(world_from_base(geometric.cell.robot))
     calib = _handeye_yaml(tmp_path / "calib.yaml", "base_link", "camera_link", base_from_link @ _world_from_link(frame))
     config_file = tmp_path / "geometric.yaml"
     config_file.write_text("perception: {detector: geometric}\n")
@@ -541,7 +541,7 @@ def test_a_wrist_camera_posed_by_the_arms_tf(tmp_path, shot, geometric):
     config = geometric.model_copy(update={"camera": geometric.camera.model_copy(update={"frame_ids": ids})})
     # an arm of two moving links, sampled 10 ms either side of the image; panda_hand -> camera_link
     # is the eye-in-hand calibration, on /tf_static
-    base = world_from_base(config.camera.frame_ids, config.perception.shelf.robot_base)
+    base = world_from_base(config.cell.robot)
     link1 = _rot_z(20, (0.0, 0.0, 0.333))
     hand_at = _rot_z(-35, (0.3, 0.1, 0.2))
     hand_from_camera = np.linalg.inv(link1 @ hand_at) @ np.linalg.inv(base) @ _world_from_link(frame)

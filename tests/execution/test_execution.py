@@ -614,3 +614,36 @@ def test_a_scene_without_a_plan_is_refused_before_any_episode(tmp_path, command,
         assert refused.exit_code == 3 and refused.stdout == "" and "no plan exists" in refused.stderr
     r = run_episode(scene, "optimal", config, perception="truth" if command == "retrieve" else None)
     assert r.no_plan and not r.success and r.cause.startswith("no plan")
+
+
+def _face(world, name, axis: int, side: int) -> float:
+    """The `side` (-1 low, +1 high) face along `axis` of a static box of the world."""
+    lo, hi = pb.getAABB(world.static[name], physicsClientId=world.client)
+    return (hi if side > 0 else lo)[axis]
+
+
+def test_the_world_stands_between_the_scenes_walls_or_the_cells(config):
+    from dataclasses import replace
+
+    from shelfpick.scene import NO_WALLS, Walls
+
+    scene = small_scene()
+    # no walls in the scene: the cell's (configs/cell.yaml), kept at its gaps from a wider workspace
+    wide = replace(scene, workspace=replace(scene.workspace, x=(-0.4, 0.4)))
+    own = replace(scene, workspace=replace(scene.workspace, walls=Walls(-0.33, 0.5, 0.41, 0.03)))
+    open_table = replace(scene, workspace=replace(scene.workspace, walls=NO_WALLS))
+    margin = 0.001  # PyBullet's AABB includes the collision margin
+    for s, (left, right, back) in (
+        (scene, (-0.38, 0.38, 0.43)),
+        (wide, (-0.48, 0.48, 0.43)),
+        (own, (-0.33, 0.5, 0.41)),
+    ):
+        with SimWorld(s, config) as w:
+            assert _face(w, "left", 0, +1) == pytest.approx(left, abs=2 * margin)
+            assert _face(w, "right", 0, -1) == pytest.approx(right, abs=2 * margin)
+            assert _face(w, "back", 1, -1) == pytest.approx(back, abs=2 * margin)
+    with SimWorld(open_table, config) as w:
+        assert not {"left", "right", "back"} & set(w.static)
+        assert w.wall_x == (-math.inf, math.inf)
+        x0, x1 = w.tub_inner[:2]
+        assert (x0 + x1) / 2 == pytest.approx(config.cell.drop_off.x)

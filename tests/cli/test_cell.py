@@ -97,6 +97,13 @@ def test_a_cell_file_must_give_every_key_and_moved_config_keys_say_where(tmp_pat
     del partial["drop_off"]
     with pytest.raises(ConfigError, match="cell.drop_off: Field required"):
         load_cell(_write(tmp_path / "partial.yaml", partial))
+    # a --config file's cell section changes only the keys it gives; --cell replaces the section
+    cfg = _write(tmp_path / "open.yaml", {"cell": {"walls": "none", "shelf": {"clear_height": 0.5}}})
+    merged = load_config(cfg).cell
+    assert merged.walls is None and merged.shelf == CellConfig.model_validate(_cell()).shelf.model_copy(
+        update={"clear_height": 0.5}
+    )
+    assert load_config(cfg, _write(tmp_path / "whole.yaml", _cell())).cell == load_config().cell
     old = _write(tmp_path / "old.yaml", {"sim": {"shelf": {"side_gap": 0.1}}})
     r = run("scene", "generate", "--n", 3, "--seed", 1, "--config", old)
     assert r.exit_code == 2 and "sim.shelf: moved to cell.shelf" in r.stderr
@@ -164,3 +171,28 @@ def test_cell_show_draws_the_cloud_and_reports_the_share_inside(tmp_path, bag):
     assert abs(near["board"]) < 0.003
     r = run("cell", "show", tmp_path / "far.yaml", "--bag", bag, "--out", out)
     assert r.exit_code == 2 and "already exists" in r.stderr
+
+
+def test_the_cells_in_docs_are_valid_and_the_measuring_recipe_holds(tmp_path):
+    import math
+    import re
+    from pathlib import Path
+
+    import numpy as np
+
+    from shelfpick.cell import world_from_base
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "cell.md").read_text()
+    blocks = re.findall(r"```yaml\n(.*?)```", text, re.DOTALL)
+    assert len(blocks) == 2
+    cells = [load_cell(_write(tmp_path / f"doc{i}.yaml", yaml.safe_load(b))) for i, b in enumerate(blocks)]
+    assert cells[0] == load_config().cell
+    # docs/cell.md's worked example: the front corners read in panda_link0, back to the shelf frame
+    robot = cells[0].robot
+    left, right = np.array([0.3, 0.3, 0.0]), np.array([0.3, -0.3, 0.0])
+    u = (right - left) / np.linalg.norm(right - left)
+    assert math.degrees(-math.atan2(u[1], u[0])) == robot.yaw_deg
+    m = world_from_base(robot)
+    assert np.allclose(m[:3, :3] @ left + m[:3, 3], [-0.3, 0.0, 0.0])
+    assert np.allclose(m[:3, :3] @ right + m[:3, 3], [0.3, 0.0, 0.0])
+    assert np.allclose(-(m[:3, :3] @ ((left + right) / 2)), [*robot.base, robot.height])

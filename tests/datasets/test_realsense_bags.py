@@ -468,6 +468,39 @@ def test_only_the_cameras_tree_plus_extrinsics_through_the_cli(tmp_path, shot, g
     _assert_same_scene(load_scene(tmp_path / "seen.json"), want)
 
 
+def test_cell_show_poses_a_calibrated_camera_through_the_cells_robot_base(tmp_path, shot, geometric):
+    """`cell show --extrinsics`: the camera hangs on the robot base, which stands where the cell
+    says; a base declared 2 cm further in and 1 cm higher moves the whole cloud so."""
+    import json
+
+    frame, _ = shot
+    path = _write_realsense(tmp_path / "rs_tree.mcap", frame, world_chain=None)
+    base_from_link = np.linalg.inv(world_from_base(geometric.cell.robot))
+    calib = _handeye_yaml(tmp_path / "calib.yaml", "base_link", "camera_link", base_from_link @ _world_from_link(frame))
+    cells = {"right": geometric.cell.to_data()}
+    cells["moved"] = cells["right"] | {"robot": cells["right"]["robot"] | {"base": [0.0, -0.28], "height": 0.01}}
+    seen = {}
+    for name, data in cells.items():
+        (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(data))
+        args = [
+            "cell",
+            "show",
+            str(tmp_path / f"{name}.yaml"),
+            "--bag",
+            str(path),
+            "--extrinsics",
+            str(calib),
+            "--json",
+        ]
+        r = CliRunner().invoke(cli, args)
+        assert r.exit_code == 0, r.output
+        (camera,) = json.loads(r.stdout)["cameras"]
+        seen[name] = {s["surface"]: s["offset"] for s in camera["surfaces"]}
+    assert abs(seen["right"]["board"]) < 0.003 and abs(seen["right"]["back wall"]) < 0.003
+    assert seen["moved"]["board"] == pytest.approx(seen["right"]["board"] + 0.01, abs=0.002)
+    assert seen["moved"]["back wall"] == pytest.approx(seen["right"]["back wall"] + 0.02, abs=0.002)
+
+
 def test_unaligned_depth_is_registered_with_the_tf_transform(tmp_path, shot, geometric):
     frame, want = shot
     chain = [("world", "camera_link", _world_from_link(frame))]

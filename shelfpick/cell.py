@@ -43,30 +43,44 @@ def cell_workspace(cell: CellConfig) -> Workspace:
     return Workspace(cell.workspace.x, cell.workspace.y, NO_WALLS if walls is None else walls)
 
 
+# Gaps between the workspace and the walls are rounded to this many decimals (a nanometre): the
+# distance declared, not the residue of subtracting two binary fractions (0.43 - 0.4 is
+# 0.030000000000000027), so that a wall stands at the workspace's edge plus the gap as written.
+GAP_DECIMALS = 9
+
+
+def _gap(a: float, b: float) -> float:
+    return round(a - b, GAP_DECIMALS)
+
+
 def scene_walls(workspace: Workspace, cell: CellConfig) -> Walls | None:
     """The walls a scene stands between: its own, none on an open table, or (not given) the
-    cell's at the cell's gaps from this workspace's edges. None: no walls."""
+    cell's, at the cell's gaps from this workspace's edges. None: no walls.
+
+    The gaps, not the cell's absolute faces, because a scene's workspace need not be the cell's
+    (`scene generate --width`), and the scene format defines a wall-less scene's walls by them;
+    a scene on the cell's own workspace gets the cell's walls to the nanometre."""
     if isinstance(workspace.walls, Walls):
         return workspace.walls
     if workspace.walls == NO_WALLS:
         return None
     walls = cell_walls(cell)
-    if walls is None or (workspace.x, workspace.y) == (cell.workspace.x, cell.workspace.y):
-        return walls
+    if walls is None:
+        return None
     (x0, x1), (_, y1) = cell.workspace.x, cell.workspace.y
     return Walls(
-        workspace.x[0] - (x0 - walls.left),
-        workspace.x[1] + (walls.right - x1),
-        workspace.y[1] + (walls.back - y1),
+        workspace.x[0] - _gap(x0, walls.left),
+        workspace.x[1] + _gap(walls.right, x1),
+        workspace.y[1] + _gap(walls.back, y1),
         walls.thickness,
     )
 
 
 def drop_off_centre(workspace: Workspace, cell: CellConfig) -> tuple[float, float]:
-    """Where the tub stands for a scene: the cell's place, moved along x with the workspace's
-    right edge when the scene's workspace is not the cell's."""
+    """Where the tub stands for a scene: at the cell's distance from the workspace's right edge
+    (the cell's place, for a scene on the cell's workspace), at the cell's y."""
     d = cell.drop_off
-    return (d.x + (workspace.x[1] - cell.workspace.x[1]), d.y)
+    return (workspace.x[1] + _gap(d.x, cell.workspace.x[1]), d.y)
 
 
 def world_from_base(robot: CellRobot, base: Sequence[float] | None = None) -> np.ndarray:

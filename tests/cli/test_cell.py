@@ -196,3 +196,18 @@ def test_the_cells_in_docs_are_valid_and_the_measuring_recipe_holds(tmp_path):
     assert np.allclose(m[:3, :3] @ left + m[:3, 3], [-0.3, 0.0, 0.0])
     assert np.allclose(m[:3, :3] @ right + m[:3, 3], [0.3, 0.0, 0.0])
     assert np.allclose(-(m[:3, :3] @ ((left + right) / 2)), [*robot.base, robot.height])
+
+
+def test_a_scene_without_walls_stands_at_the_cells_gaps_from_its_workspace():
+    from shelfpick.cell import drop_off_centre, scene_walls
+    from shelfpick.scene import NO_WALLS, Walls, Workspace
+
+    cell = load_config().cell
+    # the gaps as written (8 cm, 8 cm, 3 cm; the tub 40 cm right of the edge), added to each edge
+    assert scene_walls(Workspace((-0.3, 0.3), (0.0, 0.4)), cell) == Walls(-0.3 - 0.08, 0.3 + 0.08, 0.4 + 0.03, 0.02)
+    assert scene_walls(Workspace((-0.5, 0.4), (0.0, 0.6)), cell) == Walls(-0.5 - 0.08, 0.4 + 0.08, 0.6 + 0.03, 0.02)
+    assert drop_off_centre(Workspace((-0.5, 0.4), (0.0, 0.6)), cell) == (0.4 + 0.4, -0.3)
+    own = Walls(-0.6, 0.6, 0.7, 0.01)
+    assert scene_walls(Workspace((-0.5, 0.4), (0.0, 0.6), own), cell) == own
+    assert scene_walls(Workspace((-0.5, 0.4), (0.0, 0.6), NO_WALLS), cell) is None
+    assert scene_walls(Workspace((-0.3, 0.3), (0.0, 0.4)), CellConfig.model_validate(_cell(walls="none"))) is None

@@ -7,7 +7,8 @@ gap: 0.005              # m, smallest distance between two footprints
 placement_tries: 200    # random positions tried per object before the attempt restarts
 max_attempts: 2000      # whole-scene attempts before generation fails with an error
 max_fill: 0.5           # refuse at once when the footprints would cover more of the shelf than this
-require_reachable: true # re-draw a pose whose object the gripper could hold from no direction
+require_reachable: true # re-draw a pose whose object the gripper could hold from no direction clear of the
+                        # shelf's walls (false: such objects may stand, e.g. to test wall-blocked scenes)
 require_solvable: true  # keep only scenes with a valid plan (checked with the exact solver)
 shape_weights: {cylinder: 0.4, cup: 0.2, box: 0.4}
 # Heights start at 10 cm: a horizontal side grasp by the Panda needs its pads about 8.5 cm up

@@ -7,10 +7,11 @@ shelf:
   board_thickness: 0.02
   clear_height: 0.38                # board top to the top board's underside: too low for any overhead
                                     # grasp (a 0.2 m object + 0.156 m gripper + wrist), room for the elbow
+  # the walls of a scene that names none (`workspace.walls`; the planar model plans with them,
+  # shelfpick/walls.py): this far outside the workspace, this thick
   wall_thickness: 0.02
   back_gap: 0.03                    # from the workspace's back edge to the back wall
-  side_gap: 0.08                    # from the workspace's side edges to the side walls: the
-                                    # planar model knows no walls, so leave the fingers room
+  side_gap: 0.08                    # from the workspace's side edges to the side walls
 tub:
   offset_x: 0.40                    # beside the shelf: from the workspace's right edge
   y: -0.3

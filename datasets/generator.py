@@ -5,7 +5,7 @@ only if its footprint stays inside and at least `gap` from every footprint place
 A finished layout is kept only if it is a real retrieval problem: the target is not
 graspable as the shelf stands, and at least one object is. By default (configs/generator.yaml)
 every object is also posed so that the gripper could hold it from some direction of its
-sector, and the scene must have a valid plan: a benchmark of planners on scenes that no
+sector that no wall of the shelf stands in (`require_reachable`), and the scene must have a valid plan: a benchmark of planners on scenes that no
 planner can solve would measure nothing.
 """
 
@@ -19,9 +19,9 @@ from shelfpick.config import BoxRanges, Config, GeneratorConfig
 from shelfpick.errors import GenerationError
 from shelfpick.geometry import bounds, circumradius, footprint, footprint_distance
 from shelfpick.planning.algorithms.optimal import plan_optimal
+from shelfpick.planning.directions import directions
 from shelfpick.planning.feasibility import ModelFeasibility
 from shelfpick.planning.model import GraspModel
-from shelfpick.planning.reachability import reachable
 from shelfpick.scene import Scene, SceneObject, Workspace
 
 TARGET_ID = "target"
@@ -69,10 +69,9 @@ def _random_object(rng, oid: str, gen: GeneratorConfig) -> SceneObject:
     )
 
 
-def _has_reachable_bin(obj: SceneObject, base: tuple[float, float], config: Config) -> bool:
-    ref = math.atan2(base[1] - obj.y, base[0] - obj.x)
-    phi = ref + np.asarray(config.model.bin_offsets_rad())
-    return bool(reachable(obj, phi, config.gripper, config.model).any())
+def _has_graspable_bin(obj: SceneObject, base: tuple[float, float], ws: Workspace, config: Config) -> bool:
+    """Some direction of the object's sector that the stroke allows and no wall stands in."""
+    return bool(directions([obj], base, ws, config).graspable.any())
 
 
 def _place(rng, template: SceneObject, placed: list, ws: Workspace, base, config: Config):
@@ -81,13 +80,16 @@ def _place(rng, template: SceneObject, placed: list, ws: Workspace, base, config
         obj = template.moved(
             x=float(rng.uniform(*ws.x)), y=float(rng.uniform(*ws.y)), yaw=float(rng.uniform(-math.pi, math.pi))
         )
-        if gen.require_reachable and not _has_reachable_bin(obj, base, config):
-            continue
         pieces = footprint(obj)
         inside = all(
             ws.x[0] <= b[0] and b[1] <= ws.x[1] and ws.y[0] <= b[2] and b[3] <= ws.y[1] for b in map(bounds, pieces)
         )
-        if inside and all(_clear(obj, pieces, other, gen.gap) for other in placed):
+        # every test must pass; the cheap ones first
+        if (
+            inside
+            and all(_clear(obj, pieces, other, gen.gap) for other in placed)
+            and not (gen.require_reachable and not _has_graspable_bin(obj, base, ws, config))
+        ):
             return obj, pieces
     return None
 

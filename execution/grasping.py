@@ -74,7 +74,7 @@ def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config
         raise MotionError("the approach direction does not lead out of the shelf front")
     d_front = max((grasp_pos[1] - (world.shelf_front_y - g.pregrasp_clearance)) / -u[1], 0.0)
     x0, x1 = world.shelf_box[0] + g.wall_clearance, world.shelf_box[1] - g.wall_clearance
-    if abs(u[0]) < 1e-9:
+    if abs(u[0]) < 1e-9 or world.walls is None:
         d_wall = math.inf
     else:
         # the gripper and wrist stand behind the pinch point along the line: they must fit too
@@ -87,6 +87,8 @@ def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config
 def exit_position(world: SimWorld, pos: np.ndarray, config: Config) -> np.ndarray:
     """A point straight in front of the shelf opening, for a held object whose approach began inside."""
     g = config.sim.grasp
+    if world.walls is None:  # an open table: straight out in front
+        return np.array([pos[0], world.shelf_front_y - g.pregrasp_clearance, pos[2]])
     x0, x1 = world.shelf_box[0] + g.wall_clearance, world.shelf_box[1] - g.wall_clearance
     return np.array([float(np.clip(pos[0], x0, x1)), world.shelf_front_y - g.pregrasp_clearance, pos[2]])
 

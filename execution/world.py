@@ -29,6 +29,7 @@ from shelfpick.execution.robot_model import (
     robot_urdf_path,
 )
 from shelfpick.scene import Scene, SceneObject
+from shelfpick.walls import default_walls, wall_rects, walls_of
 
 
 @dataclass
@@ -103,16 +104,22 @@ class SimWorld:
         return body
 
     def _build_shelf(self) -> None:
+        """The board, the top board and the walls the model plans with (`shelfpick.walls`):
+        the scene's own, or the configured shelf's. With `walls: none` there are no side or
+        back walls; the boards then span the configured shelf's extent around the workspace."""
         ws, sh = self.scene.workspace, self.sim.shelf
         t, h = sh.board_thickness, sh.clear_height
-        x0, x1 = ws.x[0] - sh.side_gap, ws.x[1] + sh.side_gap
-        y0, y1 = ws.y[0], ws.y[1] + sh.back_gap
+        self.walls = walls_of(ws, self.config)
+        outline = self.walls or default_walls(ws, self.config)
+        x0, x1 = outline.left, outline.right
+        y0, y1 = ws.y[0], outline.back
         cx, cy, hx, hy = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
-        self._box("board", [hx + t, hy + t / 2, t / 2], [cx, cy + t / 2, -t / 2])
-        self._box("top", [hx + t, hy + t / 2, t / 2], [cx, cy + t / 2, h + t / 2])
-        self._box("back", [hx + t, t / 2, h / 2 + t], [cx, y1 + t / 2, h / 2])
-        self._box("left", [t / 2, hy + t / 2, h / 2 + t], [x0 - t / 2, cy + t / 2, h / 2])
-        self._box("right", [t / 2, hy + t / 2, h / 2 + t], [x1 + t / 2, cy + t / 2, h / 2])
+        wt = outline.thickness
+        self._box("board", [hx + wt, hy + wt / 2, t / 2], [cx, cy + wt / 2, -t / 2])
+        self._box("top", [hx + wt, hy + wt / 2, t / 2], [cx, cy + wt / 2, h + t / 2])
+        if self.walls is not None:
+            for name, piece in wall_rects(self.walls, y0).items():
+                self._box(name, [piece.hx, piece.hy, h / 2 + t], [piece.cx, piece.cy, h / 2])
         self.shelf_front_y = y0
         self.shelf_box = (x0, x1, y0, y1, h)
 

@@ -92,3 +92,14 @@ def blocking_matrix(
     rows = np.arange(nq)
     out[rows, :, rows if owners is None else owners] = False
     return out
+
+
+def rects_block(positions: Floats, angles: Floats, half_widths: Floats, rects: list[Rect], eps: float) -> Flags:
+    """W[r, k]: corridor k of query row r meets the interior of any of `rects` (fixed
+    obstacles that belong to no object: the shelf's walls)."""
+    if not rects:
+        return np.zeros(angles.shape, dtype=bool)
+    ux, uy = np.cos(angles)[..., None], np.sin(angles)[..., None]
+    hit = _rects_block(positions, ux, uy, half_widths[..., None], rects, eps)  # (nq, B, m)
+    flags: Flags = np.any(hit, axis=-1)
+    return flags

@@ -19,8 +19,9 @@ import numpy as np
 from shelfpick.config import Config
 from shelfpick.geometry import footprint
 from shelfpick.planning.blocking import blocking_matrix
-from shelfpick.planning.reachability import corridor_widths, reachable_table
+from shelfpick.planning.directions import directions
 from shelfpick.scene import Scene, natural_key
+from shelfpick.walls import walls_of
 
 INF = math.inf
 
@@ -83,7 +84,7 @@ class GraspModel:
         self.obstacles = obstacles or scene
         self.also_reach = tuple(also_reach)
         self.config = config
-        gripper, model = config.gripper, config.model
+        model = config.model
         self.n = len(scene)
         self.ids = scene.ids
         self.target = scene.target_index
@@ -95,20 +96,22 @@ class GraspModel:
         to_base = base - self.pos
         self.ref = np.arctan2(to_base[:, 1], to_base[:, 0])  # (n,)
         self.theta = np.asarray(model.bin_offsets_rad())  # (B,)
-        self.phi = self.ref[:, None] + self.theta[None, :]  # (n, B)
         self.n_bins = len(self.theta)
-
-        objects = list(scene.objects)
-        self.reach = reachable_table(objects, self.phi, gripper, model)  # (n, B)
-        for other in also_reach:
-            self.reach |= reachable_table(list(other.objects), self.phi, gripper, model)
-        width = corridor_widths(objects, self.phi, model)
-        self.half_width = width / 2 + gripper.finger + gripper.safety
+        self.walls = walls_of(scene.workspace, config)
+        table = directions(
+            list(scene.objects), scene.robot_base, scene.workspace, config, [list(o.objects) for o in also_reach]
+        )
+        self.phi = table.phi  # (n, B)
+        self.reach = table.reach  # (n, B): the stroke allows the bin
+        self.walled = table.walled  # (n, B): a wall stands in the bin's corridor
+        self.half_width = table.half_width
+        graspable = table.graspable
+        self.graspable_table = graspable  # (n, B): reachable and clear of every wall
         self._prints = [footprint(o, model.footprint) for o in self.obstacles.objects]
-        self.graspable_bins: list[list[int]] = [np.flatnonzero(self.reach[q]).tolist() for q in range(self.n)]
+        self.graspable_bins: list[list[int]] = [np.flatnonzero(graspable[q]).tolist() for q in range(self.n)]
         # Planners only ever look at graspable bins, so only their corridors are built here;
         # the full matrix (for pictures and the histogram of every bin) is built on demand.
-        q_idx, k_idx = np.nonzero(self.reach)
+        q_idx, k_idx = np.nonzero(graspable)
         hits = blocking_matrix(
             self.pos[q_idx],
             self.phi[q_idx, k_idx][:, None],
@@ -118,7 +121,7 @@ class GraspModel:
             owners=q_idx,
         )
         packed = pack_rows(hits[:, 0, :])
-        ends = np.cumsum(self.reach.sum(axis=1)).tolist()
+        ends = np.cumsum(graspable.sum(axis=1)).tolist()
         # grasp_masks[q][j]: objects blocking graspable bin graspable_bins[q][j]
         self.grasp_masks: list[list[int]] = [packed[a:b] for a, b in zip([0] + ends[:-1], ends)]
         self.min_masks: list[list[int]] = [_minimal(set(m)) for m in self.grasp_masks]
@@ -203,6 +206,13 @@ class GraspModel:
         """H_G(target): removals still needed, since one target bin must be emptied."""
         return self.h_g(self.target, self.all if remaining is None else remaining)
 
+    def no_direction_reason(self, q: int) -> str:
+        """Why q has no graspable bin (a predicate for its name): the stroke rules every bin
+        out, or walls the rest."""
+        if self.reach[q].any():
+            return "has no graspable direction (every one the gripper could take meets a wall of the shelf)"
+        return "has no graspable direction"
+
     # -- plans --------------------------------------------------------------------------
     def check_plan(self, sequence: list[int]) -> str | None:
         """None when the plan is valid under the full model, else the reason it is not."""
@@ -215,7 +225,7 @@ class GraspModel:
             if not self.graspable(q, remaining):
                 blockers = min((m & remaining for m in self.min_masks[q]), key=int.bit_count, default=None)
                 why = (
-                    "it has no graspable direction"
+                    "it " + self.no_direction_reason(q)
                     if blockers is None
                     else "blocked by " + ", ".join(self.ids[i] for i in bits(blockers))
                 )

@@ -70,9 +70,28 @@ class SceneObject:
 
 
 @dataclass(frozen=True)
+class Walls:
+    """The shelf's fixed walls (`workspace.walls`): the inner faces of the left and right side
+    walls (x) and of the back wall (y), and their thickness. They are never removed; a
+    corridor meeting one is not a way the gripper can come (docs/model.md, "Walls")."""
+
+    left: float
+    right: float
+    back: float
+    thickness: float
+
+
+NO_WALLS: Literal["none"] = "none"  # `workspace.walls: "none"`: an open table, the model of version 1
+WallsSetting = Walls | Literal["none"] | None  # None: the configured shelf's walls (shelfpick.walls)
+
+
+@dataclass(frozen=True)
 class Workspace:
     x: tuple[float, float]
     y: tuple[float, float]
+    # None leaves the walls to the configured shelf, so a scene built without a word about
+    # walls (a generated or perceived one) stands in the shelf the simulator builds
+    walls: WallsSetting = None
 
     @property
     def width(self) -> float:

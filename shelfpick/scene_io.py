@@ -25,11 +25,14 @@ from shelfpick.geometry import bounds, footprint, footprints_overlap
 from shelfpick.scene import (
     DEFAULT_HANDLE_LENGTH,
     DEFAULT_HANDLE_WIDTH,
+    NO_WALLS,
     SCHEMA,
     SHAPES,
     PoseSigma,
     Scene,
     SceneObject,
+    Walls,
+    WallsSetting,
     Workspace,
 )
 
@@ -196,6 +199,34 @@ def _extent_sigma(value: Any, where: str) -> tuple[float, float]:
     return (a, b)
 
 
+_WALL_KEYS = ("left", "right", "back", "thickness")
+
+
+def _walls(value: Any, x: tuple[float, float], y: tuple[float, float], eps: float) -> WallsSetting:
+    """`workspace.walls`: "none", or the walls' inner faces and thickness, every face on or
+    outside the workspace (objects stand inside it, so none can then cross a wall)."""
+    if value == NO_WALLS:
+        return NO_WALLS
+    if not isinstance(value, dict):
+        raise SceneError("workspace.walls", f'must be "none" or an object {{{", ".join(_WALL_KEYS)}}}')
+    _mapping(value, "workspace.walls", set(_WALL_KEYS))
+    left, right, back = (
+        _number(_required(value, k, "workspace.walls"), f"workspace.walls.{k}") for k in _WALL_KEYS[:3]
+    )
+    thickness = _number(_required(value, "thickness", "workspace.walls"), "workspace.walls.thickness", positive=True)
+    for key, face, edge, inside in (
+        ("left", left, x[0], left > x[0] + eps),
+        ("right", right, x[1], right < x[1] - eps),
+        ("back", back, y[1], back < y[1] - eps),
+    ):
+        if inside:
+            raise SceneError(
+                f"workspace.walls.{key}",
+                f"{face:g} lies inside the workspace (its {key} edge is {edge:g}): a wall stands on or outside it",
+            )
+    return Walls(left, right, back, thickness)
+
+
 def _check_cell(scene: Scene, rules: SceneRules) -> None:
     """Every object is one the cell can take out (any of them may have to be removed), and the
     robot stands outside the workspace."""
@@ -261,11 +292,10 @@ def scene_from_dict(data: Any, eps: float = 0.0, rules: SceneRules | None = None
     schema = _required(data, "schema", "")
     if schema != SCHEMA:
         raise SceneError("schema", f"must be {SCHEMA!r}, got {_show(schema)}")
-    ws = _mapping(_required(data, "workspace", ""), "workspace", {"x", "y"})
-    workspace = Workspace(
-        _interval(_required(ws, "x", "workspace"), "workspace.x"),
-        _interval(_required(ws, "y", "workspace"), "workspace.y"),
-    )
+    ws = _mapping(_required(data, "workspace", ""), "workspace", {"x", "y", "walls"})
+    wx = _interval(_required(ws, "x", "workspace"), "workspace.x")
+    wy = _interval(_required(ws, "y", "workspace"), "workspace.y")
+    workspace = Workspace(wx, wy, _walls(ws["walls"], wx, wy, eps) if "walls" in ws else None)
     robot = _mapping(_required(data, "robot", ""), "robot", {"base"})
     base = _pair(_required(robot, "base", "robot"), "robot.base")
     objects_raw = _required(data, "objects", "")
@@ -328,10 +358,22 @@ def object_to_dict(o: SceneObject) -> dict[str, Any]:
     return out
 
 
+def workspace_to_dict(ws: Workspace) -> dict[str, Any]:
+    """The workspace as a file has it; walls only where the scene names its own (absent, a
+    reader takes the configured shelf's, as this scene does)."""
+    out: dict[str, Any] = {"x": list(ws.x), "y": list(ws.y)}
+    if isinstance(ws.walls, Walls):
+        w = ws.walls
+        out["walls"] = {"left": w.left, "right": w.right, "back": w.back, "thickness": w.thickness}
+    elif ws.walls == NO_WALLS:
+        out["walls"] = NO_WALLS
+    return out
+
+
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
     return {
         "schema": SCHEMA,
-        "workspace": {"x": list(scene.workspace.x), "y": list(scene.workspace.y)},
+        "workspace": workspace_to_dict(scene.workspace),
         "robot": {"base": list(scene.robot_base)},
         "target": scene.target,
         "objects": [object_to_dict(o) for o in scene.objects],

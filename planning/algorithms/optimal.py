@@ -70,7 +70,7 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
     masks = usable_masks(model)
     if not masks[target]:
         why = (
-            "the target has no graspable direction"
+            "the target " + model.no_direction_reason(target)
             if not model.graspable_bins[target]
             else "every graspable direction of the target is blocked by an object that can never be removed"
         )

@@ -11,6 +11,8 @@ from shelfpick.errors import SceneError
 from shelfpick.scene_io import load_scene, save_scene, scene_from_dict, scene_to_dict
 from tests.helpers import spec_example
 
+WALLS = {"left": -0.38, "right": 0.38, "back": 0.43, "thickness": 0.02}
+
 
 def test_spec_example_loads_with_defaults(tmp_path):
     data = spec_example()
@@ -23,6 +25,23 @@ def test_spec_example_loads_with_defaults(tmp_path):
     assert scene.get("o1").yaw == 0.0
     assert scene.get("o2").handle_length == 0.025 and scene.get("o2").handle_width == 0.01
     assert scene.get("target").size == (0.12, 0.05, 0.16)
+
+
+@pytest.mark.parametrize("walls", [WALLS, "none", dict(WALLS, left=-0.3, right=0.3, back=0.4), None])
+def test_walls_round_trip(tmp_path, walls):
+    from shelfpick.scene import Walls
+
+    data = spec_example()
+    if walls is not None:
+        data["workspace"]["walls"] = walls
+    scene = scene_from_dict(data)
+    expected = None if walls is None else walls if walls == "none" else Walls(**walls)
+    assert scene.workspace.walls == expected
+    path = tmp_path / "w.json"
+    save_scene(scene, path)
+    assert load_scene(path) == scene
+    # a scene naming no walls is written naming none: a reader takes the configured shelf's
+    assert ("walls" in json.loads(path.read_text())["workspace"]) == (walls is not None)
 
 
 def test_round_trip_is_exact(tmp_path):
@@ -81,6 +100,23 @@ REJECTIONS = [
         lambda d: d["objects"][1].update(pose_sigma={"x": 0, "y": 0, "yaw": 0, "extent": [0.01]}),
         "objects[1].pose_sigma.extent",
     ),
+    ("walls not an object", lambda d: d["workspace"].update(walls=[1, 2]), "workspace.walls"),
+    ("walls misspelt none", lambda d: d["workspace"].update(walls="None"), "workspace.walls"),
+    (
+        "walls missing a face",
+        lambda d: d["workspace"].update(walls={"left": -0.4, "right": 0.4}),
+        "workspace.walls.back",
+    ),
+    ("walls unknown key", lambda d: d["workspace"].update(walls=dict(WALLS, front=0.0)), "workspace.walls.front"),
+    (
+        "wall thickness zero",
+        lambda d: d["workspace"].update(walls=dict(WALLS, thickness=0)),
+        "workspace.walls.thickness",
+    ),
+    ("left wall inside", lambda d: d["workspace"].update(walls=dict(WALLS, left=-0.25)), "workspace.walls.left"),
+    ("right wall inside", lambda d: d["workspace"].update(walls=dict(WALLS, right=0.29)), "workspace.walls.right"),
+    ("back wall inside", lambda d: d["workspace"].update(walls=dict(WALLS, back=0.39)), "workspace.walls.back"),
+    ("wall a string", lambda d: d["workspace"].update(walls=dict(WALLS, back="0.5")), "workspace.walls.back"),
     (
         "negative pose sigma extent",
         lambda d: d["objects"][1].update(pose_sigma={"x": 0, "y": 0, "yaw": 0, "extent": [0.01, -0.01]}),

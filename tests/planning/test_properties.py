@@ -45,7 +45,9 @@ def scene_for(n: int, seed: int, cfg):
 def ref_graspable(m: GraspModel, q: int, removed: set[int]) -> bool:
     """Graspability straight from the blocking matrix, without the planners' bit masks."""
     others = [i for i in range(m.n) if i != q and i not in removed]
-    return any(m.reach[q, k] and not m.block[q, k, others].any() for k in range(m.n_bins))
+    # graspable: reachable by the stroke and clear of the walls (test_walls checks those
+    # against an independent kernel), then free of every remaining object
+    return any(m.reach[q, k] and not m.walled[q, k] and not m.block[q, k, others].any() for k in range(m.n_bins))
 
 
 def ref_valid(m: GraspModel, ids: list[str]) -> bool:
@@ -126,7 +128,8 @@ def test_generated_scenes_meet_the_paper_constraints(n, seed):
     assert not m.graspable(m.target, m.all)
     assert any(m.graspable(q, m.all) for q in range(n) if q != m.target)
     assert plan_scene(scene, "optimal", BASE).valid  # require_solvable is on by default
-    assert all(m.reach[q].any() for q in range(n))  # and so is require_reachable
+    # and so is require_reachable: every object has a direction the stroke allows and no wall stands in
+    assert all(m.graspable_bins[q] for q in range(n))
 
 
 def _shapely_piece(piece):

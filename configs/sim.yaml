@@ -116,6 +116,8 @@ motion:
   line_ik_fd_step: 0.00001          # rad: joint step of the finite-difference Jacobian
   simplify_rounds: 200               # cap on OMPL's simplification rounds per path (it converges in 25-90)
   max_directions: 10                # free approach directions tried per grasp before giving up
+  why_directions: 3                 # of those, how many are planned again with the shelf otherwise empty when all
+                                    # fail, to name the objects the arm would hit (the feasibility hook's "why")
 judge:
   max_shift: 0.02                   # an unchosen object moved more than this failed the episode
   max_tilt_deg: 20.0

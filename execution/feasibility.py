@@ -3,7 +3,9 @@
 Asked whether object q can come out of a hypothetical state, it first applies the full-model
 check, then plans the real grasp motion in the simulated world with the objects of that
 state: those already planned out are moved aside, the arm starts from home. Answers are
-cached per (object, state, approach angle), and the time spent is reported separately from tree search.
+cached per (object, state, approach angle), and the time spent is reported separately from
+tree search. A refusal says why: the objects the arm or the held object would hit, or that
+the arm cannot take the object even from an otherwise empty shelf.
 """
 
 from __future__ import annotations
@@ -16,11 +18,13 @@ import pybullet as pb
 
 from shelfpick.config import Config
 from shelfpick.execution.appearance import plain
+from shelfpick.execution.arm_hits import motion_hits
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
 from shelfpick.execution.squaring import bin_swept_masks
 from shelfpick.execution.world import SimWorld
+from shelfpick.planning.feasibility import Refusal
 from shelfpick.planning.inflate import inflated_scene
 from shelfpick.planning.model import GraspModel, free_bins
 
@@ -129,7 +133,12 @@ def plan_any_direction(
 
 
 class MotionFeasibility:
-    """Feasibility = full-model graspable and a grasp motion exists (IK, approach, RRTConnect)."""
+    """Feasibility = full-model graspable and a grasp motion exists (IK, approach, RRTConnect).
+
+    A refusal says why (`Refusal`): when the arm cannot take the object even with the shelf
+    otherwise empty, that it is unreachable; else the objects that the motions it finds with
+    the shelf otherwise empty, along the directions it tried, would hit (the fewest of them,
+    `arm_hits`)."""
 
     def __init__(self, world: SimWorld, config: Config, seed: int):
         self.world = world
@@ -138,33 +147,58 @@ class MotionFeasibility:
         self.stats = PlanStats()
         # (object, objects gone) -> {approach angle: None (a motion exists) or why not}
         self.cache: dict[tuple[str, frozenset], dict[float, str | None]] = {}
+        # (object, objects gone, angle) -> the motion found, for replaying it in other states
+        self.motions: dict[tuple[str, frozenset, float], GraspMotion] = {}
+        # (object, objects gone, angles tried) -> the refusal, with its reasons
+        self.refusals: dict[tuple[str, frozenset, tuple[float, ...]], str] = {}
         self.motion_time_s = 0.0
         self.calls = 0
 
     def __call__(self, model: GraspModel, remaining: int, q: int) -> str | None:
         if not model.graspable(q, remaining):
             return f"{model.ids[q]!r} is not graspable in this state"
+        oid = model.ids[q]
         gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)
         # the directions tried differ between a plain and a grown model; each angle's answer is
         # its own (own generator), so answers are kept per (object, state) and angle
         directions = direction_tries(model, q, remaining, self.config)
-        known = self.cache.setdefault((model.ids[q], gone), {})
+        known = self.cache.setdefault((oid, gone), {})
         if any(phi in known and known[phi] is None for phi in directions):
             return None
-        if directions and all(phi in known for phi in directions):
-            return f"no motion for {model.ids[q]!r}: {known[directions[-1]]}"
-        self.calls += 1
+        key = (oid, gone, tuple(directions))
+        if key in self.refusals:
+            return self.refusals[key]
+        if not (directions and all(phi in known for phi in directions)):
+            self.calls += 1
+            start = time.perf_counter()
+            found = self._plan(model, q, remaining, gone, directions, known)
+            self.motion_time_s += time.perf_counter() - start
+            if found:
+                return None
+        why = f"no motion for {oid!r}: {known[directions[-1]]}" if directions else f"{oid!r}: no direction to try"
         start = time.perf_counter()
+        refusal = self._explain(model, q, remaining, directions, why)
+        self.motion_time_s += time.perf_counter() - start
+        self.refusals[key] = refusal
+        return refusal
+
+    def _plan(
+        self,
+        model: GraspModel,
+        q: int,
+        remaining: int,
+        gone: frozenset,
+        directions: list[float],
+        known: dict[float, str | None],
+    ) -> bool:
+        """Plan q's grasp along `directions` with `gone` parked away, the arm at home; the
+        answers go into `known`, a motion found into `motions`."""
         w = self.world
         with preserved(w):
-            # in a fixed order: a set's order follows PYTHONHASHSEED, and the order bodies are
-            # moved in changes Bullet's contact order, so physics after this would differ per process
-            for oid in sorted(gone):
-                if oid in w.bodies:
-                    pb.resetBasePositionAndOrientation(w.bodies[oid], AWAY, (0, 0, 0, 1), physicsClientId=w.client)
+            self._park(gone)
             w.set_arm(self.config.sim.robot.home)
             try:
-                plan_any_direction(
+                grasp = plan_any_direction(
                     w,
                     model,
                     q,
@@ -177,11 +211,54 @@ class MotionFeasibility:
                     directions,
                     known,
                 )
-                answer = None
-            except MotionError as exc:
-                answer = f"no motion for {model.ids[q]!r}: {exc}"
-        self.motion_time_s += time.perf_counter() - start
-        return answer
+            except MotionError:
+                return False
+        self.motions[(model.ids[q], gone, grasp.phi)] = grasp
+        return True
+
+    def _park(self, gone) -> None:
+        w = self.world
+        # in a fixed order: a set's order follows PYTHONHASHSEED, and the order bodies are
+        # moved in changes Bullet's contact order, so physics after this would differ per process
+        for oid in sorted(gone):
+            if oid in w.bodies:
+                pb.resetBasePositionAndOrientation(w.bodies[oid], AWAY, (0, 0, 0, 1), physicsClientId=w.client)
+
+    def _explain(self, model: GraspModel, q: int, remaining: int, directions: list[float], why: str) -> str:
+        """The refusal of q in `remaining`, with its reasons where they can be found."""
+        alone = 1 << q
+        if remaining == alone:
+            return Refusal(why, unreachable=True)
+        if self(model, alone, q) is not None:
+            return Refusal(f"{why} (the arm cannot take it even from an otherwise empty shelf)", unreachable=True)
+        oid = model.ids[q]
+        empty = frozenset(model.ids[i] for i in range(model.n) if i != q)
+        known = self.cache.setdefault((oid, empty), {})
+        # motions with the shelf otherwise empty: along the first few directions tried here,
+        # else the one the empty shelf's own answer found
+        motions = []
+        for phi in directions[: self.config.sim.motion.why_directions]:
+            if (oid, empty, phi) not in self.motions and phi not in known:
+                self._plan(model, q, alone, empty, [phi], known)
+            if (oid, empty, phi) in self.motions:
+                motions.append(self.motions[(oid, empty, phi)])
+        if not motions:
+            motions = [m for (o, g, _), m in self.motions.items() if o == oid and g == empty][:1]
+        present = {model.ids[i] for i in range(model.n) if remaining >> i & 1 and i != q}
+        gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)
+        best: list[int] | None = None
+        w = self.world
+        for grasp in motions:
+            with preserved(w):
+                self._park(gone)
+                hits = motion_hits(w, grasp, self.config, present)
+            ranked = sorted((model.scene.index(o) for o in hits), key=lambda i: (model.dist[q, i], model.id_order[i]))
+            if ranked and (best is None or len(ranked) < len(best)):
+                best = ranked
+        if not best:
+            return why
+        names = [model.ids[i] for i in best]
+        return Refusal(f"{why} (on its way the arm would hit {', '.join(names)})", names)
 
     def verified_angles(self, oid: str, gone=()) -> list[float]:
         """The approach angles a motion was found for, for `oid` with `gone` out, in the order

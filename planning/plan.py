@@ -22,6 +22,7 @@ class PlanResult:
     optimal: bool | None = None  # K == K*, when K* is known
     decision_times_s: list[float] = field(default_factory=list)  # online planners: one per removal
     motion_time_s: float = 0.0  # time spent in the feasibility hook's motion planner
+    for_arm: list[str] = field(default_factory=list)  # removals the model alone did not ask for: the arm did
 
     @property
     def removed(self) -> int | None:
@@ -46,6 +47,7 @@ class PlanResult:
             "decision_times_s": d["decision_times_s"],
             "motion_time_s": self.motion_time_s,
             "tree_search_time_s": self.planning_time_s - self.motion_time_s,
+            "for_arm": self.for_arm,
         }
 
 
@@ -58,3 +60,4 @@ class SearchOutcome:
     reason: str | None = None
     proven_infeasible: bool = False
     decision_times_s: list[float] = field(default_factory=list)
+    for_arm: list[int] = field(default_factory=list)  # members of `sequence` added for the arm (a hook's refusal)

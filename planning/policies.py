@@ -157,7 +157,7 @@ class Online(_Base):
         model = GraspModel(belief, self.config)
         if self.d_max is None:
             self.d_max = model.farthest(model.target)
-        idx, _ = next_removal(model, model.all, self.d_max, hook, self.config.planner)
+        idx, _, _ = next_removal(model, model.all, self.d_max, hook, self.config.planner)
         motion = hook.motion_time_s - before
         spent = time.perf_counter() - t0 - motion
         if idx is None:

@@ -77,6 +77,7 @@ def plan_scene(
     if outcome.sequence is not None:
         why = model.check_plan(outcome.sequence)
         result.sequence = [model.ids[i] for i in outcome.sequence]
+        result.for_arm = [model.ids[i] for i in outcome.sequence if i in set(outcome.for_arm)]
         if why is None:
             result.valid, result.status = True, "ok"
             result.optimal = None if k_star is None else result.removed == k_star

@@ -447,6 +447,7 @@ class MotionConfig(_Strict):
     sigma_margin_cap: float = Field(ge=0, le=0.02)  # Bullet reports no contact beyond its 2 cm breaking threshold
     simplify_rounds: int = Field(ge=0)
     max_directions: int = Field(gt=0)
+    why_directions: int = Field(ge=0)
 
 
 class JudgeConfig(_Strict):

@@ -19,11 +19,10 @@ be removed are dropped up front.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Iterator
 
 from shelfpick.config import PlannerConfig
 from shelfpick.planning.algorithms.budget import Budget, BudgetExceeded
-from shelfpick.planning.feasibility import Feasibility, find_order
+from shelfpick.planning.feasibility import Feasibility, RefusalMemo, arm_blockers, find_order
 from shelfpick.planning.model import GraspModel, bits
 from shelfpick.planning.plan import SearchOutcome
 
@@ -57,13 +56,6 @@ def greedy_removal(masks: list[list[int]], chosen: int) -> tuple[list[int], int]
     return order, pending
 
 
-def _repairs(masks: list[list[int]], chosen: int, stuck: int) -> Iterator[int]:
-    for t in bits(stuck):
-        for m in masks[t]:
-            if not m & stuck:
-                yield chosen | m
-
-
 def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfig) -> SearchOutcome:
     budget = Budget(planner.optimal.max_nodes, planner.optimal.time_limit_s)
     target = model.target
@@ -76,23 +68,25 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
         )
         return SearchOutcome(None, 0, why, proven_infeasible=True)
 
+    memo = RefusalMemo(model)
     # Every plan ends with the target alone in a shelf emptied of what was removed; if the
     # hook refuses even the emptiest state, no removal set helps (obstacles only ever add
     # collisions), so say so now rather than after refusing every set one by one.
-    alone = feasible(model, 1 << target, target)
+    alone = memo.ask(feasible, 1 << target, target)
     if alone is not None:
         return SearchOutcome(
             None, 0, f"the target cannot be taken even with every other object gone ({alone})", proven_infeasible=True
         )
 
-    # (removed, stuck?, push count, chosen, stuck, order): a removal set and its greedy order
-    heap: list[tuple[int, int, int, int, int, list[int]]] = []
+    # (removed, stuck?, push count, chosen, stuck, order, added for the arm): a removal set,
+    # its greedy order, and which of its members are there because the hook asked for them
+    heap: list[tuple[int, int, int, int, int, list[int], int]] = []
     seen: set[int] = set()
     counter = 0
 
-    def push(chosen: int) -> None:
+    def push(chosen: int, arm: int) -> None:
         nonlocal counter
-        if chosen in seen:
+        if chosen in seen or chosen & memo.never:  # a set the arm could never empty
             return
         seen.add(chosen)
         order, stuck = greedy_removal(masks, chosen)
@@ -107,23 +101,35 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
         else:
             key = (size, 0)
         counter += 1
-        heapq.heappush(heap, (*key, counter, chosen, stuck, order))
+        heapq.heappush(heap, (*key, counter, chosen, stuck, order, arm))
 
     hook_rejected: str | None = None
     refusals = 0
     try:
         for m in masks[target]:
-            push(m)
+            push(m, 0)
         while heap:
             budget.spend()
-            _, is_stuck, _, chosen, stuck, order = heapq.heappop(heap)
+            _, is_stuck, _, chosen, stuck, order, arm = heapq.heappop(heap)
             if is_stuck:
-                for child in _repairs(masks, chosen, stuck):
-                    push(child)
+                # every valid superset removes some stuck member t first, through one of its
+                # minimal blocking sets m clear of the other stuck members; what a member added
+                # for the arm needs is there for the arm too
+                for t in bits(stuck):
+                    for m in masks[t]:
+                        if not m & stuck:
+                            push(chosen | m, arm | (m & ~chosen if arm >> t & 1 else 0))
                 continue
-            plan, refused = find_order(model, chosen, order, feasible, planner.optimal.max_orders)
-            if plan is not None:
-                return SearchOutcome(plan, budget.used)
+            # The target comes out last, with exactly this set gone: when the hook refuses it
+            # there, no order of the set helps, and the objects it names are the only ones
+            # worth adding (it refuses whenever all of them stay).
+            final = model.all & ~chosen
+            refused = memo.ask(feasible, final, target)
+            widen: list[int] | None = arm_blockers(model, refused, final, target) if refused is not None else None
+            if refused is None:
+                plan, refused = find_order(model, chosen, order, feasible, planner.optimal.max_orders, memo)
+                if plan is not None:
+                    return SearchOutcome(plan, budget.used, for_arm=[i for i in plan if arm >> i & 1])
             # The hook (a motion planner) refused a step the model allows: taking out one
             # more object may clear the way, so widen this set by one.
             hook_rejected = refused
@@ -132,9 +138,9 @@ def plan_optimal(model: GraspModel, feasible: Feasibility, planner: PlannerConfi
                 return SearchOutcome(
                     None, budget.used, f"the feasibility check refused {refusals} plans (last: {refused})"
                 )
-            for o in bits(model.all & ~chosen & ~(1 << target)):
+            for o in widen or bits(model.all & ~chosen & ~(1 << target)):
                 if masks[o]:
-                    push(chosen | (1 << o))
+                    push(chosen | (1 << o), arm | (1 << o))
     except BudgetExceeded as exc:
         return SearchOutcome(None, budget.used, str(exc))
     if hook_rejected:

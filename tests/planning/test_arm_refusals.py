@@ -1,0 +1,215 @@
+"""Planners using a hook that says why it refuses (`Refusal`): the objects the arm would hit
+become what comes out next, and `optimal` stays exact under the model and the hook together."""
+
+from __future__ import annotations
+
+import zlib
+from itertools import combinations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from shelfpick.planning.feasibility import Refusal, RefusalMemo, arm_blockers
+from shelfpick.planning.model import GraspModel
+from shelfpick.planning.runner import plan_scene
+from tests.helpers import cfg_with, cyl, make_scene
+from tests.planning.test_properties import BASE, ref_graspable, scene_for
+
+
+class ArmRule:
+    """A stand-in for the arm that refuses by a known rule: q cannot be taken while any of
+    `arm[q]` stays on the shelf, nor while all of `every[q]` stay (either one of them out of
+    the way lets the arm by), nor ever when q is in `never`. Its refusals name the objects
+    that refuse it and keep the hook's promise: it refuses q in every state keeping all of them."""
+
+    motion_time_s = 0.0
+
+    def __init__(
+        self, arm: dict[str, set[str]], never: set[str] = frozenset(), every: dict[str, set[str]] | None = None
+    ):
+        self.arm, self.never, self.every = arm, never, every or {}
+        self.asked: list[tuple[str, frozenset[str]]] = []
+
+    def refuses(self, oid: str, present: set[str]) -> tuple[str, ...] | None:
+        """The objects that refuse `oid` with `present` on the shelf ((): unreachable), or None."""
+        if oid in self.never:
+            return ()
+        hit = sorted(self.arm.get(oid, set()) & present)
+        if hit:
+            return tuple(hit)
+        group = self.every.get(oid, set())
+        return tuple(sorted(group)) if group and group <= present else None
+
+    def __call__(self, model, remaining, q):
+        oid = model.ids[q]
+        if not model.graspable(q, remaining):
+            return "not graspable"
+        present = {model.ids[i] for i in range(model.n) if remaining >> i & 1}
+        self.asked.append((oid, frozenset(present)))
+        hit = self.refuses(oid, present)
+        if hit is None:
+            return None
+        if not hit:
+            return Refusal(f"the arm cannot reach {oid!r}", unreachable=True)
+        return Refusal(f"the arm would hit {', '.join(hit)}", hit)
+
+
+@pytest.fixture()
+def straight(tmp_path):
+    """One bin only: every corridor is the straight line from an object to the robot below."""
+    return cfg_with(tmp_path, model={"sector_deg": 0.5, "bin_deg": 1})
+
+
+def neighbour_scene():
+    # t's corridor runs straight down to the robot and is free; n stands beside it, 10 cm to
+    # the side (clear of the corridor), and the arm on its way to t would hit it. n is free too.
+    return make_scene([cyl("t", 0.0, 0.3), cyl("n", 0.1, 0.25), cyl("far", -0.3, 0.1)])
+
+
+@pytest.mark.parametrize("algo", ["local", "global", "global-heuristic", "optimal"])
+def test_the_object_the_arm_would_hit_comes_out_first(straight, algo):
+    m = GraspModel(neighbour_scene(), straight)
+    assert m.graspable(m.target, m.all) and m.lower_bound() == 0  # the model sees no obstacle
+    hook = ArmRule({"t": {"n"}})
+    r = plan_scene(neighbour_scene(), algo, straight, feasible=hook)
+    assert r.valid and r.sequence == ["n", "t"] and r.for_arm == ["n"], (algo, r.reason)
+    assert r.to_json()["for_arm"] == ["n"]
+    # without the arm's answer, the plan is the model's
+    plain = plan_scene(neighbour_scene(), algo, straight)
+    assert plain.sequence == ["t"] and plain.for_arm == []
+
+
+def test_local_takes_the_nearest_object_the_arm_would_hit(straight):
+    # the arm would hit both n (11 cm from t) and far (30 cm): n comes out first, then far
+    scene = make_scene([cyl("t", 0.0, 0.3), cyl("n", 0.1, 0.25), cyl("far", -0.3, 0.3)])
+    r = plan_scene(scene, "local", straight, feasible=ArmRule({"t": {"n", "far"}}))
+    assert r.sequence == ["n", "far", "t"] and r.for_arm == ["n", "far"]
+    m = GraspModel(scene, straight)
+    why = Refusal("two in the way", ["far", "n", "t"])
+    assert [m.ids[i] for i in arm_blockers(m, why, m.all, m.target)] == ["n", "far"]
+    assert arm_blockers(m, "a plain refusal", m.all, m.target) == []
+
+
+def test_a_refusal_without_blockers_backtracks_as_before(straight):
+    # the arm names nothing: local has nothing to chain into and reports no removable object
+    class Plain(ArmRule):
+        def __call__(self, model, remaining, q):
+            why = super().__call__(model, remaining, q)
+            return None if why is None else str(why)
+
+    r = plan_scene(neighbour_scene(), "local", straight, feasible=Plain({"t": {"n"}}))
+    assert not r.valid and "the chain found no removable object" in r.reason
+
+
+def test_an_unreachable_target_is_infeasible_at_once(straight):
+    hook = ArmRule({}, never={"t"})
+    r = plan_scene(neighbour_scene(), "optimal", straight, feasible=hook)
+    assert r.status == "infeasible" and "cannot reach 't'" in r.reason
+    assert len(hook.asked) == 1  # asked once, with the shelf otherwise empty
+
+
+def test_the_memo_refuses_again_without_asking(straight):
+    m = GraspModel(neighbour_scene(), straight)
+    hook = ArmRule({"t": {"n"}}, never={"far"})
+    memo = RefusalMemo(m)
+    t, n, far = 0, 1, 2
+    assert memo.ask(hook, m.all, t) is not None
+    asked = len(hook.asked)
+    assert memo.ask(hook, m.all & ~(1 << far), t) is not None  # n still there: known
+    assert len(hook.asked) == asked
+    assert memo.ask(hook, m.all & ~(1 << n), t) is None  # n gone: asked, and accepted
+    assert memo.ask(hook, m.all, far) is not None and memo.never == 1 << far
+
+
+# -- optimal against brute force under a fake arm ----------------------------------------------
+
+
+def random_arm(model: GraspModel, salt: int) -> ArmRule:
+    """An arm rule drawn from `salt`: on its way to q the arm hits each obstacle standing in
+    front of q (nearer the shelf front) within 30 cm with probability 1/4; it cannot pass two
+    other such obstacles both standing (either one gone lets it by) on its way to the target,
+    and with probability 1/3 on its way to another object; one object
+    in 15 (the target too) cannot be reached at all."""
+
+    def h(key: str) -> int:
+        return zlib.crc32(f"{salt}:{key}".encode())
+
+    ids, t = model.ids, model.target
+    ahead = {
+        q: [
+            j
+            for j in range(model.n)
+            if j not in (q, t) and model.pos[j, 1] < model.pos[q, 1] and model.dist[q, j] <= 0.3
+        ]
+        for q in range(model.n)
+    }
+    arm = {ids[q]: {ids[j] for j in ahead[q] if h(f"{ids[q]}>{ids[j]}") % 4 == 0} for q in range(model.n)}
+    every = {}
+    for q in range(model.n):
+        pair = [j for j in ahead[q] if ids[j] not in arm[ids[q]]][:2]
+        if len(pair) == 2 and (q == t or h(f"{ids[q]}:pair") % 3 == 0):
+            every[ids[q]] = {ids[j] for j in pair}
+    return ArmRule(arm, {q for q in ids if h(q) % 15 == 0}, every)
+
+
+def brute_force_k(model: GraspModel, rule: ArmRule) -> int | None:
+    """K* under the model and the arm together, by dynamic programming over every removal
+    set and every last member (no closure argument, no pruning)."""
+
+    def ok(q: int, removed: frozenset[int]) -> bool:
+        if not ref_graspable(model, q, set(removed)):
+            return False
+        present = {model.ids[i] for i in range(model.n) if i not in removed}
+        return rule.refuses(model.ids[q], present) is None
+
+    obstacles = [i for i in range(model.n) if i != model.target]
+    done = {frozenset()}
+    for size in range(1, len(obstacles) + 1):
+        for subset in combinations(obstacles, size):
+            s = frozenset(subset)
+            if any(s - {o} in done and ok(o, s - {o}) for o in s):
+                done.add(s)
+    sizes = [len(s) for s in done if ok(model.target, s)]
+    return min(sizes) if sizes else None
+
+
+# solvable scenes (under the model), and no budget on the hook's refusals or on the orders
+# tried, which would end the search before it is exhaustive
+EXACT = BASE.model_copy(
+    update={
+        "planner": BASE.planner.model_copy(
+            update={"optimal": BASE.planner.optimal.model_copy(update={"max_refusals": 10**6, "max_orders": 10**6})}
+        )
+    }
+)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(3, 9), st.integers(0, 10**6), st.integers(0, 10**6))
+def test_optimal_is_exact_under_the_model_and_the_arm(n, seed, salt):
+    """Of 200 such draws 30 % need more removals for the arm than the model alone asks for,
+    23 % have no plan under the arm, the rest the model's K*. A memo that took a refusal to
+    hold while *any* of its objects stays (not all) was caught on 8 % of them."""
+    scene = scene_for(n, seed, EXACT)
+    model = GraspModel(scene, EXACT)
+    rule = random_arm(model, salt)
+    k_star = brute_force_k(model, rule)
+    r = plan_scene(scene, "optimal", EXACT, feasible=rule, reference=False)
+    if k_star is None:
+        assert not r.valid
+        return
+    assert r.valid and r.removed == k_star, (r.reason, k_star)
+    # the plan passes the arm at every step, and what it took for the arm is in it
+    replay = ArmRule(rule.arm, rule.never, rule.every)
+    remaining = model.all
+    for oid in r.sequence:
+        q = model.scene.index(oid)
+        assert replay(model, remaining, q) is None, oid
+        remaining &= ~(1 << q)
+    assert set(r.for_arm) <= set(r.sequence[:-1])
+    # every other planner's plan that passes the same arm removes at least as many
+    for algo in ("local", "global", "global-heuristic"):
+        other = plan_scene(scene, algo, EXACT, feasible=random_arm(model, salt), reference=False)
+        if other.valid:
+            assert other.removed >= k_star, algo

@@ -118,6 +118,17 @@ motion:
   max_directions: 10                # free approach directions tried per grasp before giving up
   why_directions: 3                 # of those, how many are planned again with the shelf otherwise empty when all
                                     # fail, to name the objects the arm would hit (the feasibility hook's "why")
+reach_map:                          # where the arm can hold a horizontal grasp at all (execution/reach_map.py):
+  enabled: true                     # directions it never reaches are not given to the motion planner
+  file: null                        # null: the map shipped in the package; `shelfpick reach-map` builds one
+  bearings_deg: [-80.0, 80.0, 10.0] # pinch point's bearing from the base's facing direction (+y): lo, hi, step
+  offset_step_deg: 7.5              # approach angle off the direction to the base, over model.sector_deg
+  heights: [0.085, 0.14, 0.2]       # grasp heights (pads above the shelf surface)
+  radii: [0.2, 1.1, 0.05]           # coarse scan of a ray: pinch point to base, m: lo, hi, step
+  refine: 0.005                     # each end of a ray's reach found to within this (bisection)
+  margin: 0.02                      # m: this far beyond every neighbouring ray's reach still counts as within it
+  ik_restarts: 4                    # random IK restarts per sample, besides the last sample's answer and home
+  seed: 0
 judge:
   max_shift: 0.02                   # an unchosen object moved more than this failed the episode
   max_tilt_deg: 20.0

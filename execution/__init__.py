@@ -30,6 +30,10 @@ _EXPORTS = {
     "look_around": "recording",
     "SceneShot": "recording",
     "APPEARANCE_MODES": "appearance",
+    "ReachMap": "reach_map",
+    "build_reach_map": "reach_map",
+    "reach_map_for": "reach_map",
+    "motion_hits": "arm_hits",
 }
 
 __all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

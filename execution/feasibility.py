@@ -22,9 +22,10 @@ from shelfpick.execution.arm_hits import motion_hits
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
+from shelfpick.execution.reach_map import arm_reach
 from shelfpick.execution.squaring import bin_swept_masks
 from shelfpick.execution.world import SimWorld
-from shelfpick.planning.feasibility import Refusal
+from shelfpick.planning.feasibility import Refusal, never_removable
 from shelfpick.planning.inflate import inflated_scene
 from shelfpick.planning.model import GraspModel, free_bins
 
@@ -56,9 +57,10 @@ def roomy_model(model: GraspModel, config: Config) -> GraspModel:
 
 
 def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -> list[float]:
-    """The approach angles to try for q, at most `max_directions`: first those whose corridor
-    stays free with every footprint grown by a margin, then the rest of the free bins; within
-    each, first those along which the pads' closing does not turn q into a neighbour.
+    """The approach angles to try for q, at most `max_directions`, among its free bins within
+    the arm-reach map: first those whose corridor stays free with every footprint grown by a
+    margin, then the rest; within each, first those along which the pads' closing does not
+    turn q into a neighbour.
 
     A line at the edge of a free sector only just misses a neighbour; a pose a few millimetres
     off (perception noise, or an object nudged by an earlier removal) turns it into a collision.
@@ -67,6 +69,9 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     grasped off its face normal is turned square by the pads (`squaring`), and its corners sweep
     through that turn."""
     free = free_bins(model, q, remaining)
+    reach = arm_reach(model, config)
+    if reach is not None:  # directions the arm never reaches are not worth a motion plan
+        free = [k for k in free if reach[q, k]]
     roomy = set(free_bins(roomy_model(model, config), q, remaining))
     swept = bin_swept_masks(model, q, config)
     sweeps = {k for k in free if swept[k] & remaining}
@@ -152,12 +157,45 @@ class MotionFeasibility:
         # (object, objects gone, angles tried) -> the refusal, with its reasons
         self.refusals: dict[tuple[str, frozenset, tuple[float, ...]], str] = {}
         self.motion_time_s = 0.0
+        self.explain_time_s = 0.0  # of which finding the objects in the arm's way
         self.calls = 0
+        self._depth = 0
 
     def __call__(self, model: GraspModel, remaining: int, q: int) -> str | None:
         if not model.graspable(q, remaining):
             return f"{model.ids[q]!r} is not graspable in this state"
+        outer = self._depth == 0  # a refusal's explanation asks again: its time is counted once
+        self._depth += 1
+        start = time.perf_counter()
+        try:
+            return self._answer(model, remaining, q)
+        finally:
+            self._depth -= 1
+            if outer:
+                self.motion_time_s += time.perf_counter() - start
+
+    def unreachable(self, model: GraspModel, q: int) -> str | None:
+        """Why the arm can never take q, whatever is removed, or None: no graspable direction
+        of q within the arm-reach map (decided without planning a motion), or no motion for
+        it with the shelf otherwise empty."""
+        beyond = self._beyond_map(model, q)
+        if beyond is not None:
+            return beyond
+        why = self(model, 1 << q, q)
+        return why if never_removable(why) else None
+
+    def _beyond_map(self, model: GraspModel, q: int) -> str | None:
+        reach = arm_reach(model, self.config)
+        bins = model.graspable_bins[q]
+        if reach is None or not bins or reach[q, bins].any():
+            return None
+        return f"the arm cannot reach {model.ids[q]!r} from any of its graspable directions (the arm-reach map)"
+
+    def _answer(self, model: GraspModel, remaining: int, q: int) -> str | None:
         oid = model.ids[q]
+        beyond = self._beyond_map(model, q)
+        if beyond is not None:
+            return Refusal(beyond, unreachable=True)
         gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)
         # the directions tried differ between a plain and a grown model; each angle's answer is
         # its own (own generator), so answers are kept per (object, state) and angle
@@ -170,15 +208,16 @@ class MotionFeasibility:
             return self.refusals[key]
         if not (directions and all(phi in known for phi in directions)):
             self.calls += 1
-            start = time.perf_counter()
-            found = self._plan(model, q, remaining, gone, directions, known)
-            self.motion_time_s += time.perf_counter() - start
-            if found:
+            if self._plan(model, q, remaining, gone, directions, known):
                 return None
-        why = f"no motion for {oid!r}: {known[directions[-1]]}" if directions else f"{oid!r}: no direction to try"
+        why = (
+            f"no motion for {oid!r}: {known[directions[-1]]}"
+            if directions
+            else f"no motion for {oid!r}: no free graspable direction within the arm's reach"
+        )
         start = time.perf_counter()
         refusal = self._explain(model, q, remaining, directions, why)
-        self.motion_time_s += time.perf_counter() - start
+        self.explain_time_s += time.perf_counter() - start
         self.refusals[key] = refusal
         return refusal
 

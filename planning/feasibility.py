@@ -12,7 +12,7 @@ paper's "when motion planning fails, LocalSearch searches another object" made c
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 from shelfpick.planning.model import GraspModel
 
@@ -78,6 +78,23 @@ def first_refusal(model: GraspModel, sequence: list[int], feasible: Feasibility)
         if why is not None:
             return step, why
         remaining &= ~(1 << q)
+    return None
+
+
+@runtime_checkable
+class ReachCheck(Protocol):
+    """A hook that can also tell, once per object, that the arm can never take it (a robot's
+    reach), so that a planner reports such a target infeasible before it plans anything."""
+
+    def unreachable(self, model: GraspModel, q: int) -> str | None:
+        """Why the arm can never take q whatever is removed, or None."""
+        ...
+
+
+def target_unreachable(model: GraspModel, feasible: Feasibility | None) -> str | None:
+    """Why the hook's arm can never take the target, or None (also when the hook cannot say)."""
+    if isinstance(feasible, ReachCheck):
+        return feasible.unreachable(model, model.target)
     return None
 
 

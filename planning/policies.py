@@ -29,7 +29,7 @@ from shelfpick.config import Config
 from shelfpick.errors import InputError
 from shelfpick.planning.algorithms.local import next_removal
 from shelfpick.planning.algorithms.registry import ALGORITHMS
-from shelfpick.planning.feasibility import Feasibility
+from shelfpick.planning.feasibility import Feasibility, target_unreachable
 from shelfpick.planning.margin_plan import doubt_model, plan_with_margin
 from shelfpick.planning.model import GraspModel, free_bins
 from shelfpick.planning.plan import PlanResult, SearchOutcome
@@ -157,6 +157,18 @@ class Online(_Base):
         model = GraspModel(belief, self.config)
         if self.d_max is None:
             self.d_max = model.farthest(model.target)
+            # before the first removal: a target the arm can never take ends the episode now
+            beyond = target_unreachable(model, hook)
+            if beyond is not None:
+                motion = hook.motion_time_s - before
+                spent = time.perf_counter() - t0 - motion
+                return Decision(
+                    None,
+                    f"{self.name}: infeasible: the arm cannot reach the target: {beyond}",
+                    hook,
+                    decide_s=spent,
+                    motion_s=motion,
+                )
         idx, _, _ = next_removal(model, model.all, self.d_max, hook, self.config.planner)
         motion = hook.motion_time_s - before
         spent = time.perf_counter() - t0 - motion

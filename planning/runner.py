@@ -15,7 +15,7 @@ from shelfpick.config import Config
 from shelfpick.errors import InputError
 from shelfpick.planning.algorithms.optimal import plan_optimal
 from shelfpick.planning.algorithms.registry import ALGORITHMS
-from shelfpick.planning.feasibility import Feasibility, ModelFeasibility
+from shelfpick.planning.feasibility import Feasibility, ModelFeasibility, target_unreachable
 from shelfpick.planning.model import GraspModel
 from shelfpick.planning.plan import PlanResult, SearchOutcome
 from shelfpick.scene import Scene
@@ -49,7 +49,12 @@ def plan_scene(
     motion_before = feasible.motion_time_s
     start = time.perf_counter()
     model = GraspModel(scene, config, obstacles, also_reach)
-    outcome = ALGORITHMS[algorithm](model, feasible, config.planner)
+    # a target the arm can never take, whatever comes out first: infeasible before any search
+    beyond = target_unreachable(model, feasible)
+    if beyond is not None:
+        outcome = SearchOutcome(None, 0, f"the arm cannot reach the target: {beyond}", proven_infeasible=True)
+    else:
+        outcome = ALGORITHMS[algorithm](model, feasible, config.planner)
     elapsed = time.perf_counter() - start
 
     lb = model.lower_bound()

@@ -450,6 +450,33 @@ class MotionConfig(_Strict):
     why_directions: int = Field(ge=0)
 
 
+class ReachMapConfig(_Strict):
+    """The arm-reach map (execution/reach_map.py): whether planning asks it, which file, and
+    the grid `shelfpick reach-map` samples."""
+
+    enabled: bool
+    file: Path | None  # None: the map shipped in the package
+    bearings_deg: tuple[float, float, float]  # lo, hi, step: from the base's facing direction
+    offset_step_deg: float = Field(gt=0)  # over the model's sector
+    heights: list[float] = Field(min_length=1)  # grasp heights sampled, ascending
+    radii: tuple[float, float, float]  # lo, hi, step of the coarse scan: pinch point to base, m
+    refine: float = Field(gt=0)  # m: each end of a ray's span found to within this
+    margin: float = Field(ge=0)  # m: a distance this far outside the spans still counts as within reach
+    ik_restarts: int = Field(ge=0)
+    seed: int = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _grid(self) -> ReachMapConfig:
+        for name, (lo, hi, step) in (("bearings_deg", self.bearings_deg), ("radii", self.radii)):
+            if not (hi > lo and step > 0):
+                raise ValueError(f"{name} is [lo, hi, step] with hi > lo and step > 0")
+        if self.radii[0] < 0:
+            raise ValueError("radii must not be negative")
+        if sorted(self.heights) != self.heights or self.heights[0] <= 0:
+            raise ValueError("heights must be positive and ascending")
+        return self
+
+
 class JudgeConfig(_Strict):
     max_shift: float = Field(gt=0)
     max_tilt_deg: float = Field(gt=0)
@@ -607,6 +634,7 @@ class SimConfig(_Strict):
     gripper: SimGripperConfig
     grasp: GraspConfig
     motion: MotionConfig
+    reach_map: ReachMapConfig
     judge: JudgeConfig
     render: RenderConfig
     appearance: AppearanceConfig

@@ -47,6 +47,7 @@ KINDS: dict[str, tuple[str, ...]] = {
     "markdown": (".md",),
     "bag-ros1": (".bag",),
     "weights": (".pt",),
+    "reach map": (".npz",),
     "bag-ros2": (),
     "folder": (),
 }

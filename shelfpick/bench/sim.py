@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from shelfpick.bench.planners import scene_seed
 from shelfpick.bench.plots import plot_vs_n, write_results
+from shelfpick.bench.results_page import NOT_FOUND, NOT_FOUND_NOTE, PAPER_ALGORITHMS
 from shelfpick.bench.stats import (
     cause_lines,
     failure_causes,
@@ -54,6 +55,9 @@ def _episode(args) -> dict:
         "sim_time_s": r.sim_time_s,
         "wall_time_s": r.wall_time_s,
         "arm_solvable": unreachable is None,
+        # removals chosen with the hook, and how many of them the arm then carried out
+        "steps_tried": len(r.steps),
+        "steps_ok": sum(s.outcome in ("removed", "retrieved") for s in r.steps),
     }
 
 
@@ -90,6 +94,7 @@ def run(
             k_mean, k_std = mean_std([r["removed"] for r in ok])
             causes = failure_causes(sel)
             solvable, rate_solvable = success_where_reachable(sel, lambda r: r["arm_solvable"])
+            tried = sum(r.get("steps_tried", 0) for r in sel)
             summary.append(
                 {
                     "algorithm": a,
@@ -98,6 +103,7 @@ def run(
                     "success_rate": len(ok) / len(sel) if sel else None,
                     "arm_solvable": solvable,
                     "success_rate_solvable": rate_solvable,
+                    "arm_agrees": sum(r.get("steps_ok", 0) for r in sel) / tried if tried else None,
                     "k_mean": k_mean,
                     "k_std": k_std,
                     "planning_median_s": quantile([r["planning_time_s"] for r in sel], 0.5),
@@ -114,13 +120,29 @@ def run(
     return SimBench(rows, summary, settings)
 
 
+def k_comparison(rows: list[dict], better: str = "global", than: str = "local") -> tuple[int, int] | None:
+    """(scenes both algorithms solved, of those where `better` removed no more than `than`),
+    the paper's claim that GlobalSearch never removes more than LocalSearch; None unless both ran."""
+    solved: dict[str, dict[tuple[int, int], int]] = {better: {}, than: {}}
+    for r in rows:
+        if r["algorithm"] in solved and r["success"]:
+            solved[r["algorithm"]][(r["n"], r["instance"])] = r["removed"]
+    if not {r["algorithm"] for r in rows} >= {better, than}:
+        return None
+    both = solved[better].keys() & solved[than].keys()
+    return len(both), sum(solved[better][k] <= solved[than][k] for k in both)
+
+
 def table(b: SimBench) -> str:
     header = [
         "algorithm",
         "N",
         "success",
         "success where the arm can reach the target",
+        "infeasible (arm)",
+        "model and arm agree",
         "K mean (std)",
+        "K (paper, Figs. 10a / 11a)",
         "planning (median)",
         "grasp motion plan (median)",
         "all motion per removal (median)",
@@ -132,7 +154,11 @@ def table(b: SimBench) -> str:
             str(s["n"]),
             fmt(s["success_rate"], 0, 100, "%"),
             f"{fmt(s['success_rate_solvable'], 0, 100, '%')} of {s['arm_solvable']}",
+            str(s["episodes"] - s["arm_solvable"]),
+            fmt(s.get("arm_agrees"), 0, 100, "%"),
             f"{fmt(s['k_mean'])} ({fmt(s['k_std'])})",
+            # the paper's K values of Figs. 10a / 11a are not in the text the project has
+            NOT_FOUND if s["algorithm"] in PAPER_ALGORITHMS else "–",
             fmt(s["planning_median_s"], 1, 1e3, " ms"),
             fmt(s["grasp_planning_median_s"], 2, 1, " s"),
             fmt(s["motion_per_grasp_median_s"], 2, 1, " s"),
@@ -141,7 +167,15 @@ def table(b: SimBench) -> str:
         for s in b.summary
     ]
     text = markdown_table(header, rows)
-    return text + cause_lines(b.summary)
+    notes = [
+        "infeasible (arm): scenes whose target the arm cannot take even from an otherwise empty shelf "
+        "(`plan --motion` reports them infeasible); model and arm agree: of the removals chosen with the "
+        f"feasibility hook, the share the arm carried out. {NOT_FOUND_NOTE}"
+    ]
+    compared = k_comparison(b.rows)
+    if compared is not None:
+        notes.append(f"global removed no more than local in {compared[1]} of the {compared[0]} scenes both solved.")
+    return text + "\n\n" + "\n".join(notes) + cause_lines(b.summary)
 
 
 def write(b: SimBench, out: Path) -> list[Path]:

@@ -11,6 +11,7 @@ from shelfpick.cli.demo_cmd import demo
 from shelfpick.cli.eval_cmd import evaluate
 from shelfpick.cli.perceive_cmd import perceive
 from shelfpick.cli.plan_cmd import plan
+from shelfpick.cli.reach_cmd import reach_map
 from shelfpick.cli.record_cmd import record
 from shelfpick.cli.report_cmd import report
 from shelfpick.cli.retrieve_cmd import retrieve
@@ -26,7 +27,22 @@ def cli() -> None:
     """Get a side-grasping robot to a target buried in a cluttered shelf."""
 
 
-for command in (plan, scene, sim, record, perceive, run, retrieve, evaluate, bench, report, demo, dataset, train):
+for command in (
+    plan,
+    scene,
+    sim,
+    record,
+    perceive,
+    run,
+    retrieve,
+    evaluate,
+    bench,
+    report,
+    demo,
+    dataset,
+    train,
+    reach_map,
+):
     cli.add_command(command)
 
 

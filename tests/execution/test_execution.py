@@ -269,7 +269,8 @@ def test_target_out_of_reach_fails_with_the_reason(config):
     far = make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15)], base=(0.0, -1.6), x=(-0.3, 0.3), y=(0.0, 0.4))
     r = run_episode(far, "optimal", config, seed=0)
     assert not r.success and r.steps == []
-    assert r.cause.startswith("no plan:") and "no collision-free IK for the grasp pose of 't'" in r.cause
+    # beyond the arm-reach map: infeasible before any motion is planned
+    assert r.cause.startswith("no plan:") and "the arm cannot reach the target" in r.cause, r.cause
 
 
 def test_cli_sim_json_and_gif(tmp_path, config):

@@ -3,7 +3,9 @@
 Asked whether object q can come out of a hypothetical state, it first applies the full-model
 check, then plans the real grasp motion in the simulated world with the objects of that
 state: those already planned out are moved aside, the arm starts from home. Answers are
-cached per (object, state, approach angle), and the time spent is reported separately from tree search.
+cached per (object, state, approach angle), and the time spent is reported separately from
+tree search. A refusal says why: the objects the arm or the held object would hit, or that
+the arm cannot take the object even from an otherwise empty shelf.
 """
 
 from __future__ import annotations
@@ -16,11 +18,14 @@ import pybullet as pb
 
 from shelfpick.config import Config
 from shelfpick.execution.appearance import plain
+from shelfpick.execution.arm_hits import motion_hits
 from shelfpick.execution.collision import preserved
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
+from shelfpick.execution.reach_map import arm_reach
 from shelfpick.execution.squaring import bin_swept_masks
 from shelfpick.execution.world import SimWorld
+from shelfpick.planning.feasibility import Refusal, never_removable
 from shelfpick.planning.inflate import inflated_scene
 from shelfpick.planning.model import GraspModel, free_bins
 
@@ -52,9 +57,10 @@ def roomy_model(model: GraspModel, config: Config) -> GraspModel:
 
 
 def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -> list[float]:
-    """The approach angles to try for q, at most `max_directions`: first those whose corridor
-    stays free with every footprint grown by a margin, then the rest of the free bins; within
-    each, first those along which the pads' closing does not turn q into a neighbour.
+    """The approach angles to try for q, at most `max_directions`, among its free bins within
+    the arm-reach map: first those whose corridor stays free with every footprint grown by a
+    margin, then the rest; within each, first those along which the pads' closing does not
+    turn q into a neighbour.
 
     A line at the edge of a free sector only just misses a neighbour; a pose a few millimetres
     off (perception noise, or an object nudged by an earlier removal) turns it into a collision.
@@ -63,6 +69,9 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     grasped off its face normal is turned square by the pads (`squaring`), and its corners sweep
     through that turn."""
     free = free_bins(model, q, remaining)
+    reach = arm_reach(model, config)
+    if reach is not None:  # directions the arm never reaches are not worth a motion plan
+        free = [k for k in free if reach[q, k]]
     roomy = set(free_bins(roomy_model(model, config), q, remaining))
     swept = bin_swept_masks(model, q, config)
     sweeps = {k for k in free if swept[k] & remaining}
@@ -129,7 +138,12 @@ def plan_any_direction(
 
 
 class MotionFeasibility:
-    """Feasibility = full-model graspable and a grasp motion exists (IK, approach, RRTConnect)."""
+    """Feasibility = full-model graspable and a grasp motion exists (IK, approach, RRTConnect).
+
+    A refusal says why (`Refusal`): when the arm cannot take the object even with the shelf
+    otherwise empty, that it is unreachable; else the objects that the motions it finds with
+    the shelf otherwise empty, along the directions it tried, would hit (the fewest of them,
+    `arm_hits`)."""
 
     def __init__(self, world: SimWorld, config: Config, seed: int):
         self.world = world
@@ -138,33 +152,92 @@ class MotionFeasibility:
         self.stats = PlanStats()
         # (object, objects gone) -> {approach angle: None (a motion exists) or why not}
         self.cache: dict[tuple[str, frozenset], dict[float, str | None]] = {}
+        # (object, objects gone, angle) -> the motion found, for replaying it in other states
+        self.motions: dict[tuple[str, frozenset, float], GraspMotion] = {}
+        # (object, objects gone, angles tried) -> the refusal, with its reasons
+        self.refusals: dict[tuple[str, frozenset, tuple[float, ...]], str] = {}
         self.motion_time_s = 0.0
+        self.explain_time_s = 0.0  # of which finding the objects in the arm's way
         self.calls = 0
+        self._depth = 0
 
     def __call__(self, model: GraspModel, remaining: int, q: int) -> str | None:
         if not model.graspable(q, remaining):
             return f"{model.ids[q]!r} is not graspable in this state"
+        outer = self._depth == 0  # a refusal's explanation asks again: its time is counted once
+        self._depth += 1
+        start = time.perf_counter()
+        try:
+            return self._answer(model, remaining, q)
+        finally:
+            self._depth -= 1
+            if outer:
+                self.motion_time_s += time.perf_counter() - start
+
+    def unreachable(self, model: GraspModel, q: int) -> str | None:
+        """Why the arm can never take q, whatever is removed, or None: no graspable direction
+        of q within the arm-reach map (decided without planning a motion), or no motion for
+        it with the shelf otherwise empty."""
+        beyond = self._beyond_map(model, q)
+        if beyond is not None:
+            return beyond
+        why = self(model, 1 << q, q)
+        return why if never_removable(why) else None
+
+    def _beyond_map(self, model: GraspModel, q: int) -> str | None:
+        reach = arm_reach(model, self.config)
+        bins = model.graspable_bins[q]
+        if reach is None or not bins or reach[q, bins].any():
+            return None
+        return f"the arm cannot reach {model.ids[q]!r} from any of its graspable directions (the arm-reach map)"
+
+    def _answer(self, model: GraspModel, remaining: int, q: int) -> str | None:
+        oid = model.ids[q]
+        beyond = self._beyond_map(model, q)
+        if beyond is not None:
+            return Refusal(beyond, unreachable=True)
         gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)
         # the directions tried differ between a plain and a grown model; each angle's answer is
         # its own (own generator), so answers are kept per (object, state) and angle
         directions = direction_tries(model, q, remaining, self.config)
-        known = self.cache.setdefault((model.ids[q], gone), {})
+        known = self.cache.setdefault((oid, gone), {})
         if any(phi in known and known[phi] is None for phi in directions):
             return None
-        if directions and all(phi in known for phi in directions):
-            return f"no motion for {model.ids[q]!r}: {known[directions[-1]]}"
-        self.calls += 1
+        key = (oid, gone, tuple(directions))
+        if key in self.refusals:
+            return self.refusals[key]
+        if not (directions and all(phi in known for phi in directions)):
+            self.calls += 1
+            if self._plan(model, q, remaining, gone, directions, known):
+                return None
+        why = (
+            f"no motion for {oid!r}: {known[directions[-1]]}"
+            if directions
+            else f"no motion for {oid!r}: no free graspable direction within the arm's reach"
+        )
         start = time.perf_counter()
+        refusal = self._explain(model, q, remaining, directions, why)
+        self.explain_time_s += time.perf_counter() - start
+        self.refusals[key] = refusal
+        return refusal
+
+    def _plan(
+        self,
+        model: GraspModel,
+        q: int,
+        remaining: int,
+        gone: frozenset,
+        directions: list[float],
+        known: dict[float, str | None],
+    ) -> bool:
+        """Plan q's grasp along `directions` with `gone` parked away, the arm at home; the
+        answers go into `known`, a motion found into `motions`."""
         w = self.world
         with preserved(w):
-            # in a fixed order: a set's order follows PYTHONHASHSEED, and the order bodies are
-            # moved in changes Bullet's contact order, so physics after this would differ per process
-            for oid in sorted(gone):
-                if oid in w.bodies:
-                    pb.resetBasePositionAndOrientation(w.bodies[oid], AWAY, (0, 0, 0, 1), physicsClientId=w.client)
+            self._park(gone)
             w.set_arm(self.config.sim.robot.home)
             try:
-                plan_any_direction(
+                grasp = plan_any_direction(
                     w,
                     model,
                     q,
@@ -177,11 +250,54 @@ class MotionFeasibility:
                     directions,
                     known,
                 )
-                answer = None
-            except MotionError as exc:
-                answer = f"no motion for {model.ids[q]!r}: {exc}"
-        self.motion_time_s += time.perf_counter() - start
-        return answer
+            except MotionError:
+                return False
+        self.motions[(model.ids[q], gone, grasp.phi)] = grasp
+        return True
+
+    def _park(self, gone) -> None:
+        w = self.world
+        # in a fixed order: a set's order follows PYTHONHASHSEED, and the order bodies are
+        # moved in changes Bullet's contact order, so physics after this would differ per process
+        for oid in sorted(gone):
+            if oid in w.bodies:
+                pb.resetBasePositionAndOrientation(w.bodies[oid], AWAY, (0, 0, 0, 1), physicsClientId=w.client)
+
+    def _explain(self, model: GraspModel, q: int, remaining: int, directions: list[float], why: str) -> str:
+        """The refusal of q in `remaining`, with its reasons where they can be found."""
+        alone = 1 << q
+        if remaining == alone:
+            return Refusal(why, unreachable=True)
+        if self(model, alone, q) is not None:
+            return Refusal(f"{why} (the arm cannot take it even from an otherwise empty shelf)", unreachable=True)
+        oid = model.ids[q]
+        empty = frozenset(model.ids[i] for i in range(model.n) if i != q)
+        known = self.cache.setdefault((oid, empty), {})
+        # motions with the shelf otherwise empty: along the first few directions tried here,
+        # else the one the empty shelf's own answer found
+        motions = []
+        for phi in directions[: self.config.sim.motion.why_directions]:
+            if (oid, empty, phi) not in self.motions and phi not in known:
+                self._plan(model, q, alone, empty, [phi], known)
+            if (oid, empty, phi) in self.motions:
+                motions.append(self.motions[(oid, empty, phi)])
+        if not motions:
+            motions = [m for (o, g, _), m in self.motions.items() if o == oid and g == empty][:1]
+        present = {model.ids[i] for i in range(model.n) if remaining >> i & 1 and i != q}
+        gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)
+        best: list[int] | None = None
+        w = self.world
+        for grasp in motions:
+            with preserved(w):
+                self._park(gone)
+                hits = motion_hits(w, grasp, self.config, present)
+            ranked = sorted((model.scene.index(o) for o in hits), key=lambda i: (model.dist[q, i], model.id_order[i]))
+            if ranked and (best is None or len(ranked) < len(best)):
+                best = ranked
+        if not best:
+            return why
+        names = [model.ids[i] for i in best]
+        return Refusal(f"{why} (on its way the arm would hit {', '.join(names)})", names)
 
     def verified_angles(self, oid: str, gone=()) -> list[float]:
         """The approach angles a motion was found for, for `oid` with `gone` out, in the order

@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 import pybullet as pb
 
-from shelfpick.cell import drop_off_centre, scene_walls
+from shelfpick.cell import drop_off_centre
 from shelfpick.config import Config
 from shelfpick.execution.appearance import main_colour
 from shelfpick.execution.dressing import Dresser
@@ -31,6 +31,7 @@ from shelfpick.execution.robot_model import (
     robot_urdf_path,
 )
 from shelfpick.scene import Scene, SceneObject
+from shelfpick.walls import wall_rects, walls_of
 
 
 @dataclass
@@ -109,7 +110,7 @@ class SimWorld:
         boards on an open table. The board and the top board reach under and over the walls."""
         ws, cell = self.scene.workspace, self.config.cell
         tb, h = cell.shelf.board_thickness, cell.shelf.clear_height
-        walls = scene_walls(ws, cell)
+        walls = self.walls = walls_of(ws, self.config)
         if walls is None:
             (x0, x1), (y0, y1), t = ws.x, ws.y, 0.0
         else:
@@ -118,9 +119,8 @@ class SimWorld:
         self._box("board", [hx + t, hy + t / 2, tb / 2], [cx, cy + t / 2, -tb / 2])
         self._box("top", [hx + t, hy + t / 2, tb / 2], [cx, cy + t / 2, h + tb / 2])
         if walls is not None:
-            self._box("back", [hx + t, t / 2, h / 2 + tb], [cx, y1 + t / 2, h / 2])
-            self._box("left", [t / 2, hy + t / 2, h / 2 + tb], [x0 - t / 2, cy + t / 2, h / 2])
-            self._box("right", [t / 2, hy + t / 2, h / 2 + tb], [x1 + t / 2, cy + t / 2, h / 2])
+            for name, piece in wall_rects(walls, y0).items():
+                self._box(name, [piece.hx, piece.hy, h / 2 + tb], [piece.cx, piece.cy, h / 2])
         self.shelf_front_y = y0
         self.shelf_box = (x0, x1, y0, y1, h)
         # the side walls' inner faces an approach line may run into (none on an open table)

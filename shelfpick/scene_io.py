@@ -16,7 +16,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from shelfpick.bounded import Refused, parse_json, read_bounded
 from shelfpick.config import Config, load_config
@@ -32,6 +32,7 @@ from shelfpick.scene import (
     Scene,
     SceneObject,
     Walls,
+    WallsSetting,
     Workspace,
 )
 
@@ -143,26 +144,6 @@ def _color(value: Any, where: str) -> tuple[float, float, float]:
     return rgb
 
 
-def _walls(value: Any, x: tuple[float, float], y: tuple[float, float]) -> Walls | Literal["none"]:
-    """`workspace.walls`: the inner faces outside the workspace (at its edge at the nearest), or
-    "none". Footprints lie inside the workspace, so none can cross a wall."""
-    where = "workspace.walls"
-    if value == NO_WALLS:
-        return NO_WALLS
-    if not isinstance(value, dict):
-        raise SceneError(where, f'must be {{"left", "right", "back", "thickness"}} or "{NO_WALLS}", got {_show(value)}')
-    w = _mapping(value, where, {"left", "right", "back", "thickness"})
-    left, right, back = (_number(_required(w, k, where), f"{where}.{k}") for k in ("left", "right", "back"))
-    thickness = _number(_required(w, "thickness", where), f"{where}.thickness", positive=True)
-    if left > x[0]:
-        raise SceneError(f"{where}.left", f"{left:g} lies inside the workspace (x from {x[0]:g})")
-    if right < x[1]:
-        raise SceneError(f"{where}.right", f"{right:g} lies inside the workspace (x up to {x[1]:g})")
-    if back < y[1]:
-        raise SceneError(f"{where}.back", f"{back:g} lies inside the workspace (y up to {y[1]:g})")
-    return Walls(left, right, back, thickness)
-
-
 def _object(data: Any, where: str) -> SceneObject:
     if not isinstance(data, dict):
         raise SceneError(where, "must be an object")
@@ -216,6 +197,34 @@ def _extent_sigma(value: Any, where: str) -> tuple[float, float]:
         raise SceneError(where, "must be a list of 2 numbers")
     a, b = (_number(v, f"{where}[{i}]", nonneg=True) for i, v in enumerate(value))
     return (a, b)
+
+
+_WALL_KEYS = ("left", "right", "back", "thickness")
+
+
+def _walls(value: Any, x: tuple[float, float], y: tuple[float, float], eps: float) -> WallsSetting:
+    """`workspace.walls`: "none", or the walls' inner faces and thickness, every face on or
+    outside the workspace (objects stand inside it, so none can then cross a wall)."""
+    if value == NO_WALLS:
+        return NO_WALLS
+    if not isinstance(value, dict):
+        raise SceneError("workspace.walls", f'must be "none" or an object {{{", ".join(_WALL_KEYS)}}}')
+    _mapping(value, "workspace.walls", set(_WALL_KEYS))
+    left, right, back = (
+        _number(_required(value, k, "workspace.walls"), f"workspace.walls.{k}") for k in _WALL_KEYS[:3]
+    )
+    thickness = _number(_required(value, "thickness", "workspace.walls"), "workspace.walls.thickness", positive=True)
+    for key, face, edge, inside in (
+        ("left", left, x[0], left > x[0] + eps),
+        ("right", right, x[1], right < x[1] - eps),
+        ("back", back, y[1], back < y[1] - eps),
+    ):
+        if inside:
+            raise SceneError(
+                f"workspace.walls.{key}",
+                f"{face:g} lies inside the workspace (its {key} edge is {edge:g}): a wall stands on or outside it",
+            )
+    return Walls(left, right, back, thickness)
 
 
 def _check_cell(scene: Scene, rules: SceneRules) -> None:
@@ -284,9 +293,9 @@ def scene_from_dict(data: Any, eps: float = 0.0, rules: SceneRules | None = None
     if schema != SCHEMA:
         raise SceneError("schema", f"must be {SCHEMA!r}, got {_show(schema)}")
     ws = _mapping(_required(data, "workspace", ""), "workspace", {"x", "y", "walls"})
-    x = _interval(_required(ws, "x", "workspace"), "workspace.x")
-    y = _interval(_required(ws, "y", "workspace"), "workspace.y")
-    workspace = Workspace(x, y, _walls(ws["walls"], x, y) if "walls" in ws else None)
+    wx = _interval(_required(ws, "x", "workspace"), "workspace.x")
+    wy = _interval(_required(ws, "y", "workspace"), "workspace.y")
+    workspace = Workspace(wx, wy, _walls(ws["walls"], wx, wy, eps) if "walls" in ws else None)
     robot = _mapping(_required(data, "robot", ""), "robot", {"base"})
     base = _pair(_required(robot, "base", "robot"), "robot.base")
     objects_raw = _required(data, "objects", "")
@@ -350,16 +359,14 @@ def object_to_dict(o: SceneObject) -> dict[str, Any]:
 
 
 def workspace_to_dict(ws: Workspace) -> dict[str, Any]:
+    """The workspace as a file has it; walls only where the scene names its own (absent, a
+    reader takes the configured shelf's, as this scene does)."""
     out: dict[str, Any] = {"x": list(ws.x), "y": list(ws.y)}
     if isinstance(ws.walls, Walls):
-        out["walls"] = {
-            "left": ws.walls.left,
-            "right": ws.walls.right,
-            "back": ws.walls.back,
-            "thickness": ws.walls.thickness,
-        }
-    elif ws.walls is not None:
-        out["walls"] = ws.walls
+        w = ws.walls
+        out["walls"] = {"left": w.left, "right": w.right, "back": w.back, "thickness": w.thickness}
+    elif ws.walls == NO_WALLS:
+        out["walls"] = NO_WALLS
     return out
 
 

@@ -132,6 +132,11 @@ fuse:                             # perception/fuse.py: several views of one sti
   max_axis_gap_deg: 10.0          # two box fits of one object whose axes agree this well are merged axis by axis:
   guessed_extent_sigma: 0.01      # m; the better fit's extents with at least this sigma (guessed, as the
                                   # prior depth's 2 cm) are taken from the other fit where it measured them
+  # a fit that guessed an extent (a sliver completed with the prior) whose seen surface lies on another object
+  # found (all its extents measured, as fully seen) is a part of that object: solids do not interpenetrate
+  enclosed_tol: 0.01              # m: a surface point this close to the other's footprint lies on it (stereo noise
+                                  # at the shelf's back; slivers' points lay within 5 mm, median, on 30 N = 8 scenes)
+  enclosed_share: 0.8             # of the fit's surface points (fragments: 92-99 %; real objects beside: <= 29 %)
 calibration:                      # shelfpick cell show: the cloud over the declared shelf (docs/cell.md)
   tolerance: 0.01                 # m outside the shelf's inner faces a point still counts as inside (noise on the
                                   # board's top and the walls' faces)

@@ -308,9 +308,12 @@ def _learned_fit(obj: LearnedObject, config: Config) -> ShapeFit:
     )
 
 
-def _refit(frame: Frame, config: Config, obj: LearnedObject, inst: Instance, board_z: float, hidden) -> ShapeFit:
+def _refit(
+    frame: Frame, config: Config, obj: LearnedObject, inst: Instance, board_z: float, hidden
+) -> tuple[ShapeFit, np.ndarray]:
     """The geometric fit of the instance's points, the family the network is sure of forced; a
-    cup the network is sure of stays a cup when the fit found no handle (its yaw the network's)."""
+    cup the network is sure of stays a cup when the fit found no handle (its yaw the network's);
+    and the points it read."""
     from shelfpick.perception.classify import classify_and_fit
     from shelfpick.perception.cloud import instance_points
 
@@ -337,7 +340,7 @@ def _refit(frame: Frame, config: Config, obj: LearnedObject, inst: Instance, boa
         from dataclasses import replace
 
         fit = replace(fit, shape="cup", yaw=obj.yaw, sigma_yaw=p.fit.unseen_handle_sigma_yaw, handle_seen=False)
-    return fit
+    return fit, pts
 
 
 def dominant_colour(rgb: np.ndarray, bin_width: float) -> np.ndarray:
@@ -376,10 +379,11 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
         # the instance's points are what the fits read (instance_points); the pixels' own are not kept
         inst = Instance(obj.pixels, np.empty((len(rr), 3), np.float32), color)
         occluded, hidden = occlusion(depth, obj.pixels, occ.ring_px, occ.jump)
-        fit = _learned_fit(obj, config)
+        fit, surface = _learned_fit(obj, config), None
         if refine:
             try:
-                fit = _refit(frame, config, obj, inst, board_z, hidden)
+                fit, points = _refit(frame, config, obj, inst, board_z, hidden)
+                surface = points[:, :2].copy()
             except FitError as exc:
                 rejected.append(f"instance of {len(obj.pixels)} pixels kept as learned: {exc}")
         det = Detection(
@@ -388,6 +392,7 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
             view=view,
             truncated=at_border(obj.pixels, frame, p.fuse.border_px),
             looks=[look_of(hsv, obj.pixels, view, p.look, frame.rgb)],
+            surface=surface,
         )
         detections.append(det)
         scene_objects.append(to_object(fit, color, occluded, occ))

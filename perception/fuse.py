@@ -23,6 +23,11 @@ measured extent read more than 2 mm long, 45 % read more than 2 mm short). Of a 
 kept: a handle one view saw is there, the other view just had it behind the body; of two cups,
 the one whose view saw the handle gives the yaw (the other's is a guess).
 
+A fit that completed a part it did not see (an extent guessed from the prior) whose seen points
+lie on another object found is a fragment of that object, wherever the prior put its centre
+(`enclosing`): on 30 photographed scenes of 8 objects, such phantoms stood 5-8 cm from the
+object they were part of, too far for their footprints to overlap it.
+
 A fit the image border cut off is left out when another view's fit of the object saw more of
 it; when the other view saw only a sliver (an object at one image's edge, half hidden from the
 other tripod), the border fit is the better one and stands, merged as above.
@@ -36,7 +41,7 @@ import math
 import numpy as np
 
 from shelfpick.config import FuseConfig
-from shelfpick.geometry import footprint, footprint_distance, footprints_overlap
+from shelfpick.geometry import footprint, footprint_distance, footprints_overlap, points_distance
 from shelfpick.perception.appearance import best_look, similarity
 from shelfpick.perception.perceive import Detection, ViewDetections
 from shelfpick.scene import PoseSigma, SceneObject
@@ -138,6 +143,56 @@ def _one_object(
     return _seen_by_both(best[0], other[0]), both or best[1]
 
 
+def guessed(obj: SceneObject, fc: FuseConfig) -> bool:
+    """Whether some footprint extent of the fit was guessed (its σ at least `guessed_extent_sigma`,
+    as the prior's): the fit completed a part it did not see."""
+    s = obj.pose_sigma
+    return s is not None and max(s.extent, default=0.0) >= fc.guessed_extent_sigma
+
+
+def enclosing(
+    det: Detection, obj: SceneObject, found: list[tuple[Detection, SceneObject]], fc: FuseConfig
+) -> int | None:
+    """Index of the object in `found` that a fit's seen surface lies on, when the fit guessed an
+    extent and the surface does (`enclosed_share` of its points within `enclosed_tol` of that
+    footprint), or None. Solids do not interpenetrate, so the points a sliver was fitted to
+    belong to the object they lie on: the sliver is a part of it seen past an occluder, which
+    the prior completed into a phantom beside it (the two footprints need not overlap: the
+    prior puts the phantom's centre 3 cm behind the seen part, on the benchmark 5-8 cm from the
+    object's own centre). Only an object with no guessed extent, seen as fully as the fit,
+    can enclose it: a footprint completed with the prior may reach over a real neighbour."""
+    if det.surface is None or not len(det.surface) or not guessed(obj, fc):
+        return None
+    pts = det.surface[np.isfinite(det.surface).all(axis=1)]
+    if not len(pts):
+        return None
+    for i, (d, o) in enumerate(found):
+        if d is det or guessed(o, fc) or d.fit.visible_fraction < det.fit.visible_fraction:
+            continue
+        if float(np.mean(points_distance(pts, footprint(o)) <= fc.enclosed_tol)) >= fc.enclosed_share:
+            return i
+    return None
+
+
+def _drop_enclosed(
+    detections: list[Detection], objects: list[SceneObject], rejected: list[str], fc: FuseConfig
+) -> tuple[list[Detection], list[SceneObject]]:
+    """The fused detections without the fragments of others (`enclosing`), their looks added to
+    the object they are part of."""
+    kept = list(zip(detections, objects))
+    k = 0
+    while k < len(kept):
+        det, obj = kept[k]
+        host = enclosing(det, obj, kept, fc)
+        if host is None:
+            k += 1
+            continue
+        rejected.append(f"view {det.view}: a fragment of an object already found, completed beside it")
+        kept[host] = (_seen_by_both(kept[host][0], det), kept[host][1])
+        del kept[k]
+    return [d for d, _ in kept], [o for _, o in kept]
+
+
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
@@ -145,7 +200,8 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     that looks like an object already found and is close to it (`same_look_nearby`),
     or reaches into one (`_fragment`), is another fit of that object: a sliver of the latter
     kind (covered under `min_new_visible`) is dropped, otherwise the one that covered more of
-    the object stands."""
+    the object stands. Last, a fit that guessed an extent and whose seen surface lies on another
+    object found is dropped as a part of it (`enclosing`), whichever view either came from."""
     if len(views) == 1:
         return views[0]
     detections, objects, rejected = [], [], []
@@ -185,4 +241,5 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             rejected.append(f"view {k}: an instance cut off by the image border")
             continue
         detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)
+    detections, objects = _drop_enclosed(detections, objects, rejected, fc)
     return ViewDetections(detections, objects, rejected)

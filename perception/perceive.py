@@ -34,6 +34,7 @@ class Detection:
     view: int = 0  # index of the frame the instance was seen in
     truncated: bool = False  # the instance runs into the image border: the frame cut it off
     looks: list[Look] = field(default_factory=list)  # its colours in each view that saw it (fusion adds views)
+    surface: np.ndarray | None = None  # the shelf-plane (x, y) of the points its fit read (fusion: fragments)
 
 
 @dataclass
@@ -176,6 +177,7 @@ def detect_geometric(frame: Frame, config: Config, view: int = 0) -> ViewDetecti
                 view=view,
                 truncated=at_border(inst.pixels, frame, p.fuse.border_px),
                 looks=[look_of(hsv, inst.pixels, view, p.look, frame.rgb)],
+                surface=pts[:, :2].copy(),
             )
         )
         objects.append(to_object(fit, inst.color, occluded, occ))

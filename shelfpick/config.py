@@ -836,6 +836,8 @@ class FuseConfig(_Strict):
     guessed_extent_sigma: float = Field(gt=0)
     same_look_min: float = Field(ge=0, le=1)
     same_look_gap: float = Field(ge=0)
+    enclosed_tol: float = Field(ge=0)
+    enclosed_share: float = Field(gt=0, le=1)
 
 
 class CalibrationViewConfig(_Strict):

@@ -156,3 +156,20 @@ def footprint_distance(a: list[Piece], b: list[Piece]) -> float:
 
 def footprints_overlap(a: list[Piece], b: list[Piece], eps: float) -> bool:
     return any(overlap(p, q, eps) for p in a for q in b)
+
+
+def points_distance(points: Vector, pieces: list[Piece]) -> Vector:
+    """Each planar point's (rows of an N×2 array) distance to the footprint; 0 inside it."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    best = np.full(len(pts), np.inf)
+    for p in pieces:
+        d = pts - np.array([p.cx, p.cy])
+        if isinstance(p, Disc):
+            out = np.maximum(np.hypot(d[:, 0], d[:, 1]) - p.r, 0.0)
+        else:
+            ex, ey = p.axes()
+            lx = np.maximum(np.abs(d @ ex) - p.hx, 0.0)
+            ly = np.maximum(np.abs(d @ ey) - p.hy, 0.0)
+            out = np.hypot(lx, ly)
+        best = np.minimum(best, out)
+    return best

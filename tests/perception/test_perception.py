@@ -474,6 +474,79 @@ def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     assert fuse_views([_view((seen, 0.5)), _view((other, 0.25))], FC).objects == [seen, other]
 
 
+def _arc(cx, cy, r, a0, a1, n=40):
+    """Shelf-plane points on a round wall from angle a0 to a1 (rad)."""
+    a = np.linspace(a0, a1, n)
+    return np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], axis=1)
+
+
+def test_a_sliver_completed_beside_the_object_its_points_lie_on_is_dropped(config):
+    FC = config.perception.fuse
+    from dataclasses import replace
+
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    # a cup seen fully by one tripod; the other saw 30° of its back wall past an occluder and the
+    # prior completed a 6 cm box 7 cm away: footprints 7 mm apart, nothing overlaps
+    mug = cup("?", 0.0, 0.2, 0.0, r=0.033).moved(
+        pose_sigma=PoseSigma(0.001, 0.001, 0.03, (0.0002, 0.0002)), color=(0.3, 0.55, 0.85)
+    )
+    phantom = box("?", 0.0, 0.27, 0.06, 0.06).moved(
+        pose_sigma=PoseSigma(0.01, 0.01, 0.01, (g, g)), color=(0.9, 0.9, 0.9)
+    )
+    wall = _arc(0.0, 0.2, 0.033 + 0.004, math.radians(75), math.radians(105))  # 4 mm of depth noise out
+
+    def views(sliver_surface, sliver=phantom, sliver_view=1):
+        a, b = _view((mug, 0.38)), _view((sliver, 0.15))
+        a.detections[0] = replace(a.detections[0], surface=_arc(0.0, 0.2, 0.033, -1.5, 1.5))
+        b.detections[0] = replace(b.detections[0], surface=sliver_surface, view=sliver_view)
+        return [a, b]
+
+    fused = fuse_views(views(wall), FC)
+    assert fused.objects == [mug]
+    assert any("fragment" in r for r in fused.rejected)
+    assert len(fused.detections[0].looks) == 2  # the fragment's look is the cup's too
+    # its points on a face of its own, 2 cm behind the cup: a real object, kept
+    behind = np.stack([np.linspace(-0.03, 0.03, 40), np.full(40, 0.253)], axis=1)
+    assert fuse_views(views(behind), FC).objects == [mug, phantom]
+    # all extents measured: a small object seen whole next to the cup, whatever its points
+    small = phantom.moved(pose_sigma=PoseSigma(0.001, 0.001, 0.01, (0.001, 0.001)))
+    assert fuse_views(views(wall, small), FC).objects == [mug, small]
+    # half its points on the cup: not enough to call it a part of it
+    half = np.concatenate([wall[:20], behind[:20]])
+    assert fuse_views(views(half), FC).objects == [mug, phantom]
+
+
+def test_a_footprint_guessed_from_the_prior_encloses_nothing(config):
+    FC = config.perception.fuse
+    from dataclasses import replace
+
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    # a box whose depth the prior gave reaches over the visible wall of a can behind it
+    front = box("?", 0.0, 0.2, 0.06, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.001, g)))
+    can = cyl("?", 0.0, 0.255, r=0.025).moved(pose_sigma=PoseSigma(0.01, 0.01, 1.0, (g, g)))
+    a, b = _view((front, 0.5)), _view((can, 0.2))
+    b.detections[0] = replace(b.detections[0], surface=_arc(0.0, 0.255, 0.025, -2.0, -1.1))
+    assert fuse_views([a, b], FC).objects == [front, can]
+
+
+def test_points_distance_to_a_footprint():
+    from shelfpick.geometry import Disc, Rect, points_distance
+
+    pieces = [Disc(0.0, 0.0, 1.0), Rect(3.0, 0.0, 1.0, 0.5, 0.0)]
+    pts = np.array([[0.0, 0.5], [0.0, 2.0], [4.0, 0.0], [5.0, 0.0], [5.0, 1.5], [2.0, 0.0]])
+    # inside the disc, 1 above it, inside the rectangle, 1 right of it, 1 right and 1 above its corner,
+    # on the rectangle's left edge
+    assert np.allclose(points_distance(pts, pieces), [0.0, 1.0, 0.0, 1.0, math.sqrt(2.0), 0.0])
+    turned = [Rect(0.0, 0.0, 1.0, 0.5, math.pi / 2)]  # long along y
+    assert np.allclose(points_distance(np.array([[0.0, 1.5], [1.5, 0.0]]), turned), [0.5, 1.0])
+
+
 def test_touching_objects_from_two_views_stay_two(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views, same_object

@@ -77,12 +77,40 @@ def same_look_nearby(da: Detection, a: SceneObject, db: Detection, b: SceneObjec
     appearance.py) whose footprints come within `same_look_gap`: one object, one of the fits
     completed wrongly (neighbours on a shelf are told apart by their looks too; the target must
     not be found twice). Histograms, not mean colours: a printed object's mean colour changes
-    with the faces a view shows, the colours it is printed in do not."""
+    with the faces a view shows, the colours it is printed in do not.
+
+    Unless both fits measured every extent (`guessed` neither) and neither's seen surface lies on
+    the other's footprint (`on_footprint`): neither completed anything, so they are two objects
+    wearing the same print, as a shelf of one product is. On 24 photographed scenes (prints
+    drawn from 15 photos, so neighbours often share one), every merge of two fits that measured
+    everything and whose surfaces lay apart joined two different objects, and lost one of them."""
     if not da.looks or not db.looks:
         return False
     if similarity(best_look(da.looks).histogram, best_look(db.looks).histogram) < fc.same_look_min:
         return False
-    return footprint_distance(footprint(a), footprint(b)) < fc.same_look_gap
+    if footprint_distance(footprint(a), footprint(b)) >= fc.same_look_gap:
+        return False
+    if guessed(a, fc) or guessed(b, fc) or da.surface is None or db.surface is None:
+        return True
+    return on_footprint(da, b, fc) or on_footprint(db, a, fc)
+
+
+def guessed(obj: SceneObject, fc: FuseConfig) -> bool:
+    """Whether some footprint extent of the fit was guessed (its σ at least `guessed_extent_sigma`,
+    as the prior's): the fit completed a part it did not see."""
+    s = obj.pose_sigma
+    return s is not None and max(s.extent, default=0.0) >= fc.guessed_extent_sigma
+
+
+def on_footprint(det: Detection, obj: SceneObject, fc: FuseConfig) -> bool:
+    """Whether the detection's seen surface lies on the object's footprint: `enclosed_share` of
+    its points within `enclosed_tol` of it (False when the surface is not known)."""
+    if det.surface is None:
+        return False
+    pts = det.surface[np.isfinite(det.surface).all(axis=1)]
+    return (
+        bool(len(pts)) and float(np.mean(points_distance(pts, footprint(obj)) <= fc.enclosed_tol)) >= fc.enclosed_share
+    )
 
 
 def _seen_by_both(kept: Detection, other: Detection) -> Detection:
@@ -143,13 +171,6 @@ def _one_object(
     return _seen_by_both(best[0], other[0]), both or best[1]
 
 
-def guessed(obj: SceneObject, fc: FuseConfig) -> bool:
-    """Whether some footprint extent of the fit was guessed (its σ at least `guessed_extent_sigma`,
-    as the prior's): the fit completed a part it did not see."""
-    s = obj.pose_sigma
-    return s is not None and max(s.extent, default=0.0) >= fc.guessed_extent_sigma
-
-
 def enclosing(
     det: Detection, obj: SceneObject, found: list[tuple[Detection, SceneObject]], fc: FuseConfig
 ) -> int | None:
@@ -161,15 +182,12 @@ def enclosing(
     prior puts the phantom's centre 3 cm behind the seen part, on the benchmark 5-8 cm from the
     object's own centre). Only an object with no guessed extent, seen as fully as the fit,
     can enclose it: a footprint completed with the prior may reach over a real neighbour."""
-    if det.surface is None or not len(det.surface) or not guessed(obj, fc):
-        return None
-    pts = det.surface[np.isfinite(det.surface).all(axis=1)]
-    if not len(pts):
+    if not guessed(obj, fc):
         return None
     for i, (d, o) in enumerate(found):
         if d is det or guessed(o, fc) or d.fit.visible_fraction < det.fit.visible_fraction:
             continue
-        if float(np.mean(points_distance(pts, footprint(o)) <= fc.enclosed_tol)) >= fc.enclosed_share:
+        if on_footprint(det, o, fc):
             return i
     return None
 

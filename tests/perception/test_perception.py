@@ -547,6 +547,35 @@ def test_points_distance_to_a_footprint():
     assert np.allclose(points_distance(np.array([[0.0, 1.5], [1.5, 0.0]]), turned), [0.5, 1.0])
 
 
+def test_two_objects_wearing_one_print_side_by_side_stay_two(config):
+    FC = config.perception.fuse
+    from dataclasses import replace
+
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    grey = (0.5, 0.5, 0.5)
+    measured = PoseSigma(0.001, 0.001, 0.01, (0.001, 0.001))
+    # a 6 cm box and a can 2 cm beside it, the same photograph on both, each fitted whole
+    pack = box("?", 0.0, 0.2, 0.06, 0.06).moved(pose_sigma=measured, color=grey)
+    can = cyl("?", 0.075, 0.2, r=0.025).moved(pose_sigma=measured, color=grey)
+    pack_face = np.stack([np.linspace(-0.03, 0.03, 30), np.full(30, 0.17)], axis=1)
+    can_wall = _arc(0.075, 0.2, 0.025, -2.5, -0.6)
+
+    def fused(can_surface, can_fit=can):
+        a, b = _view((pack, 0.5)), _view((can_fit, 0.38))
+        a.detections[0] = replace(a.detections[0], surface=pack_face)
+        b.detections[0] = replace(b.detections[0], surface=can_surface, view=1)
+        return fuse_views([a, b], FC).objects
+
+    assert fused(can_wall) == [pack, can]
+    # the second fit's points on the box: one object fitted twice, the fuller fit stands
+    assert fused(pack_face) == [pack]
+    # a fit that guessed an extent may have completed it wrongly: alike and near is one object
+    g = FC.guessed_extent_sigma
+    assert fused(can_wall, can.moved(pose_sigma=PoseSigma(0.01, 0.01, 1.0, (g, g)))) == [pack]
+
+
 def test_touching_objects_from_two_views_stay_two(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views, same_object

@@ -59,13 +59,23 @@ def _quality(det: Detection, obj: SceneObject) -> tuple[float, float]:
     return det.fit.visible_fraction, -(max(s.x, s.y) if s is not None else 0.0)
 
 
+def body_footprint(obj: SceneObject) -> list:
+    """The footprint without a cup's handle: what the fragment test compares."""
+    return footprint(obj)[:1] if obj.shape == "cup" else footprint(obj)
+
+
 def _fragment(obj: SceneObject, found: list[SceneObject], fc: FuseConfig) -> int | None:
     """Index of an object already found that the new fit reaches into by more than fit errors
     explain (`fragment_overlap`), or None. Solid objects do not interpenetrate, so the two are
     fits of one object: a sliver of it seen past an occluder, or a fit that completed the
-    hidden part wrongly and landed centimetres off."""
-    mine = footprint(obj)
-    return next((i for i, o in enumerate(found) if footprints_overlap(mine, footprint(o), fc.fragment_overlap)), None)
+    hidden part wrongly and landed centimetres off. Cups count by their bodies: a handle is
+    8-12 mm wide, so one reaching 1 cm into a neighbour was fitted wrongly (its direction guessed
+    when hidden, or a neighbour's pixels taken for it; on a photographed scene such a handle made
+    a fully seen cup and the can beside it one object, and the cup was lost)."""
+    mine = body_footprint(obj)
+    return next(
+        (i for i, o in enumerate(found) if footprints_overlap(mine, body_footprint(o), fc.fragment_overlap)), None
+    )
 
 
 def same_object(a: SceneObject, b: SceneObject) -> bool:

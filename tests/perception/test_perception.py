@@ -576,6 +576,20 @@ def test_two_objects_wearing_one_print_side_by_side_stay_two(config):
     assert fused(can_wall, can.moved(pose_sigma=PoseSigma(0.01, 0.01, 1.0, (g, g)))) == [pack]
 
 
+def test_a_cup_handle_fitted_into_a_neighbour_does_not_make_them_one_object(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+
+    # the handle (from 0.5 r to r + 2.5 cm along +x) reaches 1.4 cm into the can; the bodies stand
+    # 1.1 cm apart
+    mug = _sig(cup("?", 0.0, 0.2, 0.0, r=0.035), 0.001).moved(color=(0.3, 0.55, 0.85))
+    can = _sig(cyl("?", 0.07, 0.2, r=0.024), 0.001).moved(color=(0.95, 0.45, 0.1))
+    assert fuse_views([_view((mug, 0.3), (can, 0.37)), _view((can, 0.38))], FC).objects == [mug, can]
+    # a body reaching as far into the can is a second fit of it
+    off = mug.moved(x=0.023)
+    assert fuse_views([_view((can, 0.37)), _view((off, 0.3))], FC).objects == [can]
+
+
 def test_touching_objects_from_two_views_stay_two(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views, same_object

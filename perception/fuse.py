@@ -68,13 +68,18 @@ def _fragment(obj: SceneObject, found: list[SceneObject], fc: FuseConfig) -> int
     """Index of an object already found that the new fit reaches into by more than fit errors
     explain (`fragment_overlap`), or None. Solid objects do not interpenetrate, so the two are
     fits of one object: a sliver of it seen past an occluder, or a fit that completed the
-    hidden part wrongly and landed centimetres off. Cups count by their bodies: a handle is
-    8-12 mm wide, so one reaching 1 cm into a neighbour was fitted wrongly (its direction guessed
-    when hidden, or a neighbour's pixels taken for it; on a photographed scene such a handle made
-    a fully seen cup and the can beside it one object, and the cup was lost)."""
-    mine = body_footprint(obj)
+    hidden part wrongly and landed centimetres off. Between two fits that guessed no extent, cups
+    count by their bodies: a handle is 8-12 mm wide, so one reaching 1 cm into a neighbour fitted
+    whole was fitted wrongly (its direction guessed when hidden, or a neighbour's pixels taken
+    for it; on a photographed scene such a handle made a fully seen cup and the can beside it
+    one object, and the cup was lost). A fit that guessed an extent reaching into a cup's handle
+    is still a fragment of the cup (the sliver of a cup completed with the prior, often)."""
+
+    def prints(o: SceneObject) -> list:
+        return footprint(o) if guessed(obj, fc) or guessed(o, fc) else body_footprint(o)
+
     return next(
-        (i for i, o in enumerate(found) if footprints_overlap(mine, body_footprint(o), fc.fragment_overlap)), None
+        (i for i, o in enumerate(found) if footprints_overlap(prints(obj), prints(o), fc.fragment_overlap)), None
     )
 
 

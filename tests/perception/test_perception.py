@@ -588,6 +588,16 @@ def test_a_cup_handle_fitted_into_a_neighbour_does_not_make_them_one_object(conf
     # a body reaching as far into the can is a second fit of it
     off = mug.moved(x=0.023)
     assert fuse_views([_view((can, 0.37)), _view((off, 0.3))], FC).objects == [can]
+    # a sliver completed with the prior reaching as far into the handle is a part of the cup
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    wide = _sig(cup("?", 0.0, 0.2, 0.0, r=0.035, hw=0.014), 0.001).moved(color=mug.color)
+    sliver = box("?", 0.05, 0.2, 0.03, 0.03).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (g, g)), color=can.color)
+    assert fuse_views([_view((wide, 0.3)), _view((sliver, 0.3))], FC).objects == [wide]
+    # fitted whole, the same box beside the handle is an object of its own
+    whole = sliver.moved(pose_sigma=PoseSigma(0.001, 0.001, 0.01, (0.001, 0.001)))
+    assert fuse_views([_view((wide, 0.3)), _view((whole, 0.3))], FC).objects == [wide, whole]
 
 
 def test_touching_objects_from_two_views_stay_two(config):

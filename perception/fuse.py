@@ -23,6 +23,11 @@ measured extent read more than 2 mm long, 45 % read more than 2 mm short). Of a 
 kept: a handle one view saw is there, the other view just had it behind the body; of two cups,
 the one whose view saw the handle gives the yaw (the other's is a guess).
 
+A fit that completed a part it did not see (an extent guessed from the prior) whose seen points
+lie on another object found is a fragment of that object, wherever the prior put its centre
+(`enclosing`): on 30 photographed scenes of 8 objects, such phantoms stood 5-8 cm from the
+object they were part of, too far for their footprints to overlap it.
+
 A fit the image border cut off is left out when another view's fit of the object saw more of
 it; when the other view saw only a sliver (an object at one image's edge, half hidden from the
 other tripod), the border fit is the better one and stands, merged as above.
@@ -36,7 +41,7 @@ import math
 import numpy as np
 
 from shelfpick.config import FuseConfig
-from shelfpick.geometry import footprint, footprint_distance, footprints_overlap
+from shelfpick.geometry import footprint, footprint_distance, footprints_overlap, points_distance
 from shelfpick.perception.appearance import best_look, similarity
 from shelfpick.perception.perceive import Detection, ViewDetections
 from shelfpick.scene import PoseSigma, SceneObject
@@ -54,13 +59,28 @@ def _quality(det: Detection, obj: SceneObject) -> tuple[float, float]:
     return det.fit.visible_fraction, -(max(s.x, s.y) if s is not None else 0.0)
 
 
+def body_footprint(obj: SceneObject) -> list:
+    """The footprint without a cup's handle: what the fragment test compares."""
+    return footprint(obj)[:1] if obj.shape == "cup" else footprint(obj)
+
+
 def _fragment(obj: SceneObject, found: list[SceneObject], fc: FuseConfig) -> int | None:
     """Index of an object already found that the new fit reaches into by more than fit errors
     explain (`fragment_overlap`), or None. Solid objects do not interpenetrate, so the two are
     fits of one object: a sliver of it seen past an occluder, or a fit that completed the
-    hidden part wrongly and landed centimetres off."""
-    mine = footprint(obj)
-    return next((i for i, o in enumerate(found) if footprints_overlap(mine, footprint(o), fc.fragment_overlap)), None)
+    hidden part wrongly and landed centimetres off. Between two fits that guessed no extent, cups
+    count by their bodies: a handle is 8-12 mm wide, so one reaching 1 cm into a neighbour fitted
+    whole was fitted wrongly (its direction guessed when hidden, or a neighbour's pixels taken
+    for it; on a photographed scene such a handle made a fully seen cup and the can beside it
+    one object, and the cup was lost). A fit that guessed an extent reaching into a cup's handle
+    is still a fragment of the cup (the sliver of a cup completed with the prior, often)."""
+
+    def prints(o: SceneObject) -> list:
+        return footprint(o) if guessed(obj, fc) or guessed(o, fc) else body_footprint(o)
+
+    return next(
+        (i for i, o in enumerate(found) if footprints_overlap(prints(obj), prints(o), fc.fragment_overlap)), None
+    )
 
 
 def same_object(a: SceneObject, b: SceneObject) -> bool:
@@ -72,12 +92,40 @@ def same_look_nearby(da: Detection, a: SceneObject, db: Detection, b: SceneObjec
     appearance.py) whose footprints come within `same_look_gap`: one object, one of the fits
     completed wrongly (neighbours on a shelf are told apart by their looks too; the target must
     not be found twice). Histograms, not mean colours: a printed object's mean colour changes
-    with the faces a view shows, the colours it is printed in do not."""
+    with the faces a view shows, the colours it is printed in do not.
+
+    Unless both fits measured every extent (`guessed` neither) and neither's seen surface lies on
+    the other's footprint (`on_footprint`): neither completed anything, so they are two objects
+    wearing the same print, as a shelf of one product is. On 24 photographed scenes (prints
+    drawn from 15 photos, so neighbours often share one), every merge of two fits that measured
+    everything and whose surfaces lay apart joined two different objects, and lost one of them."""
     if not da.looks or not db.looks:
         return False
     if similarity(best_look(da.looks).histogram, best_look(db.looks).histogram) < fc.same_look_min:
         return False
-    return footprint_distance(footprint(a), footprint(b)) < fc.same_look_gap
+    if footprint_distance(footprint(a), footprint(b)) >= fc.same_look_gap:
+        return False
+    if guessed(a, fc) or guessed(b, fc) or da.surface is None or db.surface is None:
+        return True
+    return on_footprint(da, b, fc) or on_footprint(db, a, fc)
+
+
+def guessed(obj: SceneObject, fc: FuseConfig) -> bool:
+    """Whether some footprint extent of the fit was guessed (its σ at least `guessed_extent_sigma`,
+    as the prior's): the fit completed a part it did not see."""
+    s = obj.pose_sigma
+    return s is not None and max(s.extent, default=0.0) >= fc.guessed_extent_sigma
+
+
+def on_footprint(det: Detection, obj: SceneObject, fc: FuseConfig) -> bool:
+    """Whether the detection's seen surface lies on the object's footprint: `enclosed_share` of
+    its points within `enclosed_tol` of it (False when the surface is not known)."""
+    if det.surface is None:
+        return False
+    pts = det.surface[np.isfinite(det.surface).all(axis=1)]
+    return (
+        bool(len(pts)) and float(np.mean(points_distance(pts, footprint(obj)) <= fc.enclosed_tol)) >= fc.enclosed_share
+    )
 
 
 def _seen_by_both(kept: Detection, other: Detection) -> Detection:
@@ -138,6 +186,46 @@ def _one_object(
     return _seen_by_both(best[0], other[0]), both or best[1]
 
 
+def enclosing(
+    det: Detection, obj: SceneObject, found: list[tuple[Detection, SceneObject]], fc: FuseConfig
+) -> int | None:
+    """Index of the object in `found` that a fit's seen surface lies on, when the fit guessed an
+    extent and the surface does (`enclosed_share` of its points within `enclosed_tol` of that
+    footprint), or None. Solids do not interpenetrate, so the points a sliver was fitted to
+    belong to the object they lie on: the sliver is a part of it seen past an occluder, which
+    the prior completed into a phantom beside it (the two footprints need not overlap: the
+    prior puts the phantom's centre 3 cm behind the seen part, on the benchmark 5-8 cm from the
+    object's own centre). Only an object with no guessed extent, seen as fully as the fit,
+    can enclose it: a footprint completed with the prior may reach over a real neighbour."""
+    if not guessed(obj, fc):
+        return None
+    for i, (d, o) in enumerate(found):
+        if d is det or guessed(o, fc) or d.fit.visible_fraction < det.fit.visible_fraction:
+            continue
+        if on_footprint(det, o, fc):
+            return i
+    return None
+
+
+def _drop_enclosed(
+    detections: list[Detection], objects: list[SceneObject], rejected: list[str], fc: FuseConfig
+) -> tuple[list[Detection], list[SceneObject]]:
+    """The fused detections without the fragments of others (`enclosing`), their looks added to
+    the object they are part of."""
+    kept = list(zip(detections, objects))
+    k = 0
+    while k < len(kept):
+        det, obj = kept[k]
+        host = enclosing(det, obj, kept, fc)
+        if host is None:
+            k += 1
+            continue
+        rejected.append(f"view {det.view}: a fragment of an object already found, completed beside it")
+        kept[host] = (_seen_by_both(kept[host][0], det), kept[host][1])
+        del kept[k]
+    return [d for d, _ in kept], [o for _, o in kept]
+
+
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
@@ -145,7 +233,8 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     that looks like an object already found and is close to it (`same_look_nearby`),
     or reaches into one (`_fragment`), is another fit of that object: a sliver of the latter
     kind (covered under `min_new_visible`) is dropped, otherwise the one that covered more of
-    the object stands."""
+    the object stands. Last, a fit that guessed an extent and whose seen surface lies on another
+    object found is dropped as a part of it (`enclosing`), whichever view either came from."""
     if len(views) == 1:
         return views[0]
     detections, objects, rejected = [], [], []
@@ -185,4 +274,5 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             rejected.append(f"view {k}: an instance cut off by the image border")
             continue
         detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)
+    detections, objects = _drop_enclosed(detections, objects, rejected, fc)
     return ViewDetections(detections, objects, rejected)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from shelfpick.config import Config
-from shelfpick.execution.collision import CollisionChecker, Held, hold_offset
+from shelfpick.execution.collision import CollisionChecker, Held, hold_offset, make_checker
 from shelfpick.execution.grasping import GraspMotion
 from shelfpick.execution.motion import JointPath
 from shelfpick.execution.world import SimWorld
@@ -47,12 +47,12 @@ def motion_hits(world: SimWorld, grasp: GraspMotion, config: Config, candidates:
             hits.update(by_body[b] for b, _, _ in checker.collisions(q) if b in by_body)
 
     world.set_fingers(grasp.finger_travel)
-    arm = CollisionChecker(world, motion.collision_margin, ignore={body})
+    arm = make_checker(world, motion.collision_margin, ignore={body})
     scan(arm, _poses(grasp.to_pre, motion.rrt_check_step) + _poses(grasp.approach, motion.rrt_check_step))
     if grasp.approach.waypoints:
         world.set_arm(grasp.approach.waypoints[-1])
         held = Held(grasp.oid, body, *hold_offset(world, body))
-        carry = CollisionChecker(
+        carry = make_checker(
             world, motion.collision_margin, held=held, ignore={body}, held_margin=config.sim.grasp.pullout_margin
         )
         scan(carry, _poses(grasp.lift, motion.rrt_check_step) + _poses(grasp.back, motion.rrt_check_step))

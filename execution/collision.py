@@ -16,6 +16,11 @@ import pybullet as pb
 
 from shelfpick.execution.world import SimWorld
 
+# Where a checker answers: PyBullet's own contact pipeline on the posed multibody, or the
+# compiled planning world (execution/planning_world.py, Pinocchio and coal). configs/sim.yaml
+# motion.world picks one; `make_checker` builds it.
+MOTION_WORLDS: tuple[str, ...] = ("pybullet", "pinocchio")
+
 
 @dataclass
 class Held:
@@ -162,3 +167,27 @@ class CollisionChecker:
             return "the joint limits"
         names = sorted({self.world.name_of(b) for b, _, _ in self.collisions(q)})
         return ", ".join(names) or "nothing"
+
+
+def compiled(world: SimWorld) -> bool:
+    """Whether this world's motion queries go to the compiled planning world."""
+    return world.config.sim.motion.world == "pinocchio"
+
+
+def make_checker(
+    world: SimWorld,
+    margin: float,
+    held: Held | None = None,
+    ignore: set[int] | None = None,
+    passable: set[int] | None = None,
+    held_margin: float | None = None,
+    clearance: float = 0.0,
+    held_vs_others: bool = True,
+) -> CollisionChecker:
+    """The checker of the world `sim.motion.world` names, with `CollisionChecker`'s rules."""
+    cls = CollisionChecker
+    if compiled(world):
+        from shelfpick.execution.compiled_checker import CompiledChecker  # Pinocchio loads only when asked for
+
+        cls = CompiledChecker
+    return cls(world, margin, held, ignore, passable, held_margin, clearance, held_vs_others)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shelfpick.config import Config
-from shelfpick.execution.collision import CollisionChecker, Held, hold_offset, preserved
+from shelfpick.execution.collision import CollisionChecker, Held, hold_offset, make_checker, preserved
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
 from shelfpick.execution.world import SimWorld
@@ -121,7 +121,7 @@ def _way_out(
     with preserved(world):
         world.set_arm(q_grasp)
         held = Held(obj.id, body, *hold_offset(world, body))
-        carry = CollisionChecker(world, motion.collision_margin, held=held, held_vs_others=False)
+        carry = make_checker(world, motion.collision_margin, held=held, held_vs_others=False)
         lift = cartesian_line(world, carry, q_grasp, grasp_pos, grasp_pos + up, orn, motion, stats)
         back = cartesian_line(world, carry, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion, stats)
         if must_exit and pre_pos[1] > world.shelf_front_y:
@@ -144,7 +144,7 @@ def _free_space(world: SimWorld, approach: CollisionChecker, q_pre) -> Collision
     there like any other (the approach's checker lets the fingers touch it, and a path swinging
     them through it knocked it over before the approach began), unless the fingers already
     straddle it at the pre-grasp pose (a short approach inside the shelf)."""
-    strict = CollisionChecker(world, approach.margin)
+    strict = make_checker(world, approach.margin)
     return strict if strict.free(q_pre) else approach
 
 
@@ -167,7 +167,7 @@ def plan_grasp(
     world.set_fingers(travel)
     grasp_pos = grasp_position(obj, phi, config)
     pre_pos = pregrasp_position(world, grasp_pos, phi, config)
-    checker = CollisionChecker(world, motion.collision_margin, ignore={world.bodies[obj.id]})
+    checker = make_checker(world, motion.collision_margin, ignore={world.bodies[obj.id]})
     last: MotionError | None = None
     for flip in (False, True):
         orn = horizontal_grasp(phi, flip)

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from shelfpick.config import CAMERA_MOUNTS, TRIPODS, Config
 from shelfpick.execution import camera as cam
-from shelfpick.execution.collision import CollisionChecker, preserved
+from shelfpick.execution.collision import make_checker, preserved
 from shelfpick.execution.feasibility import AWAY
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.world import SimWorld
@@ -72,7 +72,7 @@ def wrist_view_q(world: SimWorld, config: Config, rng: np.random.Generator) -> n
     offset = cam.pose_matrix(c.wrist.position, pb.getQuaternionFromEuler(c.wrist.rpy))
     pinch = want @ np.linalg.inv(offset) @ link_from_pinch
     quat = Rotation.from_matrix(pinch[:3, :3]).as_quat()
-    checker = CollisionChecker(world, config.sim.motion.collision_margin)
+    checker = make_checker(world, config.sim.motion.collision_margin)
     with preserved(world):
         seeds = [np.array(c.wrist.view_seed), np.array(config.sim.robot.home)]
         q = solve_ik(world, pinch[:3, 3], quat, config.sim.motion, rng, seeds=seeds, accept=checker.free)

@@ -16,7 +16,7 @@ import pybullet as pb
 
 from shelfpick.config import Config
 from shelfpick.execution import controller as ctl
-from shelfpick.execution.collision import CollisionChecker, Held, preserved
+from shelfpick.execution.collision import CollisionChecker, Held, make_checker, preserved
 from shelfpick.execution.grasping import exit_position
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
@@ -84,7 +84,7 @@ def execute_removal(
     out = grasp.pre_pos + np.array([0.0, 0.0, sim.grasp.lift])
     # pulling out, the object slides past neighbours that may stand just the generator's gap away
     others = {b for o, b in world.bodies.items() if o != oid} if blind_pullout else set()
-    checker = CollisionChecker(
+    checker = make_checker(
         world, sim.motion.collision_margin, held=held, passable=others, held_margin=sim.grasp.pullout_margin
     )
     with preserved(world):
@@ -114,7 +114,7 @@ def _carry_out_of_shelf(world: SimWorld, held: Held, orn, config: Config, rng, s
     """The approach began inside the shelf (a shallow line meets a side wall first): bring the
     held target out through the opening, in free space, to a pose in front of the shelf."""
     sim = config.sim
-    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
+    checker = make_checker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
     pinch, _ = world.pinch_pose()
     q_now = world.arm_q()
     goal = exit_position(world, pinch, config)
@@ -139,10 +139,10 @@ def _dropped(world: SimWorld) -> set[int]:
 def go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
     # what lies in the tub may be brushed on the way out: it has been removed already
     m, dropped = config.sim.motion, _dropped(world)
-    checker = CollisionChecker(world, m.collision_margin, passable=dropped)
+    checker = make_checker(world, m.collision_margin, passable=dropped)
     # the arm swings home fast and lags its path; a path grazing the shelf by a millimetre
     # jammed the upper arm under the shelf top, so room is asked for first where there is room
-    roomy = CollisionChecker(world, m.collision_margin, passable=dropped, clearance=m.home_clearance)
+    roomy = make_checker(world, m.collision_margin, passable=dropped, clearance=m.home_clearance)
     home = np.array(config.sim.robot.home)
     q_now = world.arm_q()
     with preserved(world):
@@ -250,10 +250,10 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
         world.tub_rim_z + sim.tub.carry_clearance + pinch_above_bottom,
         [world.tub_floor_z + h + pinch_above_bottom for h in sorted(sim.tub.release_heights)],
     )
-    checker = CollisionChecker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
+    checker = make_checker(world, sim.motion.collision_margin, held=held, held_margin=sim.motion.held_margin)
     # the set-down keeps the arm farther from the tub than any path must: low in the tub, a link
     # a millimetre from a wall sags onto it and the way home starts in collision
-    roomy = CollisionChecker(world, sim.tub.arm_clearance, held=held, held_margin=sim.motion.held_margin)
+    roomy = make_checker(world, sim.tub.arm_clearance, held=held, held_margin=sim.motion.held_margin)
     g, step = sim.tub.spot_grid, sim.tub.spot_offset
     spots = [((i - (g - 1) / 2) * step, (j - (g - 1) / 2) * step) for i in range(g) for j in range(g)]
     occupied = [world.pose(oid)[0][:2] - world.tub_centre for oid in world.bodies if world.in_tub(oid)]
@@ -282,7 +282,7 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
         raise EpisodeFailure(f"{held.oid}: released but did not land in the tub")
     # back off upwards, clear of what was just dropped, before planning the way home
     pinch, orn = world.pinch_pose()
-    clear = CollisionChecker(world, sim.motion.collision_margin, ignore=set(world.bodies.values()))
+    clear = make_checker(world, sim.motion.collision_margin, ignore=set(world.bodies.values()))
     with preserved(world):
         try:
             up = cartesian_line(

@@ -33,7 +33,8 @@ from shelfpick.errors import ConfigError
 def registered_names(kind: str) -> tuple[str, ...]:
     """The names a registry offers: `algorithm` (planning.policies.POLICIES), `perception`
     (execution.perceivers.PERCEPTION_MODES), `appearance` (execution.appearance.APPEARANCE_MODES),
-    `target rule` (perception.target_rules.TARGET_RULES) or `detector` (perception.detectors.DETECTORS).
+    `target rule` (perception.target_rules.TARGET_RULES), `detector` (perception.detectors.DETECTORS)
+    or `motion world` (execution.collision.MOTION_WORLDS).
     Looked up when a config is validated, not when this module is imported, since the registries'
     modules import this one."""
     if kind == "algorithm":
@@ -56,6 +57,10 @@ def registered_names(kind: str) -> tuple[str, ...]:
         from shelfpick.perception.detectors import DETECTORS
 
         return tuple(DETECTORS)
+    if kind == "motion world":
+        from shelfpick.execution.collision import MOTION_WORLDS
+
+        return MOTION_WORLDS
     raise KeyError(kind)
 
 
@@ -74,6 +79,7 @@ PerceptionMode = Annotated[str, _registered("perception")]
 AppearanceMode = Annotated[str, _registered("appearance")]
 TargetRuleName = Annotated[str, _registered("target rule")]
 DetectorName = Annotated[str, _registered("detector")]
+MotionWorldName = Annotated[str, _registered("motion world")]
 
 
 # Upper bounds of command-line values (the CLI's options are built before any config is read,
@@ -402,6 +408,9 @@ class GraspConfig(_Strict):
 
 
 class MotionConfig(_Strict):
+    world: MotionWorldName  # where collision checks and IK are answered (execution.collision.MOTION_WORLDS)
+    broadphase_pad: float = Field(ge=0, le=0.1)  # m: compiled world's broad phase keeps pairs this much farther apart
+    ik_q7_step: float = Field(gt=0, le=0.5)  # rad between the seventh-joint values the closed-form IK sweeps
     max_checks: int = Field(gt=0)
     segment_check_step: float = Field(gt=0)
     home_escape_step: float = Field(gt=0)
@@ -427,6 +436,13 @@ class MotionConfig(_Strict):
     simplify_rounds: int = Field(ge=0)
     max_directions: int = Field(gt=0)
     why_directions: int = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _pad_covers_margins(self) -> MotionConfig:
+        widest = max(self.collision_margin, self.held_margin, self.sigma_margin_cap, self.home_clearance)
+        if self.broadphase_pad < widest:
+            raise ValueError(f"broadphase_pad ({self.broadphase_pad}) must cover the widest margin ({widest})")
+        return self
 
 
 class ReachMapConfig(_Strict):

@@ -1,0 +1,135 @@
+"""The collision checker of the compiled planning world: the same questions as PyBullet's
+`CollisionChecker`, answered by distance thresholds in Pinocchio/coal without moving a body.
+
+Each checker switches on the pairs its rules name, each with its own threshold (the arm's
+margin, an object's σ margin, the held object's margin), once, when it is made; a query is then
+one call into C++. The rules are PyBullet's checker's, pair by pair: the fingers may touch the
+object being grasped, passable bodies are skipped, the held object rides in the hand and may
+touch the hand but not the arm.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from shelfpick.execution.collision import CollisionChecker, Held
+from shelfpick.execution.planning_world import PlanningWorld, hand_placement, planning_world
+from shelfpick.execution.world import SimWorld
+
+
+class CompiledChecker(CollisionChecker):
+    def __init__(
+        self,
+        world: SimWorld,
+        margin: float,
+        held: Held | None = None,
+        ignore: set[int] | None = None,
+        passable: set[int] | None = None,
+        held_margin: float | None = None,
+        clearance: float = 0.0,
+        held_vs_others: bool = True,
+    ):
+        super().__init__(world, margin, held, ignore, passable, held_margin, clearance, held_vs_others)
+        pw = self.pw = planning_world(world)
+        pw.sync()
+        self.fingers = pw.fingers()
+        self.thresholds = self._thresholds(pw)
+        gd = self.gdata = pin.GeometryData(pw.geom)
+        gd.deactivateAllCollisionPairs()
+        for k, m in self.thresholds.items():
+            gd.activateCollisionPair(k)
+            gd.collisionRequests[k].security_margin = m
+            gd.distanceRequests[k].security_margin = 0.0
+        self.manager = pin.BroadPhaseManager_NaiveCollisionManager(pw.model, pw.geom, gd)
+        self._held_geoms: list[tuple[int, pin.SE3]] = []
+        if held is not None:
+            entry = pw.bodies[held.body]
+            at = hand_placement(pw, held.offset_pos, held.offset_orn)
+            self._held_geoms = [(g, at * local) for g, local in zip(entry.held, entry.local)]
+
+    def _thresholds(self, pw: PlanningWorld) -> dict[int, float]:
+        """Pair index -> the distance below which that pair is a collision."""
+        out: dict[int, float] = {}
+        held = self.held.body if self.held is not None else None
+        for body, entry in pw.bodies.items():
+            if body in self.passable or body == held:
+                continue
+            extra = self.uncertain.get(body, 0.0)
+            widen = extra > self.margin  # as PyBullet's checker: a σ margin only where it exceeds the margin
+            for g in entry.standing:
+                for r in pw.robot_geoms:
+                    if body in self.ignore and r in pw.finger_geoms:
+                        continue
+                    out[pw.pair_index[(r, g)]] = max(self.margin, extra) if widen else self.margin
+                if held is not None and self.held_vs_others:
+                    for h in pw.bodies[held].held:
+                        out[pw.pair_index[(g, h)]] = max(self.held_margin, extra) if widen else self.held_margin
+        for p in pw.self_pairs:
+            out[pw.pair_index[p]] = 0.0  # the arm's own parts: only overlap counts
+        if held is not None:
+            for h in pw.bodies[held].held:
+                for a in pw.arm_geoms:
+                    out[pw.pair_index[(a, h)]] = self.margin
+        return out
+
+    def _pose(self, q) -> np.ndarray:
+        for g, at in self._held_geoms:  # the geometry model is shared: the hold is this checker's
+            self.pw.geom.geometryObjects[g].placement = at
+        return self.pw.full_q(q, self.fingers)
+
+    def place_held(self) -> None:
+        """Nothing to move: the held object rides on joint 7 in the compiled world."""
+
+    def free(self, q) -> bool:
+        q = np.asarray(q, float)
+        r = self.world.robot
+        if np.any(q < r.lower) or np.any(q > r.upper):
+            return False
+        self.checks += 1
+        return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, self._pose(q), True)
+
+    def collisions(self, q) -> list[tuple[int, int, float]]:
+        """(PyBullet body, PyBullet link or -1 for the held object, distance) of every pair
+        closer than its threshold at q."""
+        pw, gd = self.pw, self.gdata
+        self.checks += 1
+        pin.computeCollisions(pw.model, pw.data, pw.geom, gd, self._pose(q), False)
+        owner = self._owners()
+        hits = []
+        for k in self.thresholds:
+            res = gd.collisionResults[k]
+            if not res.isCollision():
+                continue
+            pair = pw.geom.collisionPairs[k]
+            a, b = pair.first, pair.second
+            robot_side = a if a in pw.geom_link else b
+            other = b if robot_side == a else a
+            if other in pw.geom_link:  # the arm against itself
+                hits.append((self.world.robot.body, pw.geom_link[robot_side], 0.0))
+                continue
+            link = pw.geom_link.get(robot_side, -1) if robot_side < len(pw.robot_geoms) else -1
+            hits.append((owner[other], link, float(res.distance_lower_bound)))
+        return hits
+
+    def _owners(self) -> dict[int, int]:
+        """Geometry index -> the PyBullet body it stands for (the hand's rider too)."""
+        return {g: body for body, e in self.pw.bodies.items() for g in e.standing + e.held}
+
+    def distances(self, q) -> dict[int, float]:
+        """The robot's (and the held object's) smallest distance to each body whose pairs this
+        checker checks, negative when they overlap: what its thresholds are compared with."""
+        pw, gd = self.pw, self.gdata
+        pin.computeDistances(pw.model, pw.data, pw.geom, gd, self._pose(q))
+        owner = self._owners()
+        out: dict[int, float] = {}
+        for k in self.thresholds:
+            pair = pw.geom.collisionPairs[k]
+            a, b = pair.first, pair.second
+            if a in pw.geom_link and b in pw.geom_link:
+                continue
+            other = b if a in pw.geom_link else a
+            body = owner[other]
+            d = float(gd.distanceResults[k].min_distance)
+            out[body] = min(out.get(body, np.inf), d)
+        return out

@@ -1,0 +1,135 @@
+"""Closed-form inverse kinematics of the Franka Panda, with the seventh joint as the free parameter.
+
+Why closed form: an iterative solver from random seeds finds one answer per seed, near the seed,
+and costs a few milliseconds each; the geometry of the Panda gives every answer for a given
+q7 in microseconds, so a sweep over q7 lists all the arm's branches at once and the caller
+picks the one it wants (nearest to where the arm is, free of collisions).
+
+The arm in the modified Denavit-Hartenberg convention (Craig): T(i-1, i) = Rx(alpha) Tx(a)
+Rz(q_i) Tz(d), with the flange 0.107 m along joint 7's axis. With q7 fixed, frame 6 follows from
+the flange pose. Joints 5 and 6 meet at the wrist point O6; the shoulder joints 1-3 meet at O2.
+The points O2, O4, O6 and joint 5's axis lie in one plane (normal to joint 4's axis), and |O2 O4|
+is fixed: these two conditions give a quadratic in the wrist angles (q6, q5), after which q4
+follows from where O2 lies in frame 4 and q1..q3 are the ZYZ angles of the shoulder's rotation.
+Up to eight answers per q7; each is checked by forward kinematics.
+
+Everything here is in the arm's base frame (panda_link0) and about the flange (panda_link8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# (a_{i-1}, d_i, alpha_{i-1}) of joints 1..7, then the flange
+DH = (
+    (0.0, 0.333, 0.0),
+    (0.0, 0.0, -np.pi / 2),
+    (0.0, 0.316, np.pi / 2),
+    (0.0825, 0.0, np.pi / 2),
+    (-0.0825, 0.384, -np.pi / 2),
+    (0.0, 0.0, np.pi / 2),
+    (0.088, 0.0, np.pi / 2),
+)
+FLANGE_D = 0.107
+SHOULDER = np.array([0.0, 0.0, 0.333])  # O2: joints 1, 2 and 3 meet here
+UPPER = (0.316, 0.0825)  # O2 to O4: along joint 3's axis, then across to joint 4
+FORE = (0.384, 0.0825)  # O4 to the wrist point O6
+HAND = 0.088  # O6 to joint 7's axis
+
+
+def _link(a: float, d: float, alpha: float, q: np.ndarray) -> np.ndarray:
+    """(m, 4, 4) transforms Rx(alpha) Tx(a) Rz(q) Tz(d) for the angles q (m,)."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    c, s = np.cos(q), np.sin(q)
+    t = np.zeros((len(q), 4, 4))
+    t[:, 0, 0], t[:, 0, 1], t[:, 0, 3] = c, -s, a
+    t[:, 1, 0], t[:, 1, 1], t[:, 1, 2], t[:, 1, 3] = s * ca, c * ca, -sa, -sa * d
+    t[:, 2, 0], t[:, 2, 1], t[:, 2, 2], t[:, 2, 3] = s * sa, c * sa, ca, ca * d
+    t[:, 3, 3] = 1.0
+    return t
+
+
+def flange_fk(q: np.ndarray) -> np.ndarray:
+    """Flange poses (m, 4, 4) of configurations q (m, 7), or (4, 4) of one configuration (7,)."""
+    q = np.asarray(q, float)
+    one = q.ndim == 1
+    qs = np.atleast_2d(q)
+    t = np.broadcast_to(np.eye(4), (len(qs), 4, 4)).copy()
+    for i, (a, d, alpha) in enumerate(DH):
+        t = t @ _link(a, d, alpha, qs[:, i])
+    t = t @ _link(0.0, FLANGE_D, 0.0, np.zeros(len(qs)))
+    return t[0] if one else t
+
+
+def _wrap(q: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The angle's representative in [lo, lo + 2 pi), NaN where that lies above hi."""
+    w = lo + np.mod(q - lo, 2 * np.pi)
+    return np.where(w <= hi + 1e-12, np.minimum(w, hi), np.nan)
+
+
+def _inv(t: np.ndarray) -> np.ndarray:
+    out = np.zeros_like(t)
+    rt = np.swapaxes(t[..., :3, :3], -1, -2)
+    out[..., :3, :3] = rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", rt, t[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def flange_ik(
+    target: np.ndarray, q7: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float = 1e-9
+) -> np.ndarray:
+    """Every configuration (k, 7) within the joint limits whose flange is at `target` (4x4, base
+    frame) with q7 one of the given values, checked by forward kinematics to `tol` (metres and
+    radians of the rotation's entries)."""
+    q7 = _wrap(np.atleast_1d(np.asarray(q7, float)), lower[6], upper[6])
+    q7 = q7[~np.isnan(q7)]
+    if len(q7) == 0:
+        return np.zeros((0, 7))
+    m = len(q7)
+    t07 = target @ _inv(_link(0.0, FLANGE_D, 0.0, np.zeros(1)))[0]
+    t06 = np.einsum("ij,mjk->mik", t07, _inv(_link(*DH[6], q7)))
+    r6, o6 = t06[:, :3, :3], t06[:, :3, 3]
+    p = np.einsum("mji,mj->mi", r6, SHOULDER - o6)  # O2 seen from O6, in frame 6
+    l24 = UPPER[0] ** 2 + UPPER[1] ** 2
+    l46 = FORE[0] ** 2 + FORE[1] ** 2
+    pp = np.einsum("mi,mi->m", p, p)
+    k = (l46 + pp - l24) / 2
+    # L46^2 t^2 + 2 d5 K t + K^2 - a5^2 |p|^2 = 0, t = O2's coordinate along joint 5's axis
+    d5, a5 = FORE
+    disc = (2 * d5 * k) ** 2 - 4 * l46 * (k**2 - a5**2 * pp)
+    root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    r = np.hypot(p[:, 0], p[:, 1])
+    phi = np.arctan2(p[:, 1], p[:, 0])
+    sols = []
+    for sign_t in (1.0, -1.0):
+        t = (-2 * d5 * k + sign_t * root) / (2 * l46)
+        ratio = np.where(np.abs(t) <= r, t / np.where(r > 0, r, 1.0), np.nan)
+        base = np.arcsin(ratio)
+        for branch in (base, np.pi - base):
+            q6 = branch - phi
+            c6, s6 = np.cos(q6), np.sin(q6)
+            px = c6 * p[:, 0] - s6 * p[:, 1]
+            sigma = np.where(k + d5 * t >= 0, 1.0, -1.0)
+            q5 = np.arctan2(sigma * p[:, 2], sigma * px)
+            t46 = _link(*DH[4], q5) @ _link(*DH[5], q6)
+            t04 = t06 @ _inv(t46)
+            u = np.einsum("mji,mj->mi", t04[:, :3, :3], SHOULDER - t04[:, :3, 3])
+            q4 = np.arctan2(-UPPER[0], -UPPER[1]) - np.arctan2(u[:, 1], u[:, 0])
+            # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
+            r34 = _link(*DH[3], q4)[:, :3, :3]
+            r03 = t04[:, :3, :3] @ np.swapaxes(r34, 1, 2)
+            sb = np.hypot(r03[:, 0, 2], r03[:, 1, 2])
+            for sign_b in (1.0, -1.0):
+                q2 = np.arctan2(sign_b * sb, r03[:, 2, 2])
+                q1 = np.arctan2(sign_b * r03[:, 1, 2], sign_b * r03[:, 0, 2])
+                q3 = np.arctan2(sign_b * r03[:, 2, 1], -sign_b * r03[:, 2, 0])
+                sols.append(np.stack([q1, q2, q3, q4, q5, q6, q7], axis=1))
+    cand = np.concatenate(sols)
+    for j in range(7):
+        cand[:, j] = _wrap(cand[:, j], lower[j], upper[j])
+    cand = cand[~np.isnan(cand).any(axis=1)]
+    if len(cand) == 0:
+        return cand
+    err = np.abs(flange_fk(cand) - target).reshape(len(cand), -1).max(axis=1)
+    return cand[err <= tol]

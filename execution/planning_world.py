@@ -1,0 +1,257 @@
+"""The planning world: the robot and the belief scene as compiled collision geometry (Pinocchio
+and coal), beside the PyBullet world the robot acts in.
+
+Why a second world: PyBullet answers a collision query by posing its multibody and running its
+whole contact pipeline, about a millisecond a configuration from Python, and reports contacts
+only where bounding boxes overlap, so a margin above a millimetre or two means little. Here the
+Panda and the 2F-85 come from the same merged URDF PyBullet loads (the links' meshes as their
+convex hulls, as Bullet takes them), the shelf, walls, tub and objects as boxes and cylinders,
+and a query is forward kinematics plus one broad-phase pass in C++, each pair judged by its own
+distance threshold (coal's security margin): "closer than m" means what m says.
+
+One `PlanningWorld` serves a `SimWorld` for its whole life (`planning_world`): built on first
+use, it reads the bodies' poses from PyBullet whenever a checker is made (a removal, an object
+parked away for a hypothetical state), so it never goes stale and is never rebuilt. PyBullet
+stays the physics: every path is still driven and judged there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from weakref import WeakKeyDictionary
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pybullet as pb
+
+from shelfpick.execution.panda_ik import flange_ik
+from shelfpick.execution.robot_model import ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, PINCH_LINK, robot_urdf_path
+from shelfpick.execution.world import SimWorld
+
+FLANGE_LINK = "panda_link8"
+CAMERA_GEOM_LINK = "wrist_camera"
+
+
+@lru_cache(maxsize=2)
+def _robot_models(urdf: str) -> tuple[pin.Model, pin.GeometryModel]:
+    """The merged robot's kinematic and collision models, meshes turned into their convex hulls
+    (what Bullet collides with): parsed once per process, copied per world (the shapes shared)."""
+    model = pin.buildModelFromUrdf(urdf)
+    geom = pin.buildGeomFromUrdf(model, urdf, pin.GeometryType.COLLISION)
+    for g in geom.geometryObjects:
+        if isinstance(g.geometry, coal.BVHModelBase):
+            # the hull of the mesh's points (qhull): the BVH's own convex representation keeps a
+            # concave mesh's vertices and neighbours, on which GJK's hill climbing stops short
+            g.geometry.buildConvexRepresentation(False)
+            points = coal.StdVec_Vec3s()
+            for p in np.array(g.geometry.convex.points()):
+                points.append(p)
+            g.geometry = coal.Convex.convexHull(points, False, "Qt")
+    return model, geom
+
+
+def _se3(pos, orn) -> pin.SE3:
+    return pin.XYZQUATToSE3(np.array([*pos, *orn], float))
+
+
+@dataclass
+class _Geoms:
+    """Geometry indices of one PyBullet body: where it stands, and (objects) in the hand."""
+
+    body: int
+    standing: list[int]
+    held: list[int] = field(default_factory=list)
+    local: list[pin.SE3] = field(default_factory=list)  # each shape's placement in the body's frame
+
+
+class PlanningWorld:
+    """The compiled copy of one SimWorld's robot, shelf, tub and objects."""
+
+    def __init__(self, world: SimWorld, aabb_pad: float):
+        """`aabb_pad`: the broad phase culls pairs whose bounding boxes are farther apart than
+        this, so it must cover the largest distance threshold any checker asks for."""
+        self.world = world
+        c = world.client
+        base_model, base_geom = _robot_models(str(robot_urdf_path()))
+        self.model = base_model.copy()
+        geom = base_geom.copy()
+        # PyBullet reports the base's inertial frame (panda_link0's sits 5 cm up); the URDF's
+        # link frame is that frame less its local inertial offset
+        bpos, born = pb.getBasePositionAndOrientation(world.robot.body, physicsClientId=c)
+        ipos, iorn = pb.getDynamicsInfo(world.robot.body, -1, physicsClientId=c)[3:5]
+        base = _se3(bpos, born) * _se3(ipos, iorn).inverse()
+        self.model.jointPlacements[1] = base * self.model.jointPlacements[1]
+        for g in geom.geometryObjects:
+            if g.parentJoint == 0:
+                g.placement = base * g.placement
+        self.base = base
+        self.data = self.model.createData()
+        names = [self.model.names[i] for i in range(self.model.njoints)]
+        self.arm_idx = [self.model.idx_qs[names.index(n)] for n in ARM_JOINTS]
+        self.finger_idx = [self.model.idx_qs[names.index(n)] for n in FINGER_JOINTS]
+        self.pinch_frame = self.model.getFrameId(PINCH_LINK)
+        self.flange_frame = self.model.getFrameId(FLANGE_LINK)
+        seven = names.index(ARM_JOINTS[-1])
+        # the flange and the pinch point in joint 7's frame: closed-form IK works on the flange
+        self.flange_in_7 = self.model.frames[self.flange_frame].placement
+        self.pinch_in_7 = self.model.frames[self.pinch_frame].placement
+        self.pinch_in_flange = self.flange_in_7.inverse() * self.pinch_in_7
+        self.lower = np.array(self.model.lowerPositionLimit)[self.arm_idx]
+        self.upper = np.array(self.model.upperPositionLimit)[self.arm_idx]
+
+        # robot geometry: which PyBullet link each shape belongs to
+        pb_links = {
+            pb.getJointInfo(world.robot.body, j, physicsClientId=c)[12].decode(): j
+            for j in range(pb.getNumJoints(world.robot.body, physicsClientId=c))
+        }
+        self.robot_geoms: list[int] = []
+        self.geom_link: dict[int, int] = {}
+        self.arm_geoms: set[int] = set()
+        self.finger_geoms: set[int] = set()
+        camera: list[int] = []
+        for i, g in enumerate(geom.geometryObjects):
+            link = self.model.frames[g.parentFrame].name
+            self.robot_geoms.append(i)
+            self.geom_link[i] = pb_links.get(link, -1)
+            if link.startswith("panda_link"):
+                self.arm_geoms.add(i)
+            if link in FINGER_LINKS:
+                self.finger_geoms.add(i)
+            if link == CAMERA_GEOM_LINK:
+                camera.append(i)
+
+        self.bodies: dict[int, _Geoms] = {}
+        for b in world.static.values():
+            self.bodies[b] = self._add_static(geom, b, aabb_pad)
+        for oid, b in world.bodies.items():
+            self.bodies[b] = self._add_object(geom, world, oid, b, seven, aabb_pad)
+
+        # the pairs a checker may ask about; each checker switches on the ones it needs
+        self.pair_index: dict[tuple[int, int], int] = {}
+
+        def pair(a: int, b: int) -> None:
+            self.pair_index[(a, b)] = len(geom.collisionPairs)
+            geom.addCollisionPair(pin.CollisionPair(a, b))
+
+        others = [g for e in self.bodies.values() for g in e.standing]
+        for r in self.robot_geoms:
+            for o in others:
+                pair(r, o)
+        # PyBullet checks the robot against itself only between links neither of which is the
+        # other's ancestor (URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS): on this serial arm,
+        # the wrist camera against the fingers (finger against finger is no collision)
+        for cam in camera:
+            for f in self.finger_geoms:
+                pair(min(cam, f), max(cam, f))
+        for e in self.bodies.values():
+            for h in e.held:
+                for o in others:
+                    if o not in e.standing:
+                        pair(o, h)
+                for a in self.arm_geoms:
+                    pair(a, h)
+        self.geom = geom
+        self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
+        self._poses: dict[int, tuple] = {}
+
+    # -- building ----------------------------------------------------------------------------
+    @staticmethod
+    def _padded(shape: coal.CollisionGeometry, pad: float) -> coal.CollisionGeometry:
+        shape.computeLocalAABB()
+        box = shape.aabb_local
+        shape.aabb_local = coal.AABB(box.min_ - pad, box.max_ + pad)
+        return shape
+
+    def _add_static(self, geom: pin.GeometryModel, body: int, pad: float) -> _Geoms:
+        c = self.world.client
+        info = pb.getCollisionShapeData(body, -1, physicsClientId=c)[0]
+        pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+        shape = self._padded(coal.Box(*info[3]), pad)
+        idx = geom.addGeometryObject(pin.GeometryObject(f"static_{body}", 0, _se3(pos, orn), shape))
+        return _Geoms(body, [idx], local=[pin.SE3.Identity()])
+
+    def _add_object(self, geom, world: SimWorld, oid: str, body: int, seven: int, pad: float) -> _Geoms:
+        """An object as its PyBullet shapes (box, cylinder, or a cup's cylinder and handle box),
+        twice: standing in the world, and riding on joint 7 for when the hand holds it."""
+        c = world.client
+        parts = []
+        for shape_data in pb.getCollisionShapeData(body, -1, physicsClientId=c):
+            kind, dims, lpos, lorn = shape_data[2], shape_data[3], shape_data[5], shape_data[6]
+            if kind == pb.GEOM_BOX:
+                parts.append((coal.Box(*dims), _se3(lpos, lorn)))
+            elif kind == pb.GEOM_CYLINDER:
+                parts.append((coal.Cylinder(dims[1], dims[0]), _se3(lpos, lorn)))
+            else:
+                raise ValueError(f"{oid!r}: a collision shape of kind {kind} has no compiled counterpart")
+        # a compound body's shape frames are relative to its centre of mass frame, which
+        # getBasePositionAndOrientation reports: the local poses above are in that frame
+        entry = _Geoms(body, [])
+        for k, (shape, local) in enumerate(parts):
+            shape = self._padded(shape, pad)
+            entry.standing.append(geom.addGeometryObject(pin.GeometryObject(f"{oid}_{k}", 0, local, shape)))
+            entry.held.append(geom.addGeometryObject(pin.GeometryObject(f"{oid}_held_{k}", seven, local, shape)))
+            entry.local.append(local)
+        return entry
+
+    # -- state -------------------------------------------------------------------------------
+    def sync(self) -> None:
+        """Take every body's pose from PyBullet (cheap: a few dozen reads); the compiled world
+        then stands as the physics world does."""
+        c = self.world.client
+        for b, e in self.bodies.items():
+            pose = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+            if self._poses.get(b) == pose:
+                continue
+            self._poses[b] = pose
+            at = _se3(*pose)
+            for g, local in zip(e.standing, e.local):
+                self.geom.geometryObjects[g].placement = at * local
+
+    def fingers(self) -> np.ndarray:
+        c, r = self.world.client, self.world.robot
+        return np.array([pb.getJointState(r.body, j, physicsClientId=c)[0] for j in r.fingers])
+
+    def full_q(self, q, fingers: np.ndarray) -> np.ndarray:
+        full = np.zeros(self.model.nq)
+        full[self.arm_idx] = q
+        full[self.finger_idx] = np.clip(fingers, 0.0, self.model.upperPositionLimit[self.finger_idx])
+        return full
+
+    def pinch_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """The pinch point's position and quaternion (x, y, z, w) at arm configuration q."""
+        full = self.full_q(q, np.zeros(len(self.finger_idx)))
+        pin.forwardKinematics(self.model, self.data, full)
+        m = pin.updateFramePlacement(self.model, self.data, self.pinch_frame)
+        xyzq = pin.SE3ToXYZQUAT(m)
+        return np.array(xyzq[:3]), np.array(xyzq[3:])
+
+    def ik(self, pos, orn, q7: np.ndarray) -> np.ndarray:
+        """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for the given
+        values of q7 (closed form, `panda_ik`)."""
+        pinch = _se3(pos, orn)
+        flange = self.base.inverse() * pinch * self.pinch_in_flange.inverse()
+        return flange_ik(flange.homogeneous, q7, self.lower, self.upper)
+
+
+_WORLDS: WeakKeyDictionary[SimWorld, PlanningWorld] = WeakKeyDictionary()
+
+
+def planning_world(world: SimWorld) -> PlanningWorld:
+    """The world's compiled copy, built on first use and kept for the world's life."""
+    known = _WORLDS.get(world)
+    if known is None:
+        known = _WORLDS[world] = PlanningWorld(world, world.config.sim.motion.broadphase_pad)
+    return known
+
+
+def hand_placement(pw: PlanningWorld, offset_pos, offset_orn) -> pin.SE3:
+    """Where a held object's frame sits in joint 7's frame: pinch frame, then the hold offset."""
+    return pw.pinch_in_7 * _se3(offset_pos, offset_orn)
+
+
+def q7_sweep(lower: float, upper: float, step: float) -> np.ndarray:
+    n = max(2, int(math.ceil((upper - lower) / step)) + 1)
+    return np.linspace(lower, upper, n)

@@ -34,6 +34,8 @@ class CompiledChecker(CollisionChecker):
         pw = self.pw = planning_world(world)
         pw.sync()
         self.fingers = pw.fingers()
+        self._tail = pw.full_q(np.zeros(7), self.fingers)[7:]  # the fingers' part of every query
+        self._lower, self._upper = world.robot.lower, world.robot.upper
         self.thresholds = self._thresholds(pw)
         gd = self.gdata = pin.GeometryData(pw.geom)
         gd.deactivateAllCollisionPairs()
@@ -76,15 +78,14 @@ class CompiledChecker(CollisionChecker):
     def _pose(self, q) -> np.ndarray:
         for g, at in self._held_geoms:  # the geometry model is shared: the hold is this checker's
             self.pw.geom.geometryObjects[g].placement = at
-        return self.pw.full_q(q, self.fingers)
+        return np.concatenate((q, self._tail))
 
     def place_held(self) -> None:
         """Nothing to move: the held object rides on joint 7 in the compiled world."""
 
     def free(self, q) -> bool:
         q = np.asarray(q, float)
-        r = self.world.robot
-        if np.any(q < r.lower) or np.any(q > r.upper):
+        if not ((q >= self._lower).all() and (q <= self._upper).all()):
             return False
         self.checks += 1
         return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, self._pose(q), True)

@@ -13,6 +13,7 @@ import numpy as np
 import pybullet as pb
 
 from shelfpick.config import MotionConfig
+from shelfpick.execution.collision import compiled
 from shelfpick.execution.world import SimWorld
 
 
@@ -57,10 +58,20 @@ def rotation_vector(a, b) -> np.ndarray:
     return v if s < 1e-12 else v / s * (2.0 * math.atan2(s, w))
 
 
+def _pinch_at(world: SimWorld, q) -> tuple[np.ndarray, np.ndarray]:
+    """The pinch pose at q: by Pinocchio's forward kinematics in a compiled world (PyBullet's
+    arm is left where it is), else by posing PyBullet's arm."""
+    if compiled(world):
+        from shelfpick.execution.planning_world import planning_world
+
+        return planning_world(world).pinch_pose(q)
+    world.set_arm(q)
+    return world.pinch_pose()
+
+
 def _pose_error(world: SimWorld, q, pos, orn) -> tuple[np.ndarray, tuple]:
     """(error to the goal, the pinch pose at q)."""
-    world.set_arm(q)
-    p, o = world.pinch_pose()
+    p, o = _pinch_at(world, q)
     return np.concatenate([np.asarray(pos) - p, rotation_vector(o, orn)]), (p, tuple(o))
 
 
@@ -74,8 +85,7 @@ def _jacobian(world: SimWorld, q: np.ndarray, pose_at_q, step: float) -> np.ndar
     for i in range(len(q)):
         dq = q.copy()
         dq[i] += step
-        world.set_arm(dq)
-        p, o = world.pinch_pose()
+        p, o = _pinch_at(world, dq)
         jac[:3, i] = (p - p0) / step
         jac[3:, i] = rotation_vector(orn_at_q, o) / step
     return jac
@@ -152,6 +162,8 @@ def solve_ik(
     solution (a collision check), in which case the search goes on with random seeds.
     With `rng=None` only the given seeds are tried (a continuous path must not jump).
     """
+    if compiled(world):
+        return closed_form_ik(world, pos, orn, motion, rng, seeds, accept)
     r = world.robot
     tries = list(seeds or [])
     while rng is not None and len(tries) < motion.ik_attempts:
@@ -168,4 +180,43 @@ def solve_ik(
         if accept is not None and not accept(q):
             continue
         return q
+    return None
+
+
+def closed_form_ik(
+    world: SimWorld,
+    pos,
+    orn,
+    motion: MotionConfig,
+    rng: np.random.Generator | None,
+    seeds: list | None = None,
+    accept=None,
+) -> np.ndarray | None:
+    """`solve_ik` answered in closed form: every solution over a sweep of q7 (every
+    `ik_q7_step` rad, and each seed's own q7), then, for each seed in turn (the given ones, then
+    random configurations from `rng`, up to `ik_attempts`), the untried solution nearest to it
+    that `accept` takes. Nearest to a random configuration reaches other elbow and wrist
+    branches, as a restart of the iterative solver from there would; the solutions are exact."""
+    from shelfpick.execution.planning_world import planning_world, q7_sweep
+
+    pw = planning_world(world)
+    r = world.robot
+    refs = [np.asarray(s_, float) for s_ in (seeds or [])]
+    while rng is not None and len(refs) < motion.ik_attempts:
+        refs.append(rng.uniform(r.lower, r.upper))
+    if not refs:
+        return None
+    q7 = np.concatenate([q7_sweep(r.lower[6], r.upper[6], motion.ik_q7_step), [q[6] for q in refs]])
+    sols = pw.ik(pos, orn, q7)
+    if len(sols) == 0:
+        return None
+    tried = np.zeros(len(sols), dtype=bool)
+    for ref in refs:
+        dist = np.where(tried, np.inf, np.linalg.norm(sols - ref, axis=1))
+        k = int(np.argmin(dist))
+        if not np.isfinite(dist[k]):
+            return None
+        tried[k] = True
+        if accept is None or accept(sols[k]):
+            return sols[k].copy()
     return None

@@ -20,7 +20,7 @@ from ompl import util as ou
 from scipy.spatial.transform import Rotation
 
 from shelfpick.config import MotionConfig
-from shelfpick.execution.collision import CollisionChecker
+from shelfpick.execution.collision import CollisionChecker, compiled
 from shelfpick.execution.ik import line_step, solve_ik
 from shelfpick.execution.world import SimWorld
 
@@ -161,6 +161,18 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
     return [np.array([sol.getState(k)[i] for i in range(dim)]) for k in range(sol.getStateCount())]
 
 
+def _closed_form_prefix(world: SimWorld, checker: CollisionChecker, q_start, points, orn, motion) -> list:
+    """The line's leading waypoints in closed form with q7 held (`PlanningWorld.line_ik`),
+    each collision-checked (a collision raises as on the iterative line)."""
+    from shelfpick.execution.planning_world import planning_world
+
+    line = planning_world(world).line_ik(q_start, points, orn, motion.max_joint_step)
+    for q in line:
+        if not checker.free(q):
+            raise MotionError(f"straight segment collides with {checker.describe(q)}")
+    return line
+
+
 def cartesian_line(
     world: SimWorld, checker: CollisionChecker, q_start, p_from, p_to, orn, motion: MotionConfig, stats: PlanStats
 ) -> JointPath:
@@ -170,8 +182,18 @@ def cartesian_line(
     steps = max(1, int(math.ceil(np.linalg.norm(p_to - p_from) / motion.cartesian_step)))
     q_prev = np.asarray(q_start, float)
     out = [q_prev]
+    first = 1
+    if compiled(world):
+        # closed form while q7 can stay; the iterative steps below take over where it cannot
+        points = p_from + (p_to - p_from) * (np.arange(1, steps + 1)[:, None] / steps)
+        try:
+            out += _closed_form_prefix(world, checker, q_prev, points, orn, motion)
+        except MotionError:
+            stats.time_s += time.perf_counter() - t0
+            raise
+        q_prev, first = out[-1], len(out)
     jac: list = [None]  # the Jacobian kept from waypoint to waypoint: 5 mm apart, it barely changes
-    for k in range(1, steps + 1):
+    for k in range(first, steps + 1):
         target = p_from + (p_to - p_from) * (k / steps)
         q = line_step(world, q_prev, target, orn, motion, jac) if motion.line_ik_iterations else None
         if q is None:

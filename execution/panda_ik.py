@@ -80,15 +80,25 @@ def flange_ik(
     target: np.ndarray, q7: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float = 1e-9
 ) -> np.ndarray:
     """Every configuration (k, 7) within the joint limits whose flange is at `target` (4x4, base
-    frame) with q7 one of the given values, checked by forward kinematics to `tol` (metres and
-    radians of the rotation's entries)."""
-    q7 = _wrap(np.atleast_1d(np.asarray(q7, float)), lower[6], upper[6])
-    q7 = q7[~np.isnan(q7)]
+    frame) with q7 one of the given values, checked by forward kinematics to `tol` (metres, and
+    the rotation matrix's entries)."""
+    q7 = np.atleast_1d(np.asarray(q7, float))
+    sols, _ = flange_ik_batch(np.broadcast_to(target, (len(q7), 4, 4)), q7, lower, upper, tol)
+    return sols
+
+
+def flange_ik_batch(
+    targets: np.ndarray, q7: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float = 1e-9
+) -> tuple[np.ndarray, np.ndarray]:
+    """`flange_ik` for pairs (targets[i], q7[i]) at once: the configurations (k, 7) and, for
+    each, the index i of the pair it solves (a straight line's waypoints in one call)."""
+    q7 = _wrap(np.asarray(q7, float), lower[6], upper[6])
+    keep = ~np.isnan(q7)
+    q7, targets, index = q7[keep], np.asarray(targets, float)[keep], np.flatnonzero(keep)
     if len(q7) == 0:
-        return np.zeros((0, 7))
-    m = len(q7)
-    t07 = target @ _inv(_link(0.0, FLANGE_D, 0.0, np.zeros(1)))[0]
-    t06 = np.einsum("ij,mjk->mik", t07, _inv(_link(*DH[6], q7)))
+        return np.zeros((0, 7)), np.zeros(0, dtype=int)
+    t07 = targets @ _inv(_link(0.0, FLANGE_D, 0.0, np.zeros(1)))[0]
+    t06 = t07 @ _inv(_link(*DH[6], q7))
     r6, o6 = t06[:, :3, :3], t06[:, :3, 3]
     p = np.einsum("mji,mj->mi", r6, SHOULDER - o6)  # O2 seen from O6, in frame 6
     l24 = UPPER[0] ** 2 + UPPER[1] ** 2
@@ -126,10 +136,13 @@ def flange_ik(
                 q3 = np.arctan2(sign_b * r03[:, 2, 1], -sign_b * r03[:, 2, 0])
                 sols.append(np.stack([q1, q2, q3, q4, q5, q6, q7], axis=1))
     cand = np.concatenate(sols)
+    which = np.tile(index, len(sols))
     for j in range(7):
         cand[:, j] = _wrap(cand[:, j], lower[j], upper[j])
-    cand = cand[~np.isnan(cand).any(axis=1)]
+    ok = ~np.isnan(cand).any(axis=1)
+    cand, which = cand[ok], which[ok]
     if len(cand) == 0:
-        return cand
-    err = np.abs(flange_fk(cand) - target).reshape(len(cand), -1).max(axis=1)
-    return cand[err <= tol]
+        return cand, which
+    goal = np.asarray(targets)[np.searchsorted(index, which)]
+    err = np.abs(flange_fk(cand) - goal).reshape(len(cand), -1).max(axis=1)
+    return cand[err <= tol], which[err <= tol]

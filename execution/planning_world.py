@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 
-from shelfpick.execution.panda_ik import flange_ik
+from shelfpick.execution.panda_ik import flange_ik, flange_ik_batch
 from shelfpick.execution.robot_model import ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, PINCH_LINK, robot_urdf_path
 from shelfpick.execution.world import SimWorld
 
@@ -99,6 +99,9 @@ class PlanningWorld:
         self.flange_in_7 = self.model.frames[self.flange_frame].placement
         self.pinch_in_7 = self.model.frames[self.pinch_frame].placement
         self.pinch_in_flange = self.flange_in_7.inverse() * self.pinch_in_7
+        # the arm's joints come first in the model's configuration, the fingers after them
+        assert self.arm_idx == list(range(len(ARM_JOINTS)))
+        self._no_fingers = np.zeros(self.model.nq - len(ARM_JOINTS))
         self.lower = np.array(self.model.lowerPositionLimit)[self.arm_idx]
         self.upper = np.array(self.model.upperPositionLimit)[self.arm_idx]
 
@@ -222,8 +225,7 @@ class PlanningWorld:
 
     def pinch_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
         """The pinch point's position and quaternion (x, y, z, w) at arm configuration q."""
-        full = self.full_q(q, np.zeros(len(self.finger_idx)))
-        pin.forwardKinematics(self.model, self.data, full)
+        pin.forwardKinematics(self.model, self.data, np.concatenate((q, self._no_fingers)))
         m = pin.updateFramePlacement(self.model, self.data, self.pinch_frame)
         xyzq = pin.SE3ToXYZQUAT(m)
         return np.array(xyzq[:3]), np.array(xyzq[3:])
@@ -234,6 +236,37 @@ class PlanningWorld:
         pinch = _se3(pos, orn)
         flange = self.base.inverse() * pinch * self.pinch_in_flange.inverse()
         return flange_ik(flange.homogeneous, q7, self.lower, self.upper)
+
+    def line_ik(self, q_start, positions: np.ndarray, orn, max_step: float) -> list[np.ndarray]:
+        """Configurations reaching `positions` in turn with the tool at `orn` and q7 held at its
+        start value, each the solution nearest the one before (every waypoint in one
+        closed-form call): as many leading waypoints as that reaches within `max_step` rad of
+        the previous one. Where the held branch ends (it leaves a joint's range) q7 has to
+        move, which the caller's iterative line does from there."""
+        q_prev = np.asarray(q_start, float)
+        sols, which = flange_ik_batch(
+            self._flange_targets(positions, orn), np.full(len(positions), q_prev[6]), self.lower, self.upper
+        )
+        out: list[np.ndarray] = []
+        for k in range(len(positions)):
+            mine = sols[which == k]
+            if len(mine) == 0:
+                break
+            step = np.abs(mine - q_prev).max(axis=1)
+            best = int(np.argmin(step))
+            if step[best] > max_step:
+                break
+            q_prev = mine[best]
+            out.append(q_prev)
+        return out
+
+    def _flange_targets(self, positions: np.ndarray, orn) -> np.ndarray:
+        """Flange poses (k, 4, 4) in the arm's base frame putting the pinch point at each
+        position with orientation `orn`."""
+        targets = np.broadcast_to(np.eye(4), (len(positions), 4, 4)).copy()
+        targets[:, :3, :3] = _se3((0.0, 0.0, 0.0), orn).rotation
+        targets[:, :3, 3] = positions
+        return self.base.inverse().homogeneous @ targets @ self.pinch_in_flange.inverse().homogeneous
 
 
 _WORLDS: WeakKeyDictionary[SimWorld, PlanningWorld] = WeakKeyDictionary()

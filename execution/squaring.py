@@ -14,7 +14,7 @@ import math
 from weakref import WeakKeyDictionary
 
 from shelfpick.config import Config
-from shelfpick.geometry import footprint, footprint_distance
+from shelfpick.geometry import circumradius, footprint, footprint_distance
 from shelfpick.planning.model import GraspModel
 from shelfpick.scene import SceneObject
 
@@ -44,6 +44,15 @@ def _sweeps(obj: SceneObject, turn: float, other: list, config: Config) -> bool:
     return False
 
 
+def _cover(obj: SceneObject) -> float:
+    """A radius about the object's centre that holds its whole footprint in either footprint
+    mode (a cup's handle corners stand a little beyond `circumradius`)."""
+    if obj.shape == "cup":
+        assert obj.radius is not None
+        return max(circumradius(obj), math.hypot(obj.radius + obj.handle_length, obj.handle_width / 2))
+    return circumradius(obj)
+
+
 def swept_mask(model: GraspModel, q: int, phi: float, config: Config) -> int:
     """The objects (a bit mask over the model's objects, q never in it) that q's turn while the
     pads close across φ brings within `squaring_clearance` of, closer than they stand."""
@@ -52,10 +61,16 @@ def swept_mask(model: GraspModel, q: int, phi: float, config: Config) -> int:
     if turn == 0.0:
         return 0
     mode = config.model.footprint
+    # a turn about the centre keeps the footprint within its circumscribed circle: a neighbour
+    # whose own circle stays `squaring_clearance` beyond it cannot be swept (exact, and it spares
+    # the polygon distances that made up half of a motion-checked plan's time)
+    reach = _cover(obj) + config.sim.grasp.squaring_clearance
     return sum(
         1 << i
-        for i in range(model.n)
-        if i != q and _sweeps(obj, turn, footprint(model.obstacles.objects[i], mode), config)
+        for i, other in enumerate(model.obstacles.objects)
+        if i != q
+        and math.hypot(other.x - obj.x, other.y - obj.y) - _cover(other) < reach
+        and _sweeps(obj, turn, footprint(other, mode), config)
     )
 
 

@@ -1,0 +1,249 @@
+"""The compiled planning world (Pinocchio/coal) against the PyBullet world it stands beside: the
+closed-form IK against forward kinematics, its forward kinematics against PyBullet's robot,
+and its collision answers and distances against PyBullet's on sampled configurations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pybullet as pb
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from shelfpick.errors import ConfigError
+from shelfpick.execution.collision import CollisionChecker, Held, make_checker, preserved
+from shelfpick.execution.compiled_checker import CompiledChecker
+from shelfpick.execution.episode import run_episode
+from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.motion import PlanStats, cartesian_line, horizontal_grasp
+from shelfpick.execution.panda_ik import flange_fk, flange_ik
+from shelfpick.execution.planning_world import planning_world
+from shelfpick.execution.world import SimWorld
+from shelfpick.scene import PoseSigma
+from tests.helpers import box, cfg_with, cup, cyl, make_scene
+
+LOWER = np.array([-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671])
+UPPER = np.array([2.9671, 1.8326, 2.9671, 0.0, 2.9671, 3.8223, 2.9671])
+AWAY = 0.05  # rad kept from each limit, and from q2 = 0 (the shoulder's singular line), by the strategy
+
+
+def _angle(lo: float, hi: float) -> st.SearchStrategy[float]:
+    return st.floats(lo + AWAY, hi - AWAY, allow_nan=False)
+
+
+ARM = st.tuples(
+    _angle(LOWER[0], UPPER[0]),
+    st.one_of(_angle(0.0, UPPER[1]), _angle(LOWER[1], 0.0)),
+    *(_angle(LOWER[j], UPPER[j]) for j in range(2, 7)),
+).map(np.array)
+
+
+@settings(max_examples=200, deadline=None)
+@given(ARM)
+def test_closed_form_ik_finds_the_configuration_it_came_from(q):
+    target = flange_fk(q)
+    sols = flange_ik(target, np.array([q[6]]), LOWER, UPPER)
+    assert len(sols) >= 1
+    # every answer reaches the flange pose to 1e-9 and keeps q7 and the joint limits
+    assert np.abs(flange_fk(sols) - target).max() <= 1e-9
+    assert np.all(sols >= LOWER) and np.all(sols <= UPPER)
+    assert np.allclose(sols[:, 6], q[6])
+    assert np.abs(sols - q).max(axis=1).min() < 1e-7
+
+
+def test_hand_worked_flange_at_zero():
+    # all joints at zero: the Panda stands straight up with its forearm offset, the flange
+    # 0.088 m forward and 0.333 + 0.316 + 0.384 - 0.107 m up, pointing down
+    t = flange_fk(np.zeros(7))
+    assert t[:3, 3] == pytest.approx([0.088, 0.0, 0.333 + 0.316 + 0.384 - 0.107], abs=1e-12)
+    assert t[:3, 2] == pytest.approx([0.0, 0.0, -1.0], abs=1e-12)
+
+
+@pytest.fixture(scope="module")
+def compiled_config(tmp_path_factory):
+    return cfg_with(tmp_path_factory.mktemp("pin"), sim={"motion": {"world": "pinocchio"}})
+
+
+def _scene():
+    return make_scene(
+        [
+            box("t", 0.0, 0.30, 0.05, 0.05, h=0.15),
+            cyl("a", 0.0, 0.12, r=0.03, h=0.14),
+            cyl("b", 0.1, 0.2, r=0.025, h=0.12),
+            box("c", -0.15, 0.2, 0.06, 0.04, yaw=0.4, h=0.18),
+            cup("d", 0.18, 0.32, 1.0),
+        ],
+        x=(-0.3, 0.3),
+        y=(0.0, 0.4),
+    )
+
+
+@pytest.fixture(scope="module")
+def world(compiled_config):
+    with SimWorld(_scene(), compiled_config) as w:
+        yield w
+
+
+def test_forward_kinematics_agrees_with_pybullet_and_the_dh_table(world):
+    pw = planning_world(world)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        q = rng.uniform(world.robot.lower, world.robot.upper)
+        p, o = pw.pinch_pose(q)
+        with preserved(world):
+            world.set_arm(q)
+            bp, bo = world.pinch_pose()
+        assert np.abs(p - bp).max() < 1e-6
+        assert abs(abs(float(np.dot(o, bo))) - 1.0) < 1e-6  # PyBullet keeps single-precision poses
+        # the hand-written DH chain is the URDF's arm: the flange frame to 1e-9
+        flange = (pw.base.inverse() * pin.updateFramePlacement(pw.model, pw.data, pw.flange_frame)).homogeneous
+        assert np.abs(flange_fk(q) - flange).max() < 1e-9
+
+
+def test_closed_form_ik_reaches_the_pinch_pose_in_pybullet(world, compiled_config):
+    """World-frame IK through the 2F-85's flange-to-pinch offset, checked by PyBullet's FK."""
+    pos, orn = np.array([0.05, 0.1, 0.12]), horizontal_grasp(-math.pi / 2 + 0.3)
+    pw = planning_world(world)
+    sols = pw.ik(pos, orn, np.linspace(world.robot.lower[6], world.robot.upper[6], 40))
+    assert len(sols) > 10
+    with preserved(world):
+        for q in sols[::5]:
+            world.set_arm(q)
+            p, o = world.pinch_pose()
+            assert np.abs(p - pos).max() < 1e-6
+            assert abs(abs(float(np.dot(o, orn))) - 1.0) < 1e-6
+
+
+def _near_shelf_configs(world, config, count: int) -> list[np.ndarray]:
+    """Seeded configurations with the hand among the objects: closed-form IK to points around
+    each object, jittered."""
+    rng = np.random.default_rng(7)
+    r, out = world.robot, []
+    for o in world.scene.objects:
+        for phi in np.linspace(-2.6, -0.5, 3):
+            pos = (o.x + 0.1 * math.cos(phi), o.y + 0.1 * math.sin(phi), 0.1)
+            q = solve_ik(world, pos, horizontal_grasp(phi), config.sim.motion, rng)
+            if q is not None:
+                out += [np.clip(q + rng.normal(0, 0.05, 7), r.lower, r.upper) for _ in range(count)]
+    return out
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.01])
+def test_contact_answers_agree_with_pybullet(world, compiled_config, clearance):
+    """Free or not, as PyBullet's checker says, on configurations among the objects; where they
+    differ the compiled distance lies within Bullet's contact slack (about a millimetre) of the
+    threshold. Distances agree to 2 mm."""
+    margin = compiled_config.sim.motion.collision_margin
+    qs = _near_shelf_configs(world, compiled_config, 4)
+    assert len(qs) > 40
+    world.set_fingers(0.02)
+    pyb = CollisionChecker(world, margin, clearance=clearance)
+    com = CompiledChecker(world, margin, clearance=clearance)
+    both = [(pyb.free(q), com.free(q)) for q in qs]
+    assert 0.1 < np.mean([a for a, _ in both]) < 0.9  # the sample has both answers
+    for q, (a, b) in zip(qs, both):
+        if a != b:
+            near = min(com.distances(q).values())
+            assert abs(near - max(margin, clearance)) < 0.002
+    with preserved(world):
+        for q in qs[::3]:
+            world.set_arm(q)
+            for body, d in com.distances(q).items():
+                if d < 0.05:
+                    pts = pb.getClosestPoints(world.robot.body, body, 0.1, physicsClientId=world.client)
+                    assert abs(d - min(p[8] for p in pts)) < 0.002
+
+
+def test_a_held_object_may_touch_the_hand_but_not_the_arm(world, compiled_config):
+    margin = compiled_config.sim.motion.collision_margin
+    home = np.array(compiled_config.sim.robot.home)
+    body = world.bodies["a"]
+    with preserved(world):
+        world.set_arm(home)
+        world.set_fingers(0.0)
+        pinch, orn = world.pinch_pose()
+        inv_p, inv_o = pb.invertTransform(pinch, orn)
+        between = CompiledChecker(world, margin, held=Held("a", body, (0, 0, 0), (0, 0, 0, 1)))
+        assert between.free(home)
+        link = world.robot.arm[1]
+        at = pb.getLinkState(world.robot.body, link, physicsClientId=world.client)[0]
+        rel_p, rel_o = pb.multiplyTransforms(inv_p, inv_o, at, (0, 0, 0, 1))
+        through = CompiledChecker(world, margin, held=Held("a", body, rel_p, rel_o))
+        assert not through.free(home)
+        assert (body, link) in {(b, lk) for b, lk, _ in through.collisions(home)}
+        assert CollisionChecker(world, margin, held=Held("a", body, rel_p, rel_o)).free(home) is False
+
+
+def test_the_sigma_margin_is_a_distance(compiled_config):
+    """The arm keeps k sigma from a perceived object: free when k sigma is 2 mm short of the
+    measured distance, not when it is 2 mm over, the object named."""
+    margin, k = compiled_config.sim.motion.collision_margin, compiled_config.sim.motion.sigma_margin_k
+
+    def scene(sigma):
+        n = cyl("n", 0.10, 0.12, r=0.02, h=0.14)
+        if sigma is not None:
+            n = n.moved(pose_sigma=PoseSigma(sigma, sigma, 0.0))
+        return make_scene([box("t", 0.0, 0.30, 0.05, 0.05, h=0.15), n], x=(-0.3, 0.3), y=(0.0, 0.4))
+
+    with SimWorld(scene(None), compiled_config) as w:
+        q = solve_ik(
+            w, (0.0, 0.12, 0.07), horizontal_grasp(-math.pi / 2), compiled_config.sim.motion, None, seeds=[w.arm_q()]
+        )
+        assert q is not None
+        d = CompiledChecker(w, margin).distances(q)[w.bodies["n"]]
+        assert margin + 0.002 < d < compiled_config.sim.motion.sigma_margin_cap - 0.002
+    for extra, free in ((-0.002, True), (0.002, False)):
+        with SimWorld(scene((d + extra) / k), compiled_config) as w:
+            checker = make_checker(w, margin)
+            assert isinstance(checker, CompiledChecker)
+            assert checker.free(q) is free
+            if not free:
+                assert checker.describe(q) == "n"
+
+
+def test_the_world_follows_a_parked_object(world, compiled_config):
+    """Built once, the compiled world reads poses again when a checker is made: an object moved
+    away in PyBullet no longer blocks, and blocks again when put back."""
+    margin = compiled_config.sim.motion.collision_margin
+    rng = np.random.default_rng(1)
+    obj = world.scene.get("a")
+    q = solve_ik(world, (obj.x, obj.y, 0.07), horizontal_grasp(-math.pi / 2), compiled_config.sim.motion, rng)
+    assert q is not None
+    before = planning_world(world)
+    assert "a" in CompiledChecker(world, margin).describe(q)
+    with preserved(world):
+        pb.resetBasePositionAndOrientation(world.bodies["a"], (0, 0, -5), (0, 0, 0, 1), physicsClientId=world.client)
+        assert "a" not in CompiledChecker(world, margin).describe(q)
+    assert "a" in CompiledChecker(world, margin).describe(q)
+    assert planning_world(world) is before
+
+
+def test_a_straight_line_in_closed_form_stays_on_the_line(world, compiled_config):
+    motion = compiled_config.sim.motion
+    home = np.array(compiled_config.sim.robot.home)
+    orn = horizontal_grasp(-math.pi / 2)
+    start = solve_ik(world, (0.0, -0.05, 0.12), orn, motion, None, seeds=[home])
+    assert start is not None
+    checker = make_checker(world, motion.collision_margin)
+    path = cartesian_line(world, checker, start, (0.0, -0.05, 0.12), (0.0, 0.05, 0.12), orn, motion, PlanStats())
+    pw = planning_world(world)
+    for q in path.waypoints:
+        p, o = pw.pinch_pose(q)
+        assert abs(p[0]) < 1e-6 and abs(p[2] - 0.12) < 1e-6
+        assert abs(abs(float(np.dot(o, orn))) - 1.0) < 1e-9
+    steps = np.abs(np.diff(np.array(path.waypoints), axis=0)).max()
+    assert steps <= motion.max_joint_step
+
+
+def test_an_episode_in_the_compiled_world(compiled_config):
+    r = run_episode(_scene(), "optimal", compiled_config, seed=0)
+    assert r.success, r.cause
+    assert r.steps[-1].object == "t" and r.steps[-1].outcome == "retrieved"
+
+
+def test_an_unknown_motion_world_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="motion world 'fcl'"):
+        cfg_with(tmp_path, sim={"motion": {"world": "fcl"}})

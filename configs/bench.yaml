@@ -8,6 +8,11 @@ sim:                    # shelfpick bench sim
   n: [7, 10]
   instances: 30
   algorithms: [local, optimal]
+motion:                 # shelfpick bench motion: motion planning's cost in each motion world (issue 20)
+  grasp_n: 10           # one grasp planned per object of an N = 10 scene
+  plan_n: [7, 16]       # plan --motion --algo global at these N
+  instances: 30
+  worlds: [pybullet, pinocchio]
 perception:             # shelfpick bench perception
   n: [5, 8, 10]
   instances: 30

@@ -78,7 +78,6 @@ motion:
   world: pybullet                   # where collision checks and IK are answered: pybullet (pose the multibody, ask
                                     # for contacts; iterative IK) or pinocchio (the compiled planning world: distance
                                     # thresholds in coal, closed-form IK; docs/planning-world.md). Paths are driven in PyBullet either way
-  broadphase_pad: 0.03              # m: the compiled world's broad phase keeps pairs whose boxes are this close (>= every margin)
   ik_q7_step: 0.05                  # rad between the seventh-joint values the closed-form IK sweeps (119 over its range)
   max_checks: 100000                # collision checks RRTConnect may make per joint-space query (about 3-4 s
                                     # on an idle core): a count, not seconds, so whether a path is found does not

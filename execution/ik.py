@@ -116,6 +116,8 @@ def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list
     minimal-norm step keeps the arm continuous as a seeded solve does. The caller falls back
     on the full solve when this fails (near joint limits, where clipping stalls the step).
     """
+    if compiled(world):
+        return _compiled_line_step(world, q_prev, pos, orn, motion)
     r = world.robot
     q = np.asarray(q_prev, float).copy()
     tol_p, tol_o = motion.line_ik_position_tol, motion.line_ik_orientation_tol
@@ -132,6 +134,29 @@ def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list
         last = size
         q = bounded_step(q, held[0], err, damp, r.lower, r.upper)
         err, pose = _pose_error(world, q, pos, orn)
+    if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
+        return q
+    return None
+
+
+def _compiled_line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig) -> np.ndarray | None:
+    """`line_step` on Pinocchio's kinematics: the same damped, limit-aware Newton steps with
+    the exact Jacobian (no finite differences) and a double-precision rotation error."""
+    from scipy.spatial.transform import Rotation
+
+    from shelfpick.execution.planning_world import planning_world
+
+    pw, r = planning_world(world), world.robot
+    rot = Rotation.from_quat(np.asarray(orn, float)).as_matrix()
+    tol_p, tol_o = motion.line_ik_position_tol, motion.line_ik_orientation_tol
+    damp = motion.line_ik_damping**2 * np.eye(6)
+    q = np.asarray(q_prev, float).copy()
+    for _ in range(motion.line_ik_iterations):
+        err, jac = pw.pinch_error(q, pos, rot, jacobian=True)
+        if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
+            return q
+        q = bounded_step(q, jac, err, damp, r.lower, r.upper)
+    err, _ = pw.pinch_error(q, pos, rot, jacobian=False)
     if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
         return q
     return None

@@ -70,9 +70,7 @@ class _Geoms:
 class PlanningWorld:
     """The compiled copy of one SimWorld's robot, shelf, tub and objects."""
 
-    def __init__(self, world: SimWorld, aabb_pad: float):
-        """`aabb_pad`: the broad phase culls pairs whose bounding boxes are farther apart than
-        this, so it must cover the largest distance threshold any checker asks for."""
+    def __init__(self, world: SimWorld):
         self.world = world
         c = world.client
         base_model, base_geom = _robot_models(str(robot_urdf_path()))
@@ -128,9 +126,9 @@ class PlanningWorld:
 
         self.bodies: dict[int, _Geoms] = {}
         for b in world.static.values():
-            self.bodies[b] = self._add_static(geom, b, aabb_pad)
+            self.bodies[b] = self._add_static(geom, b)
         for oid, b in world.bodies.items():
-            self.bodies[b] = self._add_object(geom, world, oid, b, seven, aabb_pad)
+            self.bodies[b] = self._add_object(geom, world, oid, b, seven)
 
         # the pairs a checker may ask about; each checker switches on the ones it needs
         self.pair_index: dict[tuple[int, int], int] = {}
@@ -161,22 +159,15 @@ class PlanningWorld:
         self._poses: dict[int, tuple] = {}
 
     # -- building ----------------------------------------------------------------------------
-    @staticmethod
-    def _padded(shape: coal.CollisionGeometry, pad: float) -> coal.CollisionGeometry:
-        shape.computeLocalAABB()
-        box = shape.aabb_local
-        shape.aabb_local = coal.AABB(box.min_ - pad, box.max_ + pad)
-        return shape
-
-    def _add_static(self, geom: pin.GeometryModel, body: int, pad: float) -> _Geoms:
+    def _add_static(self, geom: pin.GeometryModel, body: int) -> _Geoms:
         c = self.world.client
         info = pb.getCollisionShapeData(body, -1, physicsClientId=c)[0]
         pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=c)
-        shape = self._padded(coal.Box(*info[3]), pad)
+        shape = coal.Box(*info[3])
         idx = geom.addGeometryObject(pin.GeometryObject(f"static_{body}", 0, _se3(pos, orn), shape))
         return _Geoms(body, [idx], local=[pin.SE3.Identity()])
 
-    def _add_object(self, geom, world: SimWorld, oid: str, body: int, seven: int, pad: float) -> _Geoms:
+    def _add_object(self, geom, world: SimWorld, oid: str, body: int, seven: int) -> _Geoms:
         """An object as its PyBullet shapes (box, cylinder, or a cup's cylinder and handle box),
         twice: standing in the world, and riding on joint 7 for when the hand holds it."""
         c = world.client
@@ -193,7 +184,6 @@ class PlanningWorld:
         # getBasePositionAndOrientation reports: the local poses above are in that frame
         entry = _Geoms(body, [])
         for k, (shape, local) in enumerate(parts):
-            shape = self._padded(shape, pad)
             entry.standing.append(geom.addGeometryObject(pin.GeometryObject(f"{oid}_{k}", 0, local, shape)))
             entry.held.append(geom.addGeometryObject(pin.GeometryObject(f"{oid}_held_{k}", seven, local, shape)))
             entry.local.append(local)
@@ -229,6 +219,20 @@ class PlanningWorld:
         m = pin.updateFramePlacement(self.model, self.data, self.pinch_frame)
         xyzq = pin.SE3ToXYZQUAT(m)
         return np.array(xyzq[:3]), np.array(xyzq[3:])
+
+    def pinch_error(self, q, pos, rot: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """(position and rotation error from the pinch pose at q to (pos, rot), the world-frame
+        Jacobian of the pinch pose at q or None): the rotation error as the world-axes rotation
+        vector log(R_goal R^T), which the Jacobian's angular rows (world axes) move."""
+        full = np.concatenate((q, self._no_fingers))
+        pin.forwardKinematics(self.model, self.data, full)
+        m = pin.updateFramePlacement(self.model, self.data, self.pinch_frame)
+        err = np.concatenate([np.asarray(pos) - m.translation, pin.log3(rot @ m.rotation.T)])
+        if not jacobian:
+            return err, None
+        pin.computeJointJacobians(self.model, self.data, full)
+        jac = pin.getFrameJacobian(self.model, self.data, self.pinch_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return err, jac[:, : len(q)]
 
     def ik(self, pos, orn, q7: np.ndarray) -> np.ndarray:
         """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for the given
@@ -276,7 +280,7 @@ def planning_world(world: SimWorld) -> PlanningWorld:
     """The world's compiled copy, built on first use and kept for the world's life."""
     known = _WORLDS.get(world)
     if known is None:
-        known = _WORLDS[world] = PlanningWorld(world, world.config.sim.motion.broadphase_pad)
+        known = _WORLDS[world] = PlanningWorld(world)
     return known
 
 

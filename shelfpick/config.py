@@ -253,6 +253,13 @@ class SimBenchConfig(_Strict):
     algorithms: list[AlgorithmName]
 
 
+class MotionBenchConfig(_Strict):
+    grasp_n: int = Field(ge=2)  # objects per scene of the one-grasp measurement
+    plan_n: list[int]  # scene sizes of the whole `plan --motion --algo global` measurement
+    instances: int = Field(gt=0)
+    worlds: list[MotionWorldName] = Field(min_length=1)
+
+
 # Camera mounts: two tripods in front of the shelf (its front left and front right corners) and the
 # wrist. A tripod's frames are "fixed" frames in a bag (their pose on tf_static), the wrist's not.
 Mount = Literal["fixed", "fixed_right", "wrist"]
@@ -337,6 +344,7 @@ class BenchConfig(_Strict):
     algorithms: list[AlgorithmName]
     time_quantile: float = Field(gt=0, lt=1)
     sim: SimBenchConfig
+    motion: MotionBenchConfig
     perception: PerceptionBenchConfig
     retrieve: RetrieveBenchConfig
     eval: EvalConfig
@@ -409,7 +417,6 @@ class GraspConfig(_Strict):
 
 class MotionConfig(_Strict):
     world: MotionWorldName  # where collision checks and IK are answered (execution.collision.MOTION_WORLDS)
-    broadphase_pad: float = Field(ge=0, le=0.1)  # m: compiled world's broad phase keeps pairs this much farther apart
     ik_q7_step: float = Field(gt=0, le=0.5)  # rad between the seventh-joint values the closed-form IK sweeps
     max_checks: int = Field(gt=0)
     segment_check_step: float = Field(gt=0)
@@ -436,13 +443,6 @@ class MotionConfig(_Strict):
     simplify_rounds: int = Field(ge=0)
     max_directions: int = Field(gt=0)
     why_directions: int = Field(ge=0)
-
-    @model_validator(mode="after")
-    def _pad_covers_margins(self) -> MotionConfig:
-        widest = max(self.collision_margin, self.held_margin, self.sigma_margin_cap, self.home_clearance)
-        if self.broadphase_pad < widest:
-            raise ValueError(f"broadphase_pad ({self.broadphase_pad}) must cover the widest margin ({widest})")
-        return self
 
 
 class ReachMapConfig(_Strict):

@@ -16,6 +16,7 @@ from shelfpick.cli.common import (
     detector_choice,
     force_option,
     get_config,
+    motion_world_choice,
     perception_choice,
     reports_errors,
 )
@@ -120,6 +121,44 @@ def sim(ns, instances, seed, algos, workers, out, force, config_path) -> None:
     )
     paths = _write_folder(sim_bench.write, result, out)
     click.echo(sim_bench.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
+
+
+@bench.command("motion")
+@click.option("--grasp-n", type=click.IntRange(min=2), default=None, help="Objects per scene of the one-grasp timing.")
+@click.option(
+    "--plan-n", "plan_ns", type=click.IntRange(min=2), cls=ListOption, help="Scene sizes of the plan --motion timing."
+)
+@click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml.")
+@click.option("--seed", type=click.IntRange(min=0), default=None)
+@click.option(
+    "--world",
+    "worlds",
+    type=motion_world_choice(),
+    cls=ListOption,
+    help="Motion worlds to time (default: configs/bench.yaml motion.worlds).",
+)
+@click.option("--out", type=click.Path(file_okay=False), default="out/bench-motion", show_default=True)
+@force_option
+@config_option
+@reports_errors
+def motion(grasp_n, plan_ns, instances, seed, worlds, out, force, config_path) -> None:
+    """Time to plan one grasp (median, p95) and a whole plan --motion --algo global, per motion world."""
+    from shelfpick.bench import motion as motion_bench
+
+    _check_out(out, force, config_path)
+    config = get_config(config_path)
+    b = config.bench
+    result = motion_bench.run(
+        grasp_n or b.motion.grasp_n,
+        list(plan_ns) or b.motion.plan_n,
+        instances or b.motion.instances,
+        b.seed if seed is None else seed,
+        list(worlds) or b.motion.worlds,
+        config,
+    )
+    paths = _write_folder(motion_bench.write, result, out)
+    click.echo(motion_bench.table(result))
     click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
 
 

@@ -147,6 +147,13 @@ def algorithm_choice() -> click.Choice:
     return click.Choice(list(ALGORITHM_NAMES))
 
 
+def motion_world_choice() -> click.Choice:
+    """The motion worlds `shelfpick.execution.collision.MOTION_WORLDS` registers."""
+    from shelfpick.execution.collision import MOTION_WORLDS
+
+    return click.Choice(list(MOTION_WORLDS))
+
+
 def detector_choice() -> click.Choice:
     """The detectors `shelfpick.perception.detectors.DETECTORS` registers."""
     from shelfpick.perception.detectors import DETECTORS

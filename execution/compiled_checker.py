@@ -36,6 +36,8 @@ class CompiledChecker(CollisionChecker):
         self.fingers = pw.fingers()
         self._tail = pw.full_q(np.zeros(7), self.fingers)[7:]  # the fingers' part of every query
         self._lower, self._upper = world.robot.lower, world.robot.upper
+        self._lo, self._hi = self._lower.tolist(), self._upper.tolist()
+        self._buf = np.concatenate((np.zeros(len(self._lo)), self._tail))
         self.thresholds = self._thresholds(pw)
         gd = self.gdata = pin.GeometryData(pw.geom)
         gd.deactivateAllCollisionPairs()
@@ -84,11 +86,34 @@ class CompiledChecker(CollisionChecker):
         """Nothing to move: the held object rides on joint 7 in the compiled world."""
 
     def free(self, q) -> bool:
-        q = np.asarray(q, float)
-        if not ((q >= self._lower).all() and (q <= self._upper).all()):
-            return False
+        # plain Python on the seven numbers: numpy's per-call overhead was half of a check
+        for v, lo, hi in zip(q, self._lo, self._hi):
+            if not lo <= v <= hi:
+                return False
+        buf = self._buf
+        buf[: len(self._lo)] = q
+        for g, at in self._held_geoms:  # the geometry model is shared: the hold is this checker's
+            self.pw.geom.geometryObjects[g].placement = at
         self.checks += 1
-        return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, self._pose(q), True)
+        return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, buf, True)
+
+    def free_segment(self, a, b, max_step: float) -> bool:
+        """`CollisionChecker.free_segment`, the same configurations in the same order, with the
+        per-configuration Python work (interpolation, limits) done once for the whole segment."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
+        qs = a + (b - a) * (np.arange(n + 1)[:, None] / n)
+        if not ((qs >= self._lower).all() and (qs <= self._upper).all()):
+            return False
+        self._pose(a)
+        full = np.hstack([qs, np.broadcast_to(self._tail, (n + 1, len(self._tail)))])
+        model, data, manager = self.pw.model, self.pw.data, self.manager
+        for k, q in enumerate(full):
+            if pin.computeCollisions(model, data, manager, q, True):
+                self.checks += k + 1
+                return False
+        self.checks += n + 1
+        return True
 
     def collisions(self, q) -> list[tuple[int, int, float]]:
         """(PyBullet body, PyBullet link or -1 for the held object, distance) of every pair

@@ -329,6 +329,17 @@ def retrieve_section(run: Run, img: Path) -> list[str]:
     return _header(run, cmd) + [table(EpisodeTimes(run.rows, run.summary, s)), ""]
 
 
+def motion_section(run: Run, img: Path) -> list[str]:
+    s = run.settings
+    cmd = (
+        f"shelfpick bench motion --grasp-n {s['grasp_n']} --plan-n {_ints(s['plan_n'])} "
+        f"--instances {s['instances']} --seed {s['seed']} --world {' '.join(s['worlds'])}"
+    )
+    from shelfpick.bench.motion import MotionBench, table
+
+    return _header(run, cmd) + [table(MotionBench(run.rows, run.summary, s)), ""]
+
+
 @dataclass
 class Section:
     folder: str
@@ -348,6 +359,7 @@ SECTIONS = [
     Section("bench-perception-printed", "Perception of printed objects (built-in prints)", perception_section),
     Section("bench-perception-photos", "Perception of objects wearing photographs", perception_section),
     Section("bench-retrieve", "One closed-loop episode at a time", retrieve_section),
+    Section("bench-motion", "Motion planning in each motion world (PyBullet, compiled)", motion_section),
 ]
 
 

@@ -4,6 +4,7 @@ and its collision answers and distances against PyBullet's on sampled configurat
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -247,3 +248,26 @@ def test_an_episode_in_the_compiled_world(compiled_config):
 def test_an_unknown_motion_world_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="motion world 'fcl'"):
         cfg_with(tmp_path, sim={"motion": {"world": "fcl"}})
+
+
+def test_bench_motion_small(tmp_path):
+    from click.testing import CliRunner
+
+    from shelfpick.bench.results_page import build_page
+    from shelfpick.cli.main import cli
+
+    out = tmp_path / "runs" / "bench-motion"
+    args = ["bench", "motion", "--grasp-n", "3", "--plan-n", "3", "--instances", "1", "--out", str(out)]
+    res = CliRunner().invoke(cli, [*args, "--world", "pybullet", "pinocchio"])
+    assert res.exit_code == 0, res.output
+    data = json.loads((out / "results.json").read_text())
+    kinds = {(r["world"], r["kind"]) for r in data["rows"]}
+    assert kinds == {(w, k) for w in ("pybullet", "pinocchio") for k in ("grasp", "plan")}
+    assert all(r["cpu_s"] > 0 and r["time_s"] > 0 for r in data["rows"])
+    assert "| pinocchio | plan --motion --algo global | 3 | 1 |" in res.stdout
+    assert (out / "motion_times.png").stat().st_size > 1000
+    # docs/results.md's section is built from the run, with the command that reproduces it
+    page = build_page(tmp_path / "runs", tmp_path / "img")
+    assert "shelfpick bench motion --grasp-n 3 --plan-n 3 --instances 1 --seed 0 --world pybullet pinocchio" in page
+    bad = CliRunner().invoke(cli, [*args, "--world", "fcl", "--force"])
+    assert bad.exit_code == 2 and "fcl" in bad.output

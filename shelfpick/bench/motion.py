@@ -223,7 +223,10 @@ def table(bench: MotionBench) -> str:
             ]
         )
     same = agreement(bench.rows, bench.settings["worlds"])
-    note = ""
+    note = (
+        "\n\nmedian, p95, mean, max: wall time; CPU: the process's CPU time, which other jobs on the "
+        "machine do not inflate."
+    )
     if len(bench.settings["worlds"]) > 1:
         note = (
             "\n\nSame answer in every world: grasps "

@@ -337,7 +337,12 @@ def motion_section(run: Run, img: Path) -> list[str]:
     )
     from shelfpick.bench.motion import MotionBench, table
 
-    return _header(run, cmd) + [table(MotionBench(run.rows, run.summary, s)), ""]
+    lines = _header(run, cmd) + [table(MotionBench(run.rows, run.summary, s)), ""]
+    plot = run.folder / "motion_times.png"
+    if plot.exists():
+        shutil.copyfile(plot, img / "bench_motion_times.png")
+        lines += ["![bench_motion_times](img/bench_motion_times.png)", ""]
+    return lines
 
 
 @dataclass

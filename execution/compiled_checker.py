@@ -38,14 +38,32 @@ class CompiledChecker(CollisionChecker):
         self._lower, self._upper = world.robot.lower, world.robot.upper
         self._lo, self._hi = self._lower.tolist(), self._upper.tolist()
         self._buf = np.concatenate((np.zeros(len(self._lo)), self._tail))
-        self.thresholds = self._thresholds(pw)
-        gd = self.gdata = pin.GeometryData(pw.geom)
-        gd.deactivateAllCollisionPairs()
-        for k, m in self.thresholds.items():
-            gd.activateCollisionPair(k)
-            gd.collisionRequests[k].security_margin = m
-            gd.distanceRequests[k].security_margin = 0.0
-        self.manager = pin.BroadPhaseManager_NaiveCollisionManager(pw.model, pw.geom, gd)
+        # the rules make the pairs and thresholds; checkers with the same rules share them (a grasp
+        # makes about ten checkers, and switching the pairs on costs more than its queries)
+        key = (
+            self.margin,
+            self.held_margin,
+            self.held.body if held is not None else None,
+            held_vs_others,
+            frozenset(self.ignore),
+            frozenset(self.passable),
+            tuple(sorted(self.uncertain.items())),
+        )
+        known = pw.checker_pairs.get(key)
+        if known is None:
+            thresholds = self._thresholds(pw)
+            gd = pin.GeometryData(pw.geom)
+            gd.deactivateAllCollisionPairs()
+            for k, m in thresholds.items():
+                gd.activateCollisionPair(k)
+                gd.collisionRequests[k].security_margin = m
+                gd.distanceRequests[k].security_margin = 0.0
+            known = pw.checker_pairs[key] = (
+                thresholds,
+                gd,
+                pin.BroadPhaseManager_NaiveCollisionManager(pw.model, pw.geom, gd),
+            )
+        self.thresholds, self.gdata, self.manager = known
         self._held_geoms: list[tuple[int, pin.SE3]] = []
         if held is not None:
             entry = pw.bodies[held.body]

@@ -157,6 +157,9 @@ class PlanningWorld:
         self.geom = geom
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
+        # a checker's rules -> (pair thresholds, their GeometryData, its broad phase); kept for
+        # the world's life: the rules name bodies and margins only, never poses
+        self.checker_pairs: dict[tuple, tuple] = {}
 
     # -- building ----------------------------------------------------------------------------
     def _add_static(self, geom: pin.GeometryModel, body: int) -> _Geoms:

@@ -43,7 +43,7 @@ class CompiledChecker(CollisionChecker):
         key = (
             self.margin,
             self.held_margin,
-            self.held.body if held is not None else None,
+            held.body if held is not None else None,
             held_vs_others,
             frozenset(self.ignore),
             frozenset(self.passable),

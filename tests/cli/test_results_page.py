@@ -276,8 +276,9 @@ def test_every_section_renders_from_files_the_benchmarks_write(tmp_path):
 
     page = build_page(runs, tmp_path / "img", tmp_path / "no-manual")
     assert "Hand-written" not in page
-    # the two larger-shelf runs, and the printed-object eval and perception runs
-    assert page.count("Not measured in this results folder.") == 5
+    # the two larger-shelf runs, the printed-object eval and perception runs, and the motion
+    # benchmark (its section from a real run: tests/execution/test_planning_world.py)
+    assert page.count("Not measured in this results folder.") == 6
     assert "| local | 10 | 100% | 100% | 2.00 (0.00) | 9.9 ms | n/f | 0.44 s | 11.4 s / 30.8 s |" in page
     assert "| global | 10 | not run | n/f |  |  | n/f |" in page
     assert "`shelfpick eval --n 5 8 --instances 1 --seed 0 --algo robust global --perception sim-camera" in page

@@ -7,8 +7,8 @@ Two measurements on the same generated scenes, once per world of `sim.motion.wor
   and retreat, RRTConnect to the pre-grasp pose), timed on its own, found or not;
 - a whole `plan --motion --algo global` per scene at each N given, the hook's planning included.
 
-Times are wall-clock on this machine, and the process's CPU time beside them (what a busy machine
-does not change: the wall time of a run that shares the cores grows, its CPU time does not);
+Times are wall-clock on this machine, and the process's CPU time beside them (the wall time of a
+run that shares the cores grows with the other jobs, its CPU time much less);
 the hook's planning time of a plan is the planner's own (`planning_time_s`); the answers (grasp found or not, plan and K) are listed
 beside them, so a faster world that answers differently shows.
 """
@@ -225,7 +225,7 @@ def table(bench: MotionBench) -> str:
     same = agreement(bench.rows, bench.settings["worlds"])
     note = (
         "\n\nmedian, p95, mean, max: wall time; CPU: the process's CPU time, which other jobs on the "
-        "machine do not inflate."
+        "machine inflate less."
     )
     if len(bench.settings["worlds"]) > 1:
         note = (

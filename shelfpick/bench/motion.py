@@ -228,7 +228,7 @@ def table(bench: MotionBench) -> str:
         "machine inflate less."
     )
     if len(bench.settings["worlds"]) > 1:
-        note = (
+        note += (
             "\n\nSame answer in every world: grasps "
             + fmt(same["grasp"], 1, 100, " %")
             + ", plans (removal sequence) "

@@ -33,7 +33,8 @@ from shelfpick.errors import ConfigError
 def registered_names(kind: str) -> tuple[str, ...]:
     """The names a registry offers: `algorithm` (planning.policies.POLICIES), `perception`
     (execution.perceivers.PERCEPTION_MODES), `appearance` (execution.appearance.APPEARANCE_MODES),
-    `target rule` (perception.target_rules.TARGET_RULES) or `detector` (perception.detectors.DETECTORS).
+    `target rule` (perception.target_rules.TARGET_RULES), `detector` (perception.detectors.DETECTORS)
+    or `motion world` (execution.collision.MOTION_WORLDS).
     Looked up when a config is validated, not when this module is imported, since the registries'
     modules import this one."""
     if kind == "algorithm":
@@ -56,6 +57,10 @@ def registered_names(kind: str) -> tuple[str, ...]:
         from shelfpick.perception.detectors import DETECTORS
 
         return tuple(DETECTORS)
+    if kind == "motion world":
+        from shelfpick.execution.collision import MOTION_WORLDS
+
+        return MOTION_WORLDS
     raise KeyError(kind)
 
 
@@ -74,6 +79,7 @@ PerceptionMode = Annotated[str, _registered("perception")]
 AppearanceMode = Annotated[str, _registered("appearance")]
 TargetRuleName = Annotated[str, _registered("target rule")]
 DetectorName = Annotated[str, _registered("detector")]
+MotionWorldName = Annotated[str, _registered("motion world")]
 
 
 # Upper bounds of command-line values (the CLI's options are built before any config is read,
@@ -247,6 +253,13 @@ class SimBenchConfig(_Strict):
     algorithms: list[AlgorithmName]
 
 
+class MotionBenchConfig(_Strict):
+    grasp_n: int = Field(ge=2)  # objects per scene of the one-grasp measurement
+    plan_n: list[int]  # scene sizes of the whole `plan --motion --algo global` measurement
+    instances: int = Field(gt=0)
+    worlds: list[MotionWorldName] = Field(min_length=1)
+
+
 # Camera mounts: two tripods in front of the shelf (its front left and front right corners) and the
 # wrist. A tripod's frames are "fixed" frames in a bag (their pose on tf_static), the wrist's not.
 Mount = Literal["fixed", "fixed_right", "wrist"]
@@ -331,6 +344,7 @@ class BenchConfig(_Strict):
     algorithms: list[AlgorithmName]
     time_quantile: float = Field(gt=0, lt=1)
     sim: SimBenchConfig
+    motion: MotionBenchConfig
     perception: PerceptionBenchConfig
     retrieve: RetrieveBenchConfig
     eval: EvalConfig
@@ -402,6 +416,8 @@ class GraspConfig(_Strict):
 
 
 class MotionConfig(_Strict):
+    world: MotionWorldName  # where collision checks and IK are answered (execution.collision.MOTION_WORLDS)
+    ik_q7_step: float = Field(gt=0, le=0.5)  # rad between the seventh-joint values the closed-form IK sweeps
     max_checks: int = Field(gt=0)
     segment_check_step: float = Field(gt=0)
     home_escape_step: float = Field(gt=0)

@@ -21,6 +21,10 @@ retrieve:               # shelfpick bench retrieve: closed-loop episodes timed o
   algorithm: robust
   perception: sim-camera
   wall_target_s: 90     # issue 5: one N = 8 sim-camera episode within 90 s on 2 cores
+twin:                   # shelfpick bench twin: run --execute on the scenes bench perception records
+  n: [8]
+  instances: 30
+  algorithm: robust
 eval:                   # shelfpick eval (closed loop)
   n: [5, 8]
   instances: 30

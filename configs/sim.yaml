@@ -168,3 +168,11 @@ appearance:
     ambient: [0.45, 0.7]            # ambient, diffuse and specular coefficients drawn from these ranges
     diffuse: [0.25, 0.5]            # (PyBullet's fixed light: 0.6, 0.35, 0.05)
     specular: [0.0, 0.4]
+# `run BAG --execute` (docs/twin.md): the world built from what perception made of a recording.
+twin:
+  arm_pose: [-1.6, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]   # the arm swung aside while the twin's camera renders a
+                                  # recorded view (the tripods' arm_park: out of their view)
+  depth_noise: false              # the twin's render without the D435i's range noise (the recording has it once)
+  shelf_tolerance: 0.01           # m: a pixel is compared when either image shows a point within this of the shelf's volume
+  heat_max_mm: 20.0               # the depth-difference picture's colour scale runs from -this to +this
+  gif: true                       # run --execute animates the episode into the report (retrieval.gif)

@@ -154,12 +154,15 @@ def run_episode(
     scene_path: str | None = None,
     progress: Callable[[StepReport], None] | None = None,
     camera: EpisodeCamera | None = None,
+    perceiver: Perceiver | None = None,
 ) -> EpisodeResult:
     """Retrieve `scene`'s target with `algorithm`. `perception=None`: the robot knows the world
     and plans in it (`SharedWorld`, `shelfpick sim`); a perception mode: it acts on what that
-    mode shows it (`TwinWorld`, `shelfpick retrieve`)."""
+    mode shows it (`TwinWorld`, `shelfpick retrieve`); `perceiver`: one the caller made (a
+    digital twin's, `run --execute`), which the mode then is."""
     policy = make_policy(algorithm, config)
-    perceiver = Perceiver(perception, config, seed) if perception is not None else None
+    if perceiver is None and perception is not None:
+        perceiver = Perceiver(perception, config, seed)
     seed_ompl(seed)
     wall0 = time.perf_counter()
     result = EpisodeResult(scene_path, algorithm, seed, False, None)

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from shelfpick.config import Config
+from shelfpick.frame import Frame
 from shelfpick.scene import Scene
 
 if TYPE_CHECKING:  # the registry is read to validate configs and build CLI choices: no physics import for that
@@ -96,23 +97,57 @@ PERCEPTION_MODES: dict[str, PerceptionMode] = {
 }
 
 
+def _recorded_views(views: Sequence[Frame]) -> Look:
+    """sim-camera through a recording's own cameras (a digital twin's, `run --execute`): each
+    recorded view rendered again from its pose and intrinsics, and perceived as the recording was."""
+
+    def look(truth: SimWorld, present: list[str], config: Config, rng: np.random.Generator, wide: bool) -> Scene:
+        from shelfpick.execution.twin import views_like
+        from shelfpick.perception.perceive import perceive_views
+
+        photo = target_photo(truth.textures, truth.scene.target, config)
+        return perceive_views(views_like(truth, views, config, rng), config, photo).scene
+
+    return look
+
+
 class Perceiver:
     """What the robot believes is on the shelf now, by the chosen perception mode; its draws
     come from its own generator, so a mode's noise does not depend on what else the episode
-    draws."""
+    draws.
 
-    def __init__(self, mode: str, config: Config, seed: int):
+    A digital twin (`run BAG --execute`) gives two more things: `first`, the belief its first
+    look returns (what perception made of the recording: the robot acts on what it saw there),
+    and `views`, recorded frames whose poses and intrinsics the sim-camera renders from instead
+    of the configured mounts."""
+
+    def __init__(
+        self,
+        mode: str,
+        config: Config,
+        seed: int,
+        *,
+        first: Scene | None = None,
+        views: Sequence[Frame] | None = None,
+    ):
         if mode not in PERCEPTION_MODES:
             raise ValueError(f"perception must be one of {', '.join(PERCEPTION_MODES)}, not {mode!r}")
+        if views is not None and mode != "sim-camera":
+            raise ValueError("recorded views are rendered by the sim-camera mode only")
         self.mode, self.config = mode, config
         self.rng = np.random.default_rng([seed, 0xBE11EF])
         self.time_s = 0.0
+        self._first = first
+        self._look = PERCEPTION_MODES[mode].look if not views else _recorded_views(list(views))
 
     def __call__(self, truth: SimWorld, present: list[str], wide: bool = False) -> Scene:
         """`wide`: a look after one that failed, rendered from `pipeline.robust.look_again_cameras`
-        (sim-camera only; the other modes have no views)."""
+        (sim-camera only; the other modes have no views; recorded views are all there is)."""
+        if self._first is not None:
+            first, self._first = self._first, None
+            return first
         t0 = time.perf_counter()
         try:
-            return PERCEPTION_MODES[self.mode].look(truth, present, self.config, self.rng, wide)
+            return self._look(truth, present, self.config, self.rng, wide)
         finally:
             self.time_s += time.perf_counter() - t0

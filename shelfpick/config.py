@@ -271,6 +271,12 @@ class RetrieveBenchConfig(_Strict):
     wall_target_s: float = Field(gt=0)
 
 
+class TwinBenchConfig(_Strict):
+    n: list[int]
+    instances: int = Field(gt=0)
+    algorithm: AlgorithmName
+
+
 class EvalConfig(_Strict):
     n: list[int]
     instances: int = Field(gt=0)
@@ -333,6 +339,7 @@ class BenchConfig(_Strict):
     sim: SimBenchConfig
     perception: PerceptionBenchConfig
     retrieve: RetrieveBenchConfig
+    twin: TwinBenchConfig
     eval: EvalConfig
     fits: FitsBenchConfig
 
@@ -604,6 +611,16 @@ class AppearanceConfig(_Strict):
         return self.mode != "flat" or self.textures is not None or self.target_texture is not None
 
 
+class TwinConfig(_Strict):
+    """`run --execute`: the world built from a recording, and how its camera is compared with the recording's."""
+
+    arm_pose: tuple[float, float, float, float, float, float, float]
+    depth_noise: bool
+    shelf_tolerance: float = Field(ge=0)
+    heat_max_mm: float = Field(gt=0)
+    gif: bool
+
+
 class SimConfig(_Strict):
     physics: PhysicsConfig
     tub: TubConfig
@@ -616,6 +633,7 @@ class SimConfig(_Strict):
     judge: JudgeConfig
     render: RenderConfig
     appearance: AppearanceConfig
+    twin: TwinConfig
 
 
 class IntrinsicsConfig(_Strict):

@@ -45,14 +45,21 @@ def _size_error(true, seen, yaw_gap_deg: float) -> list[float]:
 def _evaluate(args) -> list[dict]:
     """One scene recorded once, then perceived by each detector: the detectors see the same frames."""
     n, instance, seed, config, fmt_bag, detectors = args
+    from shelfpick.datasets.generator import generate_scene
+
+    truth = generate_scene(n, seed, config)
+    shot, frames = record_and_read(truth, seed, config, fmt_bag)
+    return [score_views(n, instance, seed, _with_detector(config, d), truth, shot, frames)[0] for d in detectors]
+
+
+def record_and_read(truth, seed: int, config: Config, fmt_bag: str = "ros2"):
+    """`truth` recorded with `bench.perception.cameras` (with each object's visible share), written
+    to a bag and read back: (the shot, the frames as a bag reader gives them)."""
     from shelfpick.datasets.bag_reader import read_bag
     from shelfpick.datasets.bag_writer import write_bag
-    from shelfpick.datasets.generator import generate_scene
     from shelfpick.execution.recording import record_scene
 
-    bc = config.bench.perception
-    truth = generate_scene(n, seed, config)
-    shot = record_scene(truth, config, bc.cameras, seed, visibility=True)
+    shot = record_scene(truth, config, config.bench.perception.cameras, seed, visibility=True)
     tmp = Path(tempfile.mkdtemp(prefix="shelfpick-bench-"))
     try:
         bag = tmp / ("scene" + BAG_FORMATS[fmt_bag].suffix)
@@ -60,11 +67,12 @@ def _evaluate(args) -> list[dict]:
         frames = read_bag(bag, config.perception.topics, config.camera.frame_ids).frames
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return [_score(n, instance, seed, _with_detector(config, d), truth, shot, frames) for d in detectors]
+    return shot, frames
 
 
-def _score(n: int, instance: int, seed: int, config: Config, truth, shot, frames) -> dict:
-    """One detector's perception of a recorded scene, matched against the truth."""
+def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, frames):
+    """One detector's perception of a recorded scene, matched against the truth: (the row, the
+    perception result, None when it made no scene)."""
     from shelfpick.errors import PerceptionError
     from shelfpick.execution.perceivers import target_photo
     from shelfpick.perception.perceive import perceive_views
@@ -141,7 +149,7 @@ def _score(n: int, instance: int, seed: int, config: Config, truth, shot, frames
     )
     if result is None:
         row.update({"target_identified": False, "plan_valid": False, "same_k": False})
-        return row
+        return row, None
     target_ok = matches.get(result.scene.target) == truth.target
     # the plan on what was perceived, with the clearance margin `robust` buys, judged on what
     # is there
@@ -161,7 +169,7 @@ def _score(n: int, instance: int, seed: int, config: Config, truth, shot, frames
             "k_true": true_plan.removed if true_plan.valid else None,
         }
     )
-    return row
+    return row, result
 
 
 def _height(obj) -> float:

@@ -224,6 +224,39 @@ def perception(ns, instances, seed, fmt_bag, workers, cameras, out, look, detect
     click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
 
 
+@bench.command("twin")
+@click.option("--n", "ns", type=click.IntRange(min=2), cls=ListOption, help="Scene sizes (default: configs/bench.yaml).")
+@click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml.")
+@click.option("--seed", type=click.IntRange(min=0), default=None)
+@click.option("--algo", type=algorithm_choice(), default=None, help="Default: configs/bench.yaml (robust).")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Processes (default: every core).")
+@click.option("--out", type=click.Path(file_okay=False), default="out/bench-twin", show_default=True)
+@force_option
+@config_option
+@reports_errors
+def twin(ns, instances, seed, algo, workers, out, force, config_path) -> None:
+    """`run BAG --execute` on the scenes `bench perception` records: retrieval in the digital
+    twin, the twin's depth against the recording's, where perception was right and overall."""
+    import os
+
+    from shelfpick.bench import twin as twin_bench
+
+    _check_out(out, force, config_path)
+    config = get_config(config_path)
+    b = config.bench
+    result = twin_bench.run(
+        list(ns) or b.twin.n,
+        instances or b.twin.instances,
+        b.seed if seed is None else seed,
+        algo or b.twin.algorithm,
+        config,
+        workers or os.cpu_count() or 1,
+    )
+    paths = _write_folder(twin_bench.write, result, out)
+    click.echo(twin_bench.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
+
+
 @bench.command("fits")
 @click.option(
     "--repeats", type=click.IntRange(min=1), default=None, help="Timed runs per fit (default: configs/bench.yaml)."

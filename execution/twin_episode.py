@@ -1,0 +1,108 @@
+"""A recorded scene acted out in its digital twin: `run BAG --execute` and `bench twin`.
+
+The twin is the simulated cell (its shelf, walls and tub, the Panda with its 2F-85 at the cell's
+base) with the perceived shapes standing where perception put them, in their perceived colours.
+Before anything moves, the twin's camera renders every recorded view from its recorded pose and
+is compared with the recording (`twin.compare_depth`): that says whether the world about to be
+acted in is the one the camera saw. Then the episode runs there as a closed loop whose first look
+is the recording's perception (the robot acts on what it saw) and whose later looks, for the
+online algorithms, are the twin's camera rendered from the recorded views and perceived again.
+
+The twin names the target by colour: it knows which shape perception took for the target and
+paints it the target colour (`perception.target.color`), whatever rule named it in the recording
+(a photo of a print means nothing on a flat-painted shape).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from shelfpick.config import Config
+from shelfpick.execution.appearance import plain
+from shelfpick.execution.episode import EpisodeCamera, EpisodeResult, StepReport, run_episode
+from shelfpick.execution.perceivers import Perceiver
+from shelfpick.execution.twin import DepthCheck, compare_depth, views_like
+from shelfpick.execution.world import SimWorld
+from shelfpick.frame import Frame
+from shelfpick.scene import Scene
+
+
+def twin_of(seen: Scene, config: Config) -> tuple[Scene, Config]:
+    """(the scene the twin is built from, the config it runs under): flat paint, the target in
+    the target colour and named by it (module docstring)."""
+    target = config.perception.target
+    colour = tuple(float(c) for c in target.color)
+    objects = tuple(o if o.id != seen.target else dataclasses.replace(o, color=colour) for o in seen.objects)
+    rule = target.model_copy(update={"rule": "color", "image": None})
+    flat = plain(config)
+    flat = flat.model_copy(update={"perception": flat.perception.model_copy(update={"target": rule})})
+    return dataclasses.replace(seen, objects=objects), flat
+
+
+@dataclass
+class TwinRun:
+    """The twin against the recording (one check per recorded view, their pixels pooled in
+    `median_mm`), the twin's first images, and the episode acted out in it."""
+
+    checks: list[DepthCheck]
+    twin_frames: list[Frame]
+    median_mm: float | None
+    objects_median_mm: float | None
+    episode: EpisodeResult
+
+    def to_json(self) -> dict:
+        return {
+            "median_abs_depth_diff_mm": self.median_mm,
+            "objects_median_abs_depth_diff_mm": self.objects_median_mm,
+            "views": [c.to_json() for c in self.checks],
+            "episode": self.episode.to_json(),
+        }
+
+
+def _pooled_median(checks: Sequence[DepthCheck], objects: bool) -> float | None:
+    """The median absolute difference over every view's compared pixels together."""
+    values = [np.abs(c.diff_mm[c.object_mask if objects else ~np.isnan(c.diff_mm)]) for c in checks]
+    pooled = np.concatenate(values) if values else np.array([])
+    return float(np.median(pooled)) if pooled.size else None
+
+
+def run_twin(
+    seen: Scene,
+    views: Sequence[Frame],
+    algorithm: str,
+    config: Config,
+    *,
+    seed: int = 0,
+    gif: str | None = None,
+    progress: Callable[[StepReport], None] | None = None,
+    camera: EpisodeCamera | None = None,
+) -> TwinRun:
+    """Build `seen`'s twin, compare it with the recorded `views`, and retrieve its target there
+    with `algorithm`."""
+    scene, twin_config = twin_of(seen, config)
+    rng = np.random.default_rng([seed, 0x7817])
+    with SimWorld(scene, twin_config) as world:
+        twin_frames = views_like(world, views, twin_config, rng)
+    checks = [compare_depth(r, s, twin_config) for r, s in zip(views, twin_frames)]
+    perceiver = Perceiver("sim-camera", twin_config, seed, first=scene, views=views)
+    result = run_episode(
+        scene,
+        algorithm,
+        twin_config,
+        seed=seed,
+        gif=gif,
+        progress=progress,
+        camera=camera,
+        perceiver=perceiver,
+    )
+    return TwinRun(
+        checks,
+        twin_frames,
+        _pooled_median(checks, False),
+        _pooled_median(checks, True),
+        result,
+    )

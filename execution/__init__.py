@@ -34,6 +34,14 @@ _EXPORTS = {
     "build_reach_map": "reach_map",
     "reach_map_for": "reach_map",
     "motion_hits": "arm_hits",
+    "render_like": "twin",
+    "views_like": "twin",
+    "compare_depth": "twin",
+    "DepthCheck": "twin",
+    "run_twin": "twin_episode",
+    "twin_of": "twin_episode",
+    "TwinRun": "twin_episode",
+    "TwinCamera": "twin_episode",
 }
 
 __all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -53,7 +53,13 @@ def render_like(world: SimWorld, frame: Frame, config: Config, rng: np.random.Ge
             config.sim.appearance.lighting,
         )
     return Frame(
-        shot.rgb, shot.depth_mm, frame.intrinsics, frame.world_from_camera, frame.stamp_ns, frame.camera, frame.camera_name
+        shot.rgb,
+        shot.depth_mm,
+        frame.intrinsics,
+        frame.world_from_camera,
+        frame.stamp_ns,
+        frame.camera,
+        frame.camera_name,
     )
 
 

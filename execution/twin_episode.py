@@ -35,7 +35,8 @@ def twin_of(seen: Scene, config: Config) -> tuple[Scene, Config]:
     """(the scene the twin is built from, the config it runs under): flat paint, the target in
     the target colour and named by it (module docstring)."""
     target = config.perception.target
-    colour = tuple(float(c) for c in target.color)
+    r, g, b = (float(c) for c in target.color)
+    colour = (r, g, b)
     objects = tuple(o if o.id != seen.target else dataclasses.replace(o, color=colour) for o in seen.objects)
     rule = target.model_copy(update={"rule": "color", "image": None})
     flat = plain(config)
@@ -52,15 +53,33 @@ class TwinRun:
     twin_frames: list[Frame]
     median_mm: float | None
     objects_median_mm: float | None
-    episode: EpisodeResult
+    episode: EpisodeResult | None  # None: not acted out (no plan)
 
     def to_json(self) -> dict:
         return {
             "median_abs_depth_diff_mm": self.median_mm,
             "objects_median_abs_depth_diff_mm": self.objects_median_mm,
             "views": [c.to_json() for c in self.checks],
-            "episode": self.episode.to_json(),
+            "episode": None if self.episode is None else self.episode.to_json(),
         }
+
+
+class TwinCamera(EpisodeCamera):
+    """`run --execute --record`: the twin's episode as a bag, each shot the recorded views
+    rendered again in the twin (a frame per view before each removal and after the last), so the
+    bag replays (`run --replay`) through the recording's own cameras."""
+
+    def __init__(self, views: Sequence[Frame], config: Config, seed: int):
+        super().__init__("fixed", config, seed)
+        self.views = list(views)
+
+    def shoot(self, world: SimWorld) -> None:
+        from shelfpick.execution.recording import NS
+
+        period = self.config.camera.look_period_s
+        for i, frame in enumerate(views_like(world, self.views, self.config, self.rng)):
+            stamp = int(round((world.sim_time + i * period) * NS))
+            self.frames.append(dataclasses.replace(frame, stamp_ns=stamp))
 
 
 def _pooled_median(checks: Sequence[DepthCheck], objects: bool) -> float | None:
@@ -79,30 +98,28 @@ def run_twin(
     seed: int = 0,
     gif: str | None = None,
     progress: Callable[[StepReport], None] | None = None,
-    camera: EpisodeCamera | None = None,
-) -> TwinRun:
-    """Build `seen`'s twin, compare it with the recorded `views`, and retrieve its target there
-    with `algorithm`."""
+    record: bool = False,
+    act: bool = True,
+) -> tuple[TwinRun, TwinCamera | None]:
+    """Build `seen`'s twin, compare it with the recorded `views`, and (`act`) retrieve its target
+    there with `algorithm`; with `record`, the camera that shot the episode's frames."""
     scene, twin_config = twin_of(seen, config)
     rng = np.random.default_rng([seed, 0x7817])
     with SimWorld(scene, twin_config) as world:
         twin_frames = views_like(world, views, twin_config, rng)
     checks = [compare_depth(r, s, twin_config) for r, s in zip(views, twin_frames)]
-    perceiver = Perceiver("sim-camera", twin_config, seed, first=scene, views=views)
-    result = run_episode(
-        scene,
-        algorithm,
-        twin_config,
-        seed=seed,
-        gif=gif,
-        progress=progress,
-        camera=camera,
-        perceiver=perceiver,
-    )
-    return TwinRun(
-        checks,
-        twin_frames,
-        _pooled_median(checks, False),
-        _pooled_median(checks, True),
-        result,
-    )
+    camera = TwinCamera(views, twin_config, seed) if record and act else None
+    result = None
+    if act:
+        result = run_episode(
+            scene,
+            algorithm,
+            twin_config,
+            seed=seed,
+            gif=gif,
+            progress=progress,
+            camera=camera,
+            perceiver=Perceiver("sim-camera", twin_config, seed, first=scene, views=views),
+        )
+    twin = TwinRun(checks, twin_frames, _pooled_median(checks, False), _pooled_median(checks, True), result)
+    return twin, camera

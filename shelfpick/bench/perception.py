@@ -59,7 +59,8 @@ def record_and_read(truth, seed: int, config: Config, fmt_bag: str = "ros2"):
     from shelfpick.datasets.bag_writer import write_bag
     from shelfpick.execution.recording import record_scene
 
-    shot = record_scene(truth, config, config.bench.perception.cameras, seed, visibility=True)
+    cameras: list[str] = list(config.bench.perception.cameras)
+    shot = record_scene(truth, config, cameras, seed, visibility=True)
     tmp = Path(tempfile.mkdtemp(prefix="shelfpick-bench-"))
     try:
         bag = tmp / ("scene" + BAG_FORMATS[fmt_bag].suffix)

@@ -70,8 +70,9 @@ def _scene(args) -> dict:
             }
         )
     else:
-        twin = run_twin(seen.scene, frames, algo, config, seed=seed)
+        twin, _ = run_twin(seen.scene, frames, algo, config, seed=seed)
         r = twin.episode
+        assert r is not None
         row.update(
             {
                 "success": r.success,

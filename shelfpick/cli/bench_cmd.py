@@ -225,7 +225,9 @@ def perception(ns, instances, seed, fmt_bag, workers, cameras, out, look, detect
 
 
 @bench.command("twin")
-@click.option("--n", "ns", type=click.IntRange(min=2), cls=ListOption, help="Scene sizes (default: configs/bench.yaml).")
+@click.option(
+    "--n", "ns", type=click.IntRange(min=2), cls=ListOption, help="Scene sizes (default: configs/bench.yaml)."
+)
 @click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml.")
 @click.option("--seed", type=click.IntRange(min=0), default=None)
 @click.option("--algo", type=algorithm_choice(), default=None, help="Default: configs/bench.yaml (robust).")

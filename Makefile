@@ -75,6 +75,7 @@ results: setup
 	$(BIN)/shelfpick dataset photos --out $(RUNS)/photos --force
 	$(BIN)/shelfpick bench perception --n 5 8 10 --instances $(RESULTS_INSTANCES) --textures $(RUNS)/photos --detector geometric hybrid --out $(RUNS)/bench-perception-photos --force
 	$(BIN)/shelfpick bench retrieve --n 8 --seeds $(RESULTS_SEEDS) --out $(RUNS)/bench-retrieve --force
+	$(BIN)/shelfpick bench twin --n 8 --instances $(RESULTS_INSTANCES) --seed 0 --out $(RUNS)/bench-twin --force
 	$(BIN)/shelfpick report $(RUNS) --results-page $(RESULTS_PAGE) --force
 
 clean:

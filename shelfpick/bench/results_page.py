@@ -329,6 +329,22 @@ def retrieve_section(run: Run, img: Path) -> list[str]:
     return _header(run, cmd) + [table(EpisodeTimes(run.rows, run.summary, s)), ""]
 
 
+def twin_section(run: Run, img: Path) -> list[str]:
+    s = run.settings
+    cmd = (
+        f"shelfpick bench twin --n {_ints(s['n'])} --instances {s['instances']} --seed {s['seed']} "
+        f"--algo {s['algorithm']} --workers {s['workers']}"
+    )
+    from shelfpick.bench.twin import TwinBench, table
+
+    return _header(run, cmd) + [
+        table(TwinBench(run.rows, run.summary, s)),
+        "",
+        "Not in the paper (it has no digital twin of a recording).",
+        "",
+    ]
+
+
 @dataclass
 class Section:
     folder: str
@@ -348,6 +364,7 @@ SECTIONS = [
     Section("bench-perception-printed", "Perception of printed objects (built-in prints)", perception_section),
     Section("bench-perception-photos", "Perception of objects wearing photographs", perception_section),
     Section("bench-retrieve", "One closed-loop episode at a time", retrieve_section),
+    Section("bench-twin", "From a recording to its digital twin: run --execute", twin_section),
 ]
 
 

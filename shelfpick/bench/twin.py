@@ -96,7 +96,8 @@ class TwinBench:
     settings: dict
 
 
-def _summary(sel: list[dict], z: float) -> dict:
+def summarise(sel: list[dict], z: float) -> dict:
+    """One N's rows: success overall and where perception was right, K, the depth figures, times."""
     ok = [r for r in sel if r["success"]]
     right = [r for r in sel if r["perception_right"]]
     lo, hi = wilson(len(ok), len(sel), z)
@@ -139,7 +140,7 @@ def run(
             tqdm(pool.map(_scene, jobs), total=len(jobs), desc="bench twin", unit="scene", disable=not progress)
         )
     z = config.bench.eval.z
-    summary = [dict(_summary([r for r in rows if r["n"] == n], z), n=n, algorithm=algo) for n in ns]
+    summary = [dict(summarise([r for r in rows if r["n"] == n], z), n=n, algorithm=algo) for n in ns]
     settings = {
         "n": ns,
         "instances": instances,
@@ -171,9 +172,9 @@ def table(b: TwinBench) -> str:
         [
             s["algorithm"],
             str(s["n"]),
-            f"{fmt(s['success_rate'], 0, 100, '%')} [{fmt(s['ci_low'], 0, 100)}, {fmt(s['ci_high'], 0, 100)}]",
+            f"{fmt(s['success_rate'], 0, 100, '%')} [{fmt(s['ci_low'], 0, 100)}–{fmt(s['ci_high'], 0, 100)}]",
             f"{s['perception_right']} of {s['scenes']}",
-            f"{fmt(s['success_rate_right'], 0, 100, '%')} [{fmt(s['ci_low_right'], 0, 100)}, "
+            f"{fmt(s['success_rate_right'], 0, 100, '%')} [{fmt(s['ci_low_right'], 0, 100)}–"
             f"{fmt(s['ci_high_right'], 0, 100)}]",
             f"{fmt(s['k_mean'], 2)} ({fmt(s['k_std'], 2)})",
             f"{fmt(s['depth_diff_median_mm'], 1, 1, ' mm')} ({fmt(s['depth_diff_max_mm'], 1, 1, ' mm')})",

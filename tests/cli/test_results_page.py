@@ -127,7 +127,7 @@ def test_results_page_of_a_missing_folder_is_bad_input(tmp_path):
 def test_every_section_renders_from_files_the_benchmarks_write(tmp_path):
     """Folders written by the benchmarks' own `write` (eval's summary by its own `summarise`),
     from a few hand-made episodes: every section of the page is generated, none hand-written."""
-    from shelfpick.bench import episode_time, perception, sim
+    from shelfpick.bench import episode_time, perception, sim, twin
     from shelfpick.eval import sweep
 
     runs = _runs(tmp_path)
@@ -274,6 +274,30 @@ def test_every_section_renders_from_files_the_benchmarks_write(tmp_path):
         runs / "bench-retrieve",
     )
 
+    twin_rows = [
+        {
+            "n": 8,
+            "instance": 0,
+            "scene_seed": 3,
+            "algorithm": "robust",
+            "success": True,
+            "cause": None,
+            "removed": 1,
+            "perception_right": True,
+            "depth_diff_mm": 3.0,
+            "objects_depth_diff_mm": 2.5,
+            "wall_s": 40.0,
+        }
+    ]
+    twin.write(
+        twin.TwinBench(
+            twin_rows,
+            [dict(twin.summarise(twin_rows, 1.96), n=8, algorithm="robust")],
+            {"n": [8], "instances": 1, "seed": 0, "algorithm": "robust", "workers": 1, "confidence": 0.95},
+        ),
+        runs / "bench-twin",
+    )
+
     page = build_page(runs, tmp_path / "img", tmp_path / "no-manual")
     assert "Hand-written" not in page
     # the two larger-shelf runs, and the printed-object eval and perception runs
@@ -283,5 +307,7 @@ def test_every_section_renders_from_files_the_benchmarks_write(tmp_path):
     assert "`shelfpick eval --n 5 8 --instances 1 --seed 0 --algo robust global --perception sim-camera" in page
     assert "--camera fixed --camera fixed_right`" in page and "| geometric | 5 | 100.0% | 100.0% |" in page
     assert "`shelfpick bench retrieve --n 8 --seeds 1 --algo robust --perception sim-camera --target 90`" in page
+    assert "`shelfpick bench twin --n 8 --instances 1 --seed 0 --algo robust --workers 1`" in page
+    assert "| robust | 8 | 100% [21–100] | 1 of 1 | 100% [21–100] | 1.00 (0.00) | 3.0 mm (3.0 mm) |" in page
     assert (tmp_path / "img" / "fig10b_sim_success_vs_n.png").exists()
     assert (tmp_path / "img" / "eval-sim-camera_success_and_k_vs_n.png").exists()

@@ -175,4 +175,6 @@ twin:
   depth_noise: false              # the twin's render without the D435i's range noise (the recording has it once)
   shelf_tolerance: 0.01           # m: a pixel is compared when either image shows a point within this of the shelf's volume
   heat_max_mm: 20.0               # the depth-difference picture's colour scale runs from -this to +this
+  off_mm: 20.0                    # a compared pixel is "off" beyond this |difference| (3 sigma of the D435i's noise
+                                  # at 0.8 m): a missed, phantom or misfitted object shows as a share of such pixels
   gif: true                       # run --execute animates the episode into the report (retrieval.gif)

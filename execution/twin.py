@@ -73,7 +73,9 @@ class DepthCheck:
     """A recorded frame against its twin: `diff_mm` H×W (simulated − recorded, NaN outside the
     compared pixels), its median absolute value over the shelf and over the objects alone (the
     shelf's inside shrunk by the tolerance: off the board, the walls and the back; the board
-    fills most of a shelf view and would drown a misfitted object), and the pixels compared."""
+    fills most of a shelf view and would drown a misfitted object), the share of compared
+    pixels off by more than `sim.twin.off_mm` (where the median stays at the sensor's noise, a
+    missed or misplaced object still shows there), and the pixels compared."""
 
     median_mm: float | None
     pixels: int
@@ -81,10 +83,12 @@ class DepthCheck:
     object_pixels: int
     diff_mm: np.ndarray
     object_mask: np.ndarray
+    off_share: float | None = None
 
     def to_json(self) -> dict:
         return {
             "median_abs_depth_diff_mm": self.median_mm,
+            "off_share": self.off_share,
             "pixels_compared": self.pixels,
             "objects_median_abs_depth_diff_mm": self.objects_median_mm,
             "object_pixels_compared": self.object_pixels,
@@ -116,4 +120,6 @@ def compare_depth(recorded: Frame, simulated: Frame, config: Config) -> DepthChe
     def median(m: np.ndarray) -> float | None:
         return float(np.median(np.abs(diff[m]))) if m.any() else None
 
-    return DepthCheck(median(mask), int(mask.sum()), median(objects), int(objects.sum()), diff, objects)
+    n = int(mask.sum())
+    off = float((np.abs(diff[mask]) > config.sim.twin.off_mm).sum()) / n if n else None
+    return DepthCheck(median(mask), n, median(objects), int(objects.sum()), diff, objects, off)

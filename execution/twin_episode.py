@@ -53,11 +53,13 @@ class TwinRun:
     twin_frames: list[Frame]
     median_mm: float | None
     objects_median_mm: float | None
+    off_share: float | None  # of every view's compared pixels together
     episode: EpisodeResult | None  # None: not acted out (no plan)
 
     def to_json(self) -> dict:
         return {
             "median_abs_depth_diff_mm": self.median_mm,
+            "off_share": self.off_share,
             "objects_median_abs_depth_diff_mm": self.objects_median_mm,
             "views": [c.to_json() for c in self.checks],
             "episode": None if self.episode is None else self.episode.to_json(),
@@ -121,5 +123,7 @@ def run_twin(
             camera=camera,
             perceiver=Perceiver("sim-camera", twin_config, seed, first=scene, views=views),
         )
-    twin = TwinRun(checks, twin_frames, _pooled_median(checks, False), _pooled_median(checks, True), result)
+    pixels = sum(c.pixels for c in checks)
+    off = sum((c.off_share or 0.0) * c.pixels for c in checks) / pixels if pixels else None
+    twin = TwinRun(checks, twin_frames, _pooled_median(checks, False), _pooled_median(checks, True), off, result)
     return twin, camera

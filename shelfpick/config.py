@@ -618,6 +618,7 @@ class TwinConfig(_Strict):
     depth_noise: bool
     shelf_tolerance: float = Field(ge=0)
     heat_max_mm: float = Field(gt=0)
+    off_mm: float = Field(gt=0)
     gif: bool
 
 

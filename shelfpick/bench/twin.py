@@ -54,6 +54,7 @@ def _scene(args) -> dict:
         "unmatched": scored["unmatched"],
         "target_identified": scored["target_identified"],
         "perception_right": right,
+        "plan_valid_on_truth": scored["plan_valid"],
         "perception_s": perception_s,
     }
     if seen is None:
@@ -64,6 +65,7 @@ def _scene(args) -> dict:
                 "removed": None,
                 "depth_diff_mm": None,
                 "objects_depth_diff_mm": None,
+                "depth_off_share": None,
                 "episode_wall_s": None,
                 "motion_time_s": None,
                 "twin_perception_s": None,
@@ -80,6 +82,7 @@ def _scene(args) -> dict:
                 "removed": r.k,
                 "depth_diff_mm": twin.median_mm,
                 "objects_depth_diff_mm": twin.objects_median_mm,
+                "depth_off_share": twin.off_share,
                 "episode_wall_s": r.wall_time_s,
                 "motion_time_s": r.motion_time_s,
                 "twin_perception_s": r.perception_time_s,
@@ -107,6 +110,12 @@ def summarise(sel: list[dict], z: float) -> dict:
     depth = [r["depth_diff_mm"] for r in sel if r["depth_diff_mm"] is not None]
     depth_right = [r["depth_diff_mm"] for r in right if r["depth_diff_mm"] is not None]
     obj_right = [r["objects_depth_diff_mm"] for r in right if r["objects_depth_diff_mm"] is not None]
+
+    def off(rows: list[dict]) -> float | None:
+        return quantile([r["depth_off_share"] for r in rows if r.get("depth_off_share") is not None], 0.5)
+
+    wrong = [r for r in sel if not r["perception_right"]]
+    valid = [r for r in sel if r.get("plan_valid_on_truth")]
     walls = [r["wall_s"] for r in sel]
     return {
         "scenes": len(sel),
@@ -124,6 +133,10 @@ def summarise(sel: list[dict], z: float) -> dict:
         "depth_diff_median_right_mm": quantile(depth_right, 0.5),
         "depth_diff_max_right_mm": max(depth_right) if depth_right else None,
         "objects_depth_diff_median_right_mm": quantile(obj_right, 0.5),
+        "off_share_median_right": off(right),
+        "off_share_median_wrong": off(wrong),
+        "plan_valid_on_truth": len(valid),
+        "success_rate_valid": sum(bool(r["success"]) for r in valid) / len(valid) if valid else None,
         "wall_median_s": quantile(walls, 0.5),
         "wall_p95_s": quantile(walls, 0.95),
         "failure_causes": failure_causes(sel),
@@ -166,6 +179,8 @@ def table(b: TwinBench) -> str:
         "depth diff median (max)",
         "where right: median (max)",
         "where right, objects only",
+        "pixels off: right / wrong",
+        "plan valid on truth: scenes, retrieved",
         "wall per scene median / p95",
     ]
     rows = [
@@ -180,6 +195,8 @@ def table(b: TwinBench) -> str:
             f"{fmt(s['depth_diff_median_mm'], 1, 1, ' mm')} ({fmt(s['depth_diff_max_mm'], 1, 1, ' mm')})",
             f"{fmt(s['depth_diff_median_right_mm'], 1, 1, ' mm')} ({fmt(s['depth_diff_max_right_mm'], 1, 1, ' mm')})",
             fmt(s["objects_depth_diff_median_right_mm"], 1, 1, " mm"),
+            f"{fmt(s.get('off_share_median_right'), 2, 100, ' %')} / {fmt(s.get('off_share_median_wrong'), 2, 100, ' %')}",
+            f"{s.get('plan_valid_on_truth', '–')}, {fmt(s.get('success_rate_valid'), 0, 100, '%')}",
             f"{fmt(s['wall_median_s'], 0, 1, ' s')} / {fmt(s['wall_p95_s'], 0, 1, ' s')}",
         ]
         for s in b.summary
@@ -188,7 +205,10 @@ def table(b: TwinBench) -> str:
     text += (
         f"\n\nSuccess with its {b.settings['confidence'] * 100:.0f} % Wilson interval; depth differences are each "
         "scene's median absolute difference between the recorded and the twin's depth over the shelf, "
-        "summarised over scenes."
+        "summarised over scenes; pixels off: the median over scenes of the share of compared pixels "
+        "differing by more than sim.twin.off_mm, where perception was right / not. Perception is right "
+        "when every object the cameras see was found, no detection matches nothing and the target was "
+        "identified; plan valid on truth: the plan on the perceived scene is valid on the true one."
     )
     causes = [
         f"- N={s['n']}: " + ", ".join(f"{k} ({v})" for k, v in s["failure_causes"].items())

@@ -180,7 +180,7 @@ def run(
             views = recording.frames if fuse else [frame]
             twin = execute_in_twin(new, seen, views, algo, plan, config, seed, record_path, fmt, as_json)
             report["twin"] = twin.to_json()
-            write_report(new, bag_path, algo, seen, plan, twin, fuse)
+            write_report(new, bag_path, algo, seen, plan, twin, fuse, config.sim.twin.off_mm)
             if gif is not None and (new / "retrieval.gif").exists():
                 copy_gif(new, gif)
         (new / "plan.json").write_text(json.dumps(report, indent=1))
@@ -206,7 +206,8 @@ def _say_twin(twin) -> None:
     from shelfpick.cli.episode_output import verdict
 
     median = "–" if twin.median_mm is None else f"{twin.median_mm:.1f} mm"
-    click.echo(f"twin: median |depth difference| over the shelf {median}")
+    off = "–" if twin.off_share is None else f"{twin.off_share * 100:.1f} %"
+    click.echo(f"twin: median |depth difference| over the shelf {median}, pixels off by more than the limit {off}")
     r = twin.episode
     if r is not None:
         click.echo(

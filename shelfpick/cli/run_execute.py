@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from shelfpick.bench.stats import markdown_table
+from shelfpick.bench.stats import fmt, markdown_table
 from shelfpick.cli.episode_output import describe_step
 
 
@@ -72,14 +72,15 @@ def copy_gif(folder: Path, gif_path: str) -> None:
         shutil.copyfile(folder / "retrieval.gif", dest)
 
 
-def write_report(folder: Path, bag_path: str, algo: str, seen, plan, twin, fused: bool) -> None:
+def write_report(folder: Path, bag_path: str, algo: str, seen, plan, twin, fused: bool, off_mm: float) -> None:
     r = twin.episode
     plan_line = " → ".join(plan.sequence) if plan.valid else f"no plan: {plan.reason}"
     median = "–" if twin.median_mm is None else f"{twin.median_mm:.1f} mm"
     objects = "–" if twin.objects_median_mm is None else f"{twin.objects_median_mm:.1f} mm"
+    off = "–" if twin.off_share is None else f"{twin.off_share * 100:.1f} %"
     views = "\n".join(
-        f"| {i} | {c.median_mm if c.median_mm is not None else '–'} | {c.pixels} | "
-        f"{c.objects_median_mm if c.objects_median_mm is not None else '–'} | {c.object_pixels} |"
+        f"| {i} | {fmt(c.median_mm, 1)} | {fmt(c.off_share, 1, 100, ' %')} | {c.pixels} | "
+        f"{fmt(c.objects_median_mm, 1)} | {c.object_pixels} |"
         for i, c in enumerate(twin.checks)
     )
     if r is None:
@@ -123,12 +124,13 @@ perception {seen.time_s * 1e3:.0f} ms.
 
 ## The twin against the recording
 
-Median absolute depth difference over the shelf: **{median}** (over the objects alone: {objects}).
-The twin's camera renders each recorded view from its recorded pose through its recorded
-intrinsics; a pixel is compared where either image shows the shelf and both have a reading.
+Median absolute depth difference over the shelf: **{median}** (over the objects alone: {objects});
+pixels off by more than {off_mm:g} mm: {off}. The twin's camera renders each recorded view from
+its recorded pose through its recorded intrinsics; a pixel is compared where either image shows
+the shelf and both have a reading.
 
-| view | median abs diff [mm] | pixels | objects only [mm] | pixels |
-|---|---|---|---|---|
+| view | median abs diff [mm] | off by > {off_mm:g} mm | pixels | objects only [mm] | pixels |
+|---|---|---|---|---|---|
 {views}
 
 ![recorded colour, the twin's colour, and the depth difference](twin.png)

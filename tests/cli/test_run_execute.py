@@ -49,6 +49,7 @@ def test_execute_retrieves_and_reports_the_twin_against_the_recording(executed):
     # a simulated recording's twin is the same world: only the recorded depth noise differs
     assert twin["median_abs_depth_diff_mm"] is not None and twin["median_abs_depth_diff_mm"] <= 5.0
     assert twin["views"][0]["pixels_compared"] > 0
+    assert twin["off_share"] is not None and twin["off_share"] < 0.02  # no object missing or misplaced
     assert twin["episode"]["success"] and twin["episode"]["K"] == 0
     report = (out / "run" / "report.md").read_text()
     assert f"over the shelf: **{twin['median_abs_depth_diff_mm']:.1f} mm**" in report

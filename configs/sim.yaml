@@ -177,4 +177,6 @@ twin:
   heat_max_mm: 20.0               # the depth-difference picture's colour scale runs from -this to +this
   off_mm: 20.0                    # a compared pixel is "off" beyond this |difference| (3 sigma of the D435i's noise
                                   # at 0.8 m): a missed, phantom or misfitted object shows as a share of such pixels
+  colour_gain_max: 3.0            # the twin paints a perceived colour brighter by the gain the target's known colour
+                                  # shows (perceived under the recording's light), at most this much either way
   gif: true                       # run --execute animates the episode into the report (retrieval.gif)

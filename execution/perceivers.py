@@ -116,10 +116,10 @@ class Perceiver:
     come from its own generator, so a mode's noise does not depend on what else the episode
     draws.
 
-    A digital twin (`run BAG --execute`) gives two more things: `first`, the belief its first
-    look returns (what perception made of the recording: the robot acts on what it saw there),
-    and `views`, recorded frames whose poses and intrinsics the sim-camera renders from instead
-    of the configured mounts."""
+    A digital twin (`run BAG --execute`) gives two more things: `first`, the belief every look
+    returns until the first removal (what perception made of the recording: the robot acts on
+    what it saw, and nothing has changed since), and `views`, recorded frames whose poses and
+    intrinsics the sim-camera renders from instead of the configured mounts."""
 
     def __init__(
         self,
@@ -144,8 +144,9 @@ class Perceiver:
         """`wide`: a look after one that failed, rendered from `pipeline.robust.look_again_cameras`
         (sim-camera only; the other modes have no views; recorded views are all there is)."""
         if self._first is not None:
-            first, self._first = self._first, None
-            return first
+            if set(present) == set(self._first.ids):
+                return self._first  # nothing has moved since the recording: it stands for every look
+            self._first = None
         t0 = time.perf_counter()
         try:
             return self._look(truth, present, self.config, self.rng, wide)

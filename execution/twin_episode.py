@@ -31,13 +31,37 @@ from shelfpick.frame import Frame
 from shelfpick.scene import Scene
 
 
+def colour_gain(seen: Scene, config: Config) -> float:
+    """How much brighter an object's paint is than the colour perception saw on it, measured on
+    the one object whose paint is known, the target (`perception.target.color`), and bounded by
+    `sim.twin.colour_gain_max` either way. A perceived colour is the paint under the recording's
+    light; painting it unchanged into the twin and lighting it again would darken every object
+    once more, and dark objects segment worse."""
+    bound = config.sim.twin.colour_gain_max
+    seen_colour = seen.get(seen.target).color
+    if seen_colour is None or sum(seen_colour) <= 0:
+        return 1.0
+    gain = sum(config.perception.target.color) / sum(seen_colour)
+    return float(min(max(gain, 1.0 / bound), bound))
+
+
 def twin_of(seen: Scene, config: Config) -> tuple[Scene, Config]:
-    """(the scene the twin is built from, the config it runs under): flat paint, the target in
-    the target colour and named by it (module docstring)."""
+    """(the scene the twin is built from, the config it runs under): flat paint, each object in
+    its perceived colour brought back to paint (`colour_gain`), the target in the target colour
+    and named by it (module docstring)."""
     target = config.perception.target
-    r, g, b = (float(c) for c in target.color)
-    colour = (r, g, b)
-    objects = tuple(o if o.id != seen.target else dataclasses.replace(o, color=colour) for o in seen.objects)
+    gain = colour_gain(seen, config)
+
+    def paint(o):
+        if o.id == seen.target:
+            r, g, b = (float(c) for c in target.color)
+        elif o.color is not None:
+            r, g, b = (float(min(1.0, c * gain)) for c in o.color)
+        else:
+            return o
+        return dataclasses.replace(o, color=(r, g, b))
+
+    objects = tuple(paint(o) for o in seen.objects)
     rule = target.model_copy(update={"rule": "color", "image": None})
     flat = plain(config)
     flat = flat.model_copy(update={"perception": flat.perception.model_copy(update={"target": rule})})

@@ -619,6 +619,7 @@ class TwinConfig(_Strict):
     shelf_tolerance: float = Field(ge=0)
     heat_max_mm: float = Field(gt=0)
     off_mm: float = Field(gt=0)
+    colour_gain_max: float = Field(ge=1)
     gif: bool
 
 

@@ -172,3 +172,15 @@ appearance:
     ambient: [0.45, 0.7]            # ambient, diffuse and specular coefficients drawn from these ranges
     diffuse: [0.25, 0.5]            # (PyBullet's fixed light: 0.6, 0.35, 0.05)
     specular: [0.0, 0.4]
+# `run BAG --execute` (docs/twin.md): the world built from what perception made of a recording.
+twin:
+  arm_pose: [-1.6, -1.1, 0.0, -2.6, 0.0, 1.55, 0.785]   # the arm swung aside while the twin's camera renders a
+                                  # recorded view (the tripods' arm_park: out of their view)
+  depth_noise: false              # the twin's render without the D435i's range noise (the recording has it once)
+  shelf_tolerance: 0.01           # m: a pixel is compared when either image shows a point within this of the shelf's volume
+  heat_max_mm: 20.0               # the depth-difference picture's colour scale runs from -this to +this
+  off_mm: 20.0                    # a compared pixel is "off" beyond this |difference| (3 sigma of the D435i's noise
+                                  # at 0.8 m): a missed, phantom or misfitted object shows as a share of such pixels
+  colour_gain_max: 3.0            # the twin paints a perceived colour brighter by the gain the target's known colour
+                                  # shows (perceived under the recording's light), at most this much either way
+  gif: true                       # run --execute animates the episode into the report (retrieval.gif)

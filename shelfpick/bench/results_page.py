@@ -345,6 +345,22 @@ def motion_section(run: Run, img: Path) -> list[str]:
     return lines
 
 
+def twin_section(run: Run, img: Path) -> list[str]:
+    s = run.settings
+    cmd = (
+        f"shelfpick bench twin --n {_ints(s['n'])} --instances {s['instances']} --seed {s['seed']} "
+        f"--algo {s['algorithm']} --workers {s['workers']}"
+    )
+    from shelfpick.bench.twin import TwinBench, table
+
+    return _header(run, cmd) + [
+        table(TwinBench(run.rows, run.summary, s)),
+        "",
+        "Not in the paper (it has no digital twin of a recording).",
+        "",
+    ]
+
+
 @dataclass
 class Section:
     folder: str
@@ -365,6 +381,7 @@ SECTIONS = [
     Section("bench-perception-photos", "Perception of objects wearing photographs", perception_section),
     Section("bench-retrieve", "One closed-loop episode at a time", retrieve_section),
     Section("bench-motion", "Motion planning in each motion world (PyBullet, compiled)", motion_section),
+    Section("bench-twin", "From a recording to its digital twin: run --execute", twin_section),
 ]
 
 

@@ -75,7 +75,7 @@ grasp:
                                     # without bringing it this close to a neighbour (or closer than it stands)
   squaring_step_deg: 2.0            # that turn followed in steps of at most this
 motion:
-  world: pybullet                   # where collision checks and IK are answered: pybullet (pose the multibody, ask
+  world: pinocchio                  # where collision checks and IK are answered: pybullet (pose the multibody, ask
                                     # for contacts; iterative IK) or pinocchio (the compiled planning world: distance
                                     # thresholds in coal, closed-form IK; docs/planning-world.md). Paths are driven in PyBullet either way
   ik_q7_step: 0.05                  # rad between the seventh-joint values the closed-form IK sweeps (119 over its range)

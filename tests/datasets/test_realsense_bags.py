@@ -18,7 +18,6 @@ import yaml
 from click.testing import CliRunner
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from mcap_ros2.writer import Writer as Ros2McapWriter
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from scipy.spatial.transform import Rotation
@@ -40,29 +39,17 @@ from shelfpick.datasets.bag_formats import BAG_FORMATS, ROS_DISTROS
 from shelfpick.errors import InputError
 from shelfpick.frame import Frame, Intrinsics, Recording
 from shelfpick.scene_io import load_scene
-
-STAMP = 1_700_000_000_500_000_000
-OPTICAL_Q = (-0.5, 0.5, -0.5, 0.5)  # x, y, z, w: the optical frame in a body frame (REP 103)
-COLOR_IN_LINK = (0.0, 0.015, 0.0)  # a D435's colour imager beside its depth one
-PLUMB_BOB = np.array([0.08, -0.12, 0.001, -0.0008, 0.02])
-ROS2 = get_typestore(Stores.ROS2_HUMBLE)
-MSGDEF = {
-    t: ROS2.generate_msgdef(t, ros_version=2)[0]
-    for t in ("sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo", "tf2_msgs/msg/TFMessage")
-}
-MSGDEF["realsense2_camera_msgs/msg/Extrinsics"] = "float64[9] rotation\nfloat64[3] translation\n"
-
-
-def _matrix(translation=(0.0, 0.0, 0.0), quaternion=(0.0, 0.0, 0.0, 1.0)) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, :3] = Rotation.from_quat(quaternion).as_matrix()
-    m[:3, 3] = translation
-    return m
-
-
-def _rot_z(deg: float, translation=(0.0, 0.0, 0.0)) -> np.ndarray:
-    return _matrix(translation, Rotation.from_euler("z", deg, degrees=True).as_quat())
-
+from tests.realsense_writer import (
+    OPTICAL_Q,
+    PLUMB_BOB,
+    STAMP,
+    McapBag,
+    camera_tree,
+    matrix,
+    rot_z,
+    world_from_link,
+    write_realsense,
+)
 
 # ---------------------------------------------------------------------------------------------
 # The TF tree, hand-worked
@@ -70,21 +57,21 @@ def _rot_z(deg: float, translation=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 def test_a_chain_is_composed_link_by_link():
     tree = TfTree(tolerance_ns=0)
-    tree.add("world", "a", 0, _matrix((1.0, 0.0, 0.0)), static=True)
-    tree.add("a", "b", 0, _rot_z(90), static=True)
-    tree.add("b", "c", 0, _matrix((1.0, 0.0, 0.0)), static=True)
+    tree.add("world", "a", 0, matrix((1.0, 0.0, 0.0)), static=True)
+    tree.add("a", "b", 0, rot_z(90), static=True)
+    tree.add("b", "c", 0, matrix((1.0, 0.0, 0.0)), static=True)
     pose = tree.pose("world", "c", 123)
     # c sits 1 m along b's x, which is a's y: (1, 1, 0), turned 90 degrees
-    np.testing.assert_allclose(pose.matrix, _rot_z(90, (1.0, 1.0, 0.0)), atol=1e-12)
+    np.testing.assert_allclose(pose.matrix, rot_z(90, (1.0, 1.0, 0.0)), atol=1e-12)
     assert pose.static
     np.testing.assert_allclose(tree.pose("c", "world", 0).matrix, np.linalg.inv(pose.matrix), atol=1e-12)
 
 
 def test_a_moving_link_is_interpolated_at_the_stamp_and_held_only_briefly():
     tree = TfTree(tolerance_ns=5)
-    tree.add("world", "base", 0, _matrix((0.0, 0.0, 1.0)), static=True)
-    tree.add("base", "hand", 100, _rot_z(0, (0.0, 0.0, 0.0)), static=False)
-    tree.add("base", "hand", 200, _rot_z(90, (1.0, 0.0, 0.0)), static=False)
+    tree.add("world", "base", 0, matrix((0.0, 0.0, 1.0)), static=True)
+    tree.add("base", "hand", 100, rot_z(0, (0.0, 0.0, 0.0)), static=False)
+    tree.add("base", "hand", 200, rot_z(90, (1.0, 0.0, 0.0)), static=False)
     half = tree.pose("world", "hand", 150)
     assert not half.static
     # screw interpolation of a 90 degree turn with a 1 m move: half the turn, and halfway along the
@@ -98,15 +85,15 @@ def test_a_moving_link_is_interpolated_at_the_stamp_and_held_only_briefly():
 
 def test_pure_translation_is_interpolated_linearly():
     tree = TfTree(tolerance_ns=0)
-    tree.add("base", "hand", 0, _matrix((0.0, 0.0, 0.0)), static=False)
-    tree.add("base", "hand", 40, _matrix((0.4, -0.8, 0.2)), static=False)
+    tree.add("base", "hand", 0, matrix((0.0, 0.0, 0.0)), static=False)
+    tree.add("base", "hand", 40, matrix((0.4, -0.8, 0.2)), static=False)
     np.testing.assert_allclose(tree.pose("base", "hand", 10).matrix[:3, 3], [0.1, -0.2, 0.05], atol=1e-12)
 
 
 def test_the_missing_link_is_named():
     tree = TfTree(tolerance_ns=0)
     tree.add("camera_link", "camera_color_frame", 0, np.eye(4), static=True)
-    tree.add("camera_color_frame", "camera_color_optical_frame", 0, _matrix(quaternion=OPTICAL_Q), static=True)
+    tree.add("camera_color_frame", "camera_color_optical_frame", 0, matrix(quaternion=OPTICAL_Q), static=True)
     tree.add("world", "base_link", 0, np.eye(4), static=True)
     with pytest.raises(TfLookupError) as info:
         tree.pose("world", "camera_color_optical_frame", 0)
@@ -151,7 +138,7 @@ def _handeye_yaml(path: Path, parent: str, child: str, m: np.ndarray, eye_on_han
 
 
 def test_an_easy_handeye_file_is_read(tmp_path):
-    m = _rot_z(30, (0.1, -0.4, 0.5))
+    m = rot_z(30, (0.1, -0.4, 0.5))
     got = load_extrinsics(_handeye_yaml(tmp_path / "c.yaml", "base_link", "camera_link", m))
     assert (got.parent, got.child) == ("base_link", "camera_link")
     np.testing.assert_allclose(got.parent_from_child, m, atol=1e-12)
@@ -196,7 +183,7 @@ def test_registration_shifts_depth_by_the_parallax_of_the_baseline():
     kd = Intrinsics(40, 30, 50.0, 50.0, 20.0, 15.0)
     depth = np.zeros((30, 40), np.uint16)
     depth[15, 20] = 1000
-    color_from_depth = _matrix((0.02, 0.0, 0.0))
+    color_from_depth = matrix((0.02, 0.0, 0.0))
     out = register_depth(depth, kd, kc, color_from_depth)
     assert list(zip(*np.nonzero(out))) == [(15, 22)] and out[15, 22] == 1000
     # the nearer of two points landing on one colour pixel wins
@@ -226,170 +213,6 @@ def shot(geometric):
     (frame,) = record_scene(scene, geometric, ["fixed"], 0).recording.frames
     frame = dataclasses.replace(frame, stamp_ns=STAMP)
     return frame, perceive(frame, geometric).scene
-
-
-def _header(stamp: int, frame_id: str) -> dict:
-    return {"stamp": {"sec": stamp // 10**9, "nanosec": stamp % 10**9}, "frame_id": frame_id}
-
-
-def _tf(parent: str, child: str, m: np.ndarray, stamp: int = STAMP) -> dict:
-    qx, qy, qz, qw = Rotation.from_matrix(m[:3, :3]).as_quat()
-    x, y, z = m[:3, 3]
-    return {
-        "header": _header(stamp, parent),
-        "child_frame_id": child,
-        "transform": {"translation": {"x": x, "y": y, "z": z}, "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}},
-    }
-
-
-NO_DISTORTION = (0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-def _info(stamp: int, frame_id: str, k: Intrinsics, d=NO_DISTORTION) -> dict:
-    return {
-        "header": _header(stamp, frame_id),
-        "height": k.height,
-        "width": k.width,
-        "distortion_model": "plumb_bob",
-        "d": [float(v) for v in d],
-        "k": [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0],
-        "r": [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
-        "p": [k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
-        "binning_x": 0,
-        "binning_y": 0,
-        "roi": {"x_offset": 0, "y_offset": 0, "height": 0, "width": 0, "do_rectify": False},
-    }
-
-
-def _image(stamp: int, frame_id: str, pixels: np.ndarray, encoding: str) -> dict:
-    h, w = pixels.shape[:2]
-    data = np.ascontiguousarray(pixels).tobytes()
-    return {
-        "header": _header(stamp, frame_id),
-        "height": h,
-        "width": w,
-        "encoding": encoding,
-        "is_bigendian": 0,
-        "step": len(data) // h,
-        "data": data,
-    }
-
-
-class _Mcap:
-    """A ROS 2 MCAP file written with Foxglove's writer; messages are plain dicts."""
-
-    def __init__(self, path: Path):
-        self.path, self.fh = path, open(path, "wb")  # noqa: SIM115  (closed in close(), after the writer)
-        self.writer, self.schemas = Ros2McapWriter(self.fh), {}
-
-    def put(self, topic: str, typename: str, msg: dict, stamp: int = STAMP) -> None:
-        if typename not in self.schemas:
-            self.schemas[typename] = self.writer.register_msgdef(typename, MSGDEF[typename])
-        self.writer.write_message(topic, self.schemas[typename], msg, log_time=stamp, publish_time=stamp)
-
-    def close(self) -> Path:
-        self.writer.finish()
-        self.fh.close()
-        return self.path
-
-
-def _camera_tree(name: str = "camera") -> list[tuple[str, str, np.ndarray]]:
-    """realsense-ros's static tree below <name>_link (a D435: depth at the link, colour 15 mm left)."""
-    return [
-        (f"{name}_link", f"{name}_color_frame", _matrix(COLOR_IN_LINK)),
-        (f"{name}_color_frame", f"{name}_color_optical_frame", _matrix(quaternion=OPTICAL_Q)),
-        (f"{name}_link", f"{name}_depth_frame", np.eye(4)),
-        (f"{name}_depth_frame", f"{name}_depth_optical_frame", _matrix(quaternion=OPTICAL_Q)),
-    ]
-
-
-def _link_from(tree, frame: str) -> np.ndarray:
-    """`frame`'s pose in the camera link, by walking the tree above."""
-    parents = {c: (p, m) for p, c, m in tree}
-    m = np.eye(4)
-    while frame in parents:
-        frame, up = parents[frame]
-        m = up @ m
-    return m
-
-
-def _warp_to_depth_camera(depth_mm: np.ndarray, kc: Intrinsics, kd: Intrinsics, depth_from_color: np.ndarray):
-    """What a depth camera elsewhere would have measured of the points colour's aligned depth shows
-    (a forward warp; the nearest point per pixel kept by sorting)."""
-    v, u = np.nonzero(depth_mm)
-    z = depth_mm[v, u] / 1000.0
-    p = np.stack([(u - kc.cx) * z / kc.fx, (v - kc.cy) * z / kc.fy, z, np.ones_like(z)])
-    q = depth_from_color @ p
-    ud = np.round(kd.fx * q[0] / q[2] + kd.cx).astype(int)
-    vd = np.round(kd.fy * q[1] / q[2] + kd.cy).astype(int)
-    keep = (ud >= 0) & (ud < kd.width) & (vd >= 0) & (vd < kd.height)
-    ud, vd, zd = ud[keep], vd[keep], np.round(q[2][keep] * 1000).astype(np.uint16)
-    order = np.lexsort((-zd.astype(int), vd * kd.width + ud))  # per pixel, farthest first: nearest written last
-    out = np.zeros(kd.height * kd.width, np.uint16)
-    out[(vd * kd.width + ud)[order]] = zd[order]
-    return out.reshape(kd.height, kd.width)
-
-
-def _distort(rgb: np.ndarray, k: Intrinsics, d: np.ndarray) -> np.ndarray:
-    """The image a lens with plumb_bob coefficients `d` would take: each distorted pixel looks up
-    where its ray lands on the ideal image."""
-    import cv2
-
-    v, u = np.mgrid[0 : k.height, 0 : k.width].astype(np.float64)
-    pts = np.stack([u.ravel(), v.ravel()], 1).reshape(-1, 1, 2)
-    ideal = cv2.undistortPoints(pts, k.k, d, P=k.k).reshape(k.height, k.width, 2).astype(np.float32)
-    return cv2.remap(rgb, ideal[..., 0], ideal[..., 1], cv2.INTER_LINEAR)
-
-
-def _write_realsense(
-    path: Path,
-    frame: Frame,
-    *,
-    ns: str = "/camera/camera",
-    world_chain: list[tuple[str, str, np.ndarray]] | None,
-    depth: str = "aligned",  # aligned | raw_tf | raw_topic | raw_none
-    distortion: np.ndarray | None = None,
-    moving: list[tuple[str, str, list[tuple[int, np.ndarray]]]] = (),
-) -> Path:
-    """`frame` as realsense-ros (ROS 2, 4.55+) and `ros2 bag record` would leave it."""
-    bag, tree = _Mcap(path), _camera_tree()
-    kc = frame.intrinsics
-    color_opt, depth_opt = "camera_color_optical_frame", "camera_depth_optical_frame"
-    static = [_tf(p, c, m) for p, c, m in tree if depth != "raw_topic" or "depth" not in c]
-    static += [_tf(p, c, m) for p, c, m in (world_chain or [])]
-    bag.put("/tf_static", "tf2_msgs/msg/TFMessage", {"transforms": static})
-    for parent, child, samples in moving:
-        for stamp, m in samples:
-            bag.put("/tf", "tf2_msgs/msg/TFMessage", {"transforms": [_tf(parent, child, m, stamp)]}, stamp)
-    rgb = frame.rgb if distortion is None else _distort(frame.rgb, kc, distortion)
-    d = np.zeros(5) if distortion is None else distortion
-    bag.put(f"{ns}/color/image_raw", "sensor_msgs/msg/Image", _image(STAMP, color_opt, rgb, "rgb8"))
-    bag.put(f"{ns}/color/camera_info", "sensor_msgs/msg/CameraInfo", _info(STAMP, color_opt, kc, d))
-    if depth == "aligned":
-        depth_img, kd, fid = frame.depth_mm, kc, color_opt
-        bag.put(
-            f"{ns}/aligned_depth_to_color/image_raw", "sensor_msgs/msg/Image", _image(STAMP, fid, depth_img, "16UC1")
-        )
-        bag.put(f"{ns}/aligned_depth_to_color/camera_info", "sensor_msgs/msg/CameraInfo", _info(STAMP, fid, kd))
-    else:
-        # the depth imager: 15 mm beside colour, a wider focal length, its own principal point
-        kd = Intrinsics(kc.width, kc.height, kc.fx * 1.25, kc.fy * 1.25, kc.cx + 3.5, kc.cy - 2.25)
-        color_from_depth = np.linalg.inv(_link_from(tree, color_opt)) @ _link_from(tree, depth_opt)
-        raw = _warp_to_depth_camera(frame.depth_mm, kc, kd, np.linalg.inv(color_from_depth))
-        bag.put(f"{ns}/depth/image_rect_raw", "sensor_msgs/msg/Image", _image(STAMP, depth_opt, raw, "16UC1"))
-        bag.put(f"{ns}/depth/camera_info", "sensor_msgs/msg/CameraInfo", _info(STAMP, depth_opt, kd))
-        if depth == "raw_topic":
-            r = color_from_depth[:3, :3]
-            ex = {
-                "rotation": [float(v) for v in r.ravel(order="F")],
-                "translation": [float(v) for v in color_from_depth[:3, 3]],
-            }
-            bag.put(f"{ns}/extrinsics/depth_to_color", "realsense2_camera_msgs/msg/Extrinsics", ex)
-    return bag.close()
-
-
-def _world_from_link(frame: Frame) -> np.ndarray:
-    return frame.world_from_camera @ np.linalg.inv(_link_from(_camera_tree(), "camera_color_optical_frame"))
 
 
 def _assert_same_scene(got, want, tol: float = 1e-3) -> None:
@@ -425,12 +248,12 @@ def test_the_projects_own_bag_perceives_to_the_frames_scene(tmp_path, shot, geom
 
 def test_a_realsense_tree_under_world_and_base_link(tmp_path, shot, geometric):
     frame, want = shot
-    world_from_base = _rot_z(90, (0.0, -0.3, 0.0))
+    world_from_base = rot_z(90, (0.0, -0.3, 0.0))
     chain = [
         ("world", "base_link", world_from_base),
-        ("base_link", "camera_link", np.linalg.inv(world_from_base) @ _world_from_link(frame)),
+        ("base_link", "camera_link", np.linalg.inv(world_from_base) @ world_from_link(frame)),
     ]
-    path = _write_realsense(tmp_path / "rs.mcap", frame, world_chain=chain)
+    path = write_realsense(tmp_path / "rs.mcap", frame, world_chain=chain)
     got_frame, got = _perceived(path, geometric)
     np.testing.assert_allclose(got_frame.world_from_camera, frame.world_from_camera, atol=1e-9)
     assert (got_frame.camera, got_frame.camera_name) == ("fixed", "camera")
@@ -439,9 +262,9 @@ def test_a_realsense_tree_under_world_and_base_link(tmp_path, shot, geometric):
 
 def test_only_the_cameras_tree_plus_extrinsics_through_the_cli(tmp_path, shot, geometric):
     frame, want = shot
-    path = _write_realsense(tmp_path / "rs_tree.mcap", frame, world_chain=None)
+    path = write_realsense(tmp_path / "rs_tree.mcap", frame, world_chain=None)
     base_from_link = np.linalg.inv(world_from_base(geometric.cell.robot))
-    calib = _handeye_yaml(tmp_path / "calib.yaml", "base_link", "camera_link", base_from_link @ _world_from_link(frame))
+    calib = _handeye_yaml(tmp_path / "calib.yaml", "base_link", "camera_link", base_from_link @ world_from_link(frame))
     config_file = tmp_path / "geometric.yaml"
     config_file.write_text("perception: {detector: geometric}\n")
     run = CliRunner().invoke
@@ -474,9 +297,9 @@ def test_cell_show_poses_a_calibrated_camera_through_the_cells_robot_base(tmp_pa
     import json
 
     frame, _ = shot
-    path = _write_realsense(tmp_path / "rs_tree.mcap", frame, world_chain=None)
+    path = write_realsense(tmp_path / "rs_tree.mcap", frame, world_chain=None)
     base_from_link = np.linalg.inv(world_from_base(geometric.cell.robot))
-    calib = _handeye_yaml(tmp_path / "calib.yaml", "base_link", "camera_link", base_from_link @ _world_from_link(frame))
+    calib = _handeye_yaml(tmp_path / "calib.yaml", "base_link", "camera_link", base_from_link @ world_from_link(frame))
     cells = {"right": geometric.cell.to_data()}
     cells["moved"] = cells["right"] | {"robot": cells["right"]["robot"] | {"base": [0.0, -0.28], "height": 0.01}}
     seen = {}
@@ -503,8 +326,8 @@ def test_cell_show_poses_a_calibrated_camera_through_the_cells_robot_base(tmp_pa
 
 def test_unaligned_depth_is_registered_with_the_tf_transform(tmp_path, shot, geometric):
     frame, want = shot
-    chain = [("world", "camera_link", _world_from_link(frame))]
-    path = _write_realsense(tmp_path / "raw.mcap", frame, world_chain=chain, depth="raw_tf")
+    chain = [("world", "camera_link", world_from_link(frame))]
+    path = write_realsense(tmp_path / "raw.mcap", frame, world_chain=chain, depth="raw_tf")
     got_frame, got = _perceived(path, geometric)
     # most colour pixels get their depth back to the millimetre rounding of the two warps; the
     # rest are the warps' rounding at edges and the depth imager's shadow
@@ -517,16 +340,16 @@ def test_unaligned_depth_is_registered_with_the_tf_transform(tmp_path, shot, geo
 
 def test_unaligned_depth_is_registered_with_the_wrappers_extrinsics_topic(tmp_path, shot, geometric):
     frame, want = shot
-    chain = [("world", "camera_link", _world_from_link(frame))]
-    path = _write_realsense(tmp_path / "raw_topic.mcap", frame, world_chain=chain, depth="raw_topic")
+    chain = [("world", "camera_link", world_from_link(frame))]
+    path = write_realsense(tmp_path / "raw_topic.mcap", frame, world_chain=chain, depth="raw_topic")
     _, got = _perceived(path, geometric)
     _assert_same_scene(got, want)
 
 
 def test_unaligned_depth_without_a_transform_is_refused(tmp_path, shot, geometric):
     frame, _ = shot
-    chain = [("world", "camera_link", _world_from_link(frame))]
-    path = _write_realsense(tmp_path / "raw_none.mcap", frame, world_chain=chain, depth="raw_topic")
+    chain = [("world", "camera_link", world_from_link(frame))]
+    path = write_realsense(tmp_path / "raw_none.mcap", frame, world_chain=chain, depth="raw_topic")
     # the same bag without its extrinsics topic: nothing says where the depth imager is
     stripped = tmp_path / "stripped.mcap"
     _copy_mcap(path, stripped, drop=lambda topic: topic.endswith("extrinsics/depth_to_color"))
@@ -539,7 +362,7 @@ def test_unaligned_depth_without_a_transform_is_refused(tmp_path, shot, geometri
 
 
 def _copy_mcap(src: Path, dst: Path, drop) -> None:
-    out = _Mcap(dst)
+    out = McapBag(dst)
     with open(src, "rb") as fh:
         for schema, channel, message, decoded in make_reader(
             fh, decoder_factories=[DecoderFactory()]
@@ -559,8 +382,8 @@ def _as_dict(msg):
 
 def test_distorted_colour_is_undistorted(tmp_path, shot, geometric):
     frame, want = shot
-    chain = [("world", "camera_link", _world_from_link(frame))]
-    path = _write_realsense(tmp_path / "distorted.mcap", frame, world_chain=chain, depth="raw_tf", distortion=PLUMB_BOB)
+    chain = [("world", "camera_link", world_from_link(frame))]
+    path = write_realsense(tmp_path / "distorted.mcap", frame, world_chain=chain, depth="raw_tf", distortion=PLUMB_BOB)
     got_frame, got = _perceived(path, geometric)
     inner = (slice(40, -40), slice(40, -40))  # the border is what the lens bent out of view
     diff = np.abs(got_frame.rgb[inner].astype(int) - frame.rgb[inner].astype(int))
@@ -575,9 +398,9 @@ def test_a_wrist_camera_posed_by_the_arms_tf(tmp_path, shot, geometric):
     # an arm of two moving links, sampled 10 ms either side of the image; panda_hand -> camera_link
     # is the eye-in-hand calibration, on /tf_static
     base = world_from_base(config.cell.robot)
-    link1 = _rot_z(20, (0.0, 0.0, 0.333))
-    hand_at = _rot_z(-35, (0.3, 0.1, 0.2))
-    hand_from_camera = np.linalg.inv(link1 @ hand_at) @ np.linalg.inv(base) @ _world_from_link(frame)
+    link1 = rot_z(20, (0.0, 0.0, 0.333))
+    hand_at = rot_z(-35, (0.3, 0.1, 0.2))
+    hand_from_camera = np.linalg.inv(link1 @ hand_at) @ np.linalg.inv(base) @ world_from_link(frame)
     step = np.array([0.004, 0.0, 0.0])  # the hand moving 0.4 mm/ms along panda_link1's x
     moving = [
         ("panda_link0", "panda_link1", [(STAMP - 10**7, link1), (STAMP + 10**7, link1)]),
@@ -587,7 +410,7 @@ def test_a_wrist_camera_posed_by_the_arms_tf(tmp_path, shot, geometric):
             [(STAMP - 10**7, _shift(hand_at, -step)), (STAMP + 10**7, _shift(hand_at, step))],
         ),
     ]
-    path = _write_realsense(
+    path = write_realsense(
         tmp_path / "wrist.mcap", frame, world_chain=[("panda_hand", "camera_link", hand_from_camera)], moving=moving
     )
     got_frame, got = _perceived(path, config)
@@ -631,7 +454,7 @@ def test_a_ros1_realsense_bag(tmp_path, shot, geometric):
         return T["geometry_msgs/msg/TransformStamped"](header(parent), child, g)
 
     optical = "camera_color_optical_frame"
-    chain = [*_camera_tree(), ("world", "camera_link", _world_from_link(frame))]
+    chain = [*camera_tree(), ("world", "camera_link", world_from_link(frame))]
     msgs = [
         ("/tf_static", T["tf2_msgs/msg/TFMessage"]([tf(p, c, m) for p, c, m in chain]), True),
         ("/camera/color/image_raw", image(optical, frame.rgb, "rgb8"), False),
@@ -679,7 +502,7 @@ def written(tmp_path_factory, config):
     def frame(name, kind, stamp, yaw):
         rgb = rng.integers(0, 256, (12, 16, 3), dtype=np.uint8)
         return Frame(
-            rgb, rng.integers(300, 900, (12, 16), dtype=np.uint16), k, _rot_z(yaw, (0.1, -0.3, 0.4)), stamp, kind, name
+            rgb, rng.integers(300, 900, (12, 16), dtype=np.uint16), k, rot_z(yaw, (0.1, -0.3, 0.4)), stamp, kind, name
         )
 
     rec = Recording(

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from shelfpick.cli.main import cli
 from tests.helpers import spec_example
+
+FREE_OBJECTS = [
+    {"id": "target", "shape": "cylinder", "x": 0.0, "y": 0.1, "radius": 0.03, "height": 0.12},
+    {"id": "o1", "shape": "box", "x": 0.12, "y": 0.3, "yaw": 0.3, "size": [0.06, 0.05, 0.14]},
+]
 
 
 def run(*args):
@@ -26,10 +33,7 @@ def _bag(tmp_path_factory, name: str, scene: dict):
 def free_bag(tmp_path_factory):
     """Two objects, the target in front with nothing in its way: the twin retrieves it at once."""
     scene = spec_example()
-    scene["objects"] = [
-        {"id": "target", "shape": "cylinder", "x": 0.0, "y": 0.1, "radius": 0.03, "height": 0.12},
-        {"id": "o1", "shape": "box", "x": 0.12, "y": 0.3, "yaw": 0.3, "size": [0.06, 0.05, 0.14]},
-    ]
+    scene["objects"] = FREE_OBJECTS
     return _bag(tmp_path_factory, "free", scene)
 
 
@@ -105,3 +109,32 @@ def test_a_missing_bag_exits_2_naming_it(tmp_path):
     res = run("run", tmp_path / "missing", "--execute", "--out", tmp_path / "run")
     assert res.exit_code == 2 and "missing" in res.output
     assert not (tmp_path / "run").exists()
+
+
+def test_a_realsense_ros_recording_is_executed_in_its_twin(tmp_path, config):
+    """The free scene as realsense-ros leaves it (an independent writer: its TF tree under world
+    and base_link, depth unaligned and registered through TF): perceived, its twin built and the
+    target retrieved in one command, with the twin's depth checked against the recording's."""
+    from shelfpick.execution.recording import record_scene
+    from shelfpick.scene_io import scene_from_dict
+    from tests.realsense_writer import STAMP, rot_z, world_from_link, write_realsense
+
+    scene = spec_example()
+    scene["objects"] = FREE_OBJECTS
+    (frame,) = record_scene(scene_from_dict(scene), config, ["fixed"], 0).recording.frames
+    frame = dataclasses.replace(frame, stamp_ns=STAMP)
+    world_from_base = rot_z(90, (0.0, -0.3, 0.0))
+    chain = [
+        ("world", "base_link", world_from_base),
+        ("base_link", "camera_link", np.linalg.inv(world_from_base) @ world_from_link(frame)),
+    ]
+    bag = write_realsense(tmp_path / "rs.mcap", frame, world_chain=chain, depth="raw_tf")
+    res = run("run", bag, "--execute", "--out", tmp_path / "run", "--json")
+    assert res.exit_code == 0, (res.output, res.exception)
+    report = json.loads(res.output.strip().splitlines()[-1])
+    twin = report["twin"]
+    assert twin["episode"]["success"] and twin["episode"]["K"] == 0
+    # registration leaves holes and rounds to the millimetre, the shapes are the perceived ones
+    assert twin["median_abs_depth_diff_mm"] is not None and twin["median_abs_depth_diff_mm"] <= 5.0
+    report_md = (tmp_path / "run" / "report.md").read_text()
+    assert f"over the shelf: **{twin['median_abs_depth_diff_mm']:.1f} mm**" in report_md

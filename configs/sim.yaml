@@ -84,7 +84,8 @@ motion:
                                     # depend on how busy the machine is
   segment_check_step: 0.005         # rad of joint motion between collision checks on any path the arm drives (0.02 let
                                     # a hand cut the shelf board edge between checks, and the arm jammed on it)
-  home_clearance: 0.005             # m: the way home keeps this from everything where it can (the fast swing lags its path)
+  home_clearance: 0.004             # m: the way home keeps this from everything where it can (the fast swing lags its path);
+                                    # below the home pose's own 4.8 mm (coal) / 5.2 mm (Bullet) from the shelf top, or no way home has room
   home_escape_step: 0.02            # rad: above the tub, how far a straight move home may start inside the arm's own contact distance
   rrt_check_step: 0.06              # rad between checks while RRTConnect searches (OMPL's default 1 % of the extent is 0.13);
                                     # its path is re-checked at segment_check_step and, while that fails, searched again at half the step

@@ -18,7 +18,7 @@ from shelfpick.planning.feasibility import Refusal
 from shelfpick.planning.model import GraspModel
 from shelfpick.planning.runner import plan_scene
 from shelfpick.scene_io import save_scene
-from tests.helpers import box, cyl, make_scene
+from tests.helpers import box, cfg_with, cyl, make_scene
 
 
 def neighbour_scene():
@@ -34,7 +34,14 @@ def neighbour_scene():
     )
 
 
-def test_the_hook_names_the_neighbour_that_stops_the_arm(config):
+@pytest.fixture(scope="module")
+def bullet(tmp_path_factory):
+    """The world in which the arm cannot take the target past n (neighbour_scene)."""
+    return cfg_with(tmp_path_factory.mktemp("bullet"), sim={"motion": {"world": "pybullet"}})
+
+
+def test_the_hook_names_the_neighbour_that_stops_the_arm(bullet):
+    config = bullet
     seed_ompl(0)
     scene = neighbour_scene()
     m = GraspModel(scene, config)
@@ -49,14 +56,16 @@ def test_the_hook_names_the_neighbour_that_stops_the_arm(config):
 
 
 @pytest.mark.parametrize("algo", ["local", "optimal"])
-def test_the_planners_take_that_neighbour_out_first(config, algo):
+def test_the_planners_take_that_neighbour_out_first(bullet, algo):
+    config = bullet
     seed_ompl(0)
     with SimWorld(neighbour_scene(), config) as w:
         r = plan_scene(neighbour_scene(), algo, config, feasible=MotionFeasibility(w, config, 0))
     assert r.valid and r.sequence == ["n", "t"] and r.for_arm == ["n"], r.reason
 
 
-def test_local_takes_it_out_in_physics(config):
+def test_local_takes_it_out_in_physics(bullet):
+    config = bullet
     r = run_episode(neighbour_scene(), "local", config, seed=0)
     assert r.success and r.removed == ["n"], r.cause
 
@@ -73,7 +82,9 @@ def test_an_arm_that_cannot_reach_says_so(config):
 def test_plan_json_says_which_removals_were_for_the_arm(tmp_path):
     path = tmp_path / "s.json"
     save_scene(neighbour_scene(), path)
-    res = CliRunner().invoke(cli, ["plan", str(path), "--algo", "local", "--motion", "--json"])
+    (tmp_path / "bullet.yaml").write_text("sim: {motion: {world: pybullet}}\n")
+    motion = ["plan", str(path), "--algo", "local", "--motion", "--json", "--config", str(tmp_path / "bullet.yaml")]
+    res = CliRunner().invoke(cli, motion)
     d = json.loads(res.stdout)
     assert res.exit_code == 0 and d["sequence"] == ["n", "t"] and d["for_arm"] == ["n"]
     plain = json.loads(CliRunner().invoke(cli, ["plan", str(path), "--json"]).stdout)

@@ -16,6 +16,13 @@ object's track is never taken over by a neighbour; it is simply not seen again.
 The σ handed to the planner stays the latest look's: the looks of a real camera are not
 independent (the same view, the same occlusions), so a σ shrunk by √m would claim more than
 is known. Only the estimate moves.
+
+An object nobody touched does not change its shape either. A look that reads a different shape
+within the gate of a track is the same object read worse or better: the shape that was seen
+better stands, judged by the extent σ (`_unseen`): a box whose far side was never seen carries
+the prior's σ on that extent, a cylinder fitted to its whole front a millimetre's. So a
+cylinder read as a box once a neighbour's removal leaves it only a sliver stays a cylinder,
+while a box first guessed from a sliver becomes the cylinder a clear view shows.
 """
 
 from __future__ import annotations
@@ -130,13 +137,20 @@ class LookTracker:
                 used_i.add(i)
                 used_j.add(j)
                 match[i] = j
+        kept = self._shapes_kept(look, used_i, used_j)
         tracks, objects = [], []
         for i, o in enumerate(look.objects):
             if o.pose_sigma is None:
                 objects.append(o)
                 continue
-            t = _fused(self.tracks[match[i]], o) if i in match else Track(o, tuple(_variances(o)), 1)
-            fused = t.obj.moved(id=o.id, pose_sigma=o.pose_sigma, color=o.color)
+            if i in kept:
+                t = self.tracks[kept[i]]
+            elif i in match:
+                t = _fused(self.tracks[match[i]], o)
+            else:
+                t = Track(o, tuple(_variances(o)), 1)
+            sigma = t.obj.pose_sigma if i in kept else o.pose_sigma
+            fused = t.obj.moved(id=o.id, pose_sigma=sigma, color=o.color)
             tracks.append(Track(fused, t.var, t.looks))
             objects.append(fused)
         if self.settle is not None:
@@ -146,3 +160,28 @@ class LookTracker:
                 objects = list(look.objects)
         self.tracks = tracks
         return Scene(look.workspace, look.robot_base, look.target, tuple(objects))
+
+    def _shapes_kept(self, look: Scene, used_i: set[int], used_j: set[int]) -> dict[int, int]:
+        """Look objects (index -> track index) that read a track's object as another shape and
+        saw it worse than the track did: they stand as the track (module docstring). Nearest
+        pairs first, each look and each track used once, as for the same shape."""
+        pairs = []
+        for i, o in enumerate(look.objects):
+            if o.pose_sigma is None or i in used_i:
+                continue
+            for j, t in enumerate(self.tracks):
+                if j in used_j or t.obj.shape == o.shape or t.obj.pose_sigma is None:
+                    continue
+                gap = _gap_sigmas(t, o)
+                if gap <= self.gate_k and _unseen(t.obj) < _unseen(o):
+                    pairs.append((gap, i, j))
+        kept: dict[int, int] = {}
+        for _gap, i, j in sorted(pairs):
+            if i not in kept and j not in kept.values():
+                kept[i] = j
+        return kept
+
+
+def _unseen(o: SceneObject) -> float:
+    """How much of the object's footprint its look left open: the larger extent σ."""
+    return max(o.pose_sigma.extent) if o.pose_sigma is not None else math.inf

@@ -89,6 +89,31 @@ def test_shapes_never_mix_and_a_look_without_sigma_passes_through():
     assert tr.update(truth) == truth
 
 
+def _sigma(obj, extent):
+    return obj.moved(pose_sigma=PoseSigma(0.005, 0.005, 0.05, (extent, extent)))
+
+
+def test_an_object_read_as_another_shape_keeps_the_shape_seen_better():
+    # a cylinder fitted to its whole front (extent σ 1 mm), then read as a box from a sliver
+    # (both extents the prior's σ, 20 mm) 12 mm off: within the gate (3 σ of 7.07 mm), so the
+    # same object, and the cylinder stands as it was, with its own σ
+    tr = LookTracker(3.0)
+    well = _sigma(cyl("o3", -0.147, 0.372, r=0.021), 0.001)
+    tr.update(_look(well))
+    out = tr.update(_look(_sigma(box("o2", -0.146, 0.360, 0.06, 0.06), 0.02))).get("o2")
+    assert (out.shape, out.x, out.y, out.radius) == ("cylinder", -0.147, 0.372, 0.021)
+    assert out.pose_sigma == well.pose_sigma
+    # the other way round: a box guessed from a sliver becomes the cylinder a clear view shows
+    tr = LookTracker(3.0)
+    tr.update(_look(_sigma(box("o2", -0.146, 0.360, 0.06, 0.06), 0.02)))
+    out = tr.update(_look(well)).get("o3")
+    assert (out.shape, out.y) == ("cylinder", 0.372)
+    # beyond the gate it is another object, whatever its σ
+    tr = LookTracker(3.0)
+    tr.update(_look(well))
+    assert tr.update(_look(_sigma(box("o2", -0.147, 0.372 - 0.022, 0.06, 0.06), 0.02))).get("o2").shape == "box"
+
+
 def test_a_gate_must_be_positive():
     with pytest.raises(ValueError, match="positive number of σ"):
         LookTracker(0.0)

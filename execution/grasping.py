@@ -91,15 +91,29 @@ def exit_position(world: SimWorld, pos: np.ndarray, config: Config) -> np.ndarra
     return np.array([float(np.clip(pos[0], x0, x1)), world.shelf_front_y - g.pregrasp_clearance, pos[2]])
 
 
-def preshape_travel(obj: SceneObject, phi: float, config: Config) -> float:
+def preshape_travel(obj: SceneObject, phi: float, config: Config, sigma_k: float | None = None) -> float:
     """Open only to the grip width plus the margin, as the graspability model's corridor assumes;
-    an object whose pose is uncertain (pose_sigma) gets `pipeline.grasp_sigma_k` σ more on
-    each side, so that a pose off by that much still lands between the pads."""
+    an object whose pose is uncertain (pose_sigma) gets `sigma_k` (`pipeline.grasp_sigma_k`)
+    σ more on each side, so that a pose off by that much still lands between the pads."""
     stroke = config.gripper.stroke
     s = obj.pose_sigma
-    extra = 2 * config.pipeline.grasp_sigma_k * max(s.x, s.y) if s is not None else 0.0
+    k = config.pipeline.grasp_sigma_k if sigma_k is None else sigma_k
+    extra = 2 * k * max(s.x, s.y) if s is not None else 0.0
     opening = min(stroke, float(grip_widths([obj], np.array([[phi]]))[0, 0]) + config.gripper.grip_margin + extra)
     return (stroke - opening) / 2
+
+
+def preshape_levels(obj: SceneObject, config: Config) -> list[float]:
+    """The σ allowances a grasp of `obj` is planned with, widest first: `grasp_sigma_k`, then its
+    `grasp_sigma_fallback` shares. Why: a perceived 10 mm σ opens the jaw to its whole stroke,
+    whose fingers then need 2 cm of room beside the object that a neighbour 4 cm away leaves
+    neither arm nor hand; the object is there all the same, within the grip margin where the
+    pose is near right. Room for the uncertainty is bought where it is free, as the robust
+    planner buys its margin."""
+    k = config.pipeline.grasp_sigma_k
+    if obj.pose_sigma is None or k <= 0:
+        return [k]
+    return sorted({k, *(f * k for f in config.pipeline.grasp_sigma_fallback)}, reverse=True)
 
 
 def _way_out(
@@ -162,12 +176,35 @@ def plan_grasp(
 
     `must_exit` (the target) also checks the straight way out of the shelf when the approach
     began inside it; obstacles are carried to the tub in free space instead."""
+    last: MotionError | None = None
+    for sigma_k in preshape_levels(obj, config):
+        travel = preshape_travel(obj, phi, config, sigma_k)
+        world.set_fingers(travel)
+        # after the fingers: the compiled world's checker takes them as they stand when made
+        checker = make_checker(world, config.sim.motion.collision_margin, ignore={world.bodies[obj.id]})
+        try:
+            return _grasp_with_fingers(world, obj, phi, q_start, config, rng, stats, must_exit, travel, checker)
+        except MotionError as exc:
+            last = exc
+    raise last or MotionError(f"no grasp of {obj.id!r} tried")
+
+
+def _grasp_with_fingers(
+    world: SimWorld,
+    obj: SceneObject,
+    phi: float,
+    q_start,
+    config: Config,
+    rng: np.random.Generator,
+    stats: PlanStats,
+    must_exit: bool,
+    travel: float,
+    checker: CollisionChecker,
+) -> GraspMotion:
+    """`plan_grasp` with the fingers pre-shaped to `travel` already."""
     motion = config.sim.motion
-    travel = preshape_travel(obj, phi, config)
-    world.set_fingers(travel)
     grasp_pos = grasp_position(obj, phi, config)
     pre_pos = pregrasp_position(world, grasp_pos, phi, config)
-    checker = make_checker(world, motion.collision_margin, ignore={world.bodies[obj.id]})
     last: MotionError | None = None
     for flip in (False, True):
         orn = horizontal_grasp(phi, flip)

@@ -221,4 +221,40 @@ def table(b: TwinBench) -> str:
 
 
 def write(b: TwinBench, out: Path) -> list[Path]:
-    return write_results(out, b.settings, b.summary, b.rows, table(b))
+    paths = write_results(out, b.settings, b.summary, b.rows, table(b))
+    picture = out / "twin_scenes.png"
+    plot_scenes(b.rows, picture)
+    return [*paths, picture]
+
+
+def plot_scenes(rows: list[dict], path: Path) -> None:
+    """Each scene's share of pixels the twin sees more than `sim.twin.off_mm` away from the
+    recording, retrieved or not, where perception was right or not: a failure with a high share
+    is a twin unlike the shelf (perception's doing), one with a low share the plan's or the arm's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for right, colour in ((True, "tab:blue"), (False, "tab:orange")):
+        for ok, marker in ((True, "o"), (False, "x")):
+            pts = [
+                (i, 100 * r["depth_off_share"])
+                for i, r in enumerate(rows)
+                if bool(r.get("perception_right")) == right
+                and bool(r.get("success")) == ok
+                and r.get("depth_off_share") is not None
+            ]
+            if pts:
+                label = f"{'retrieved' if ok else 'failed'}, perception {'right' if right else 'wrong'}"
+                ax.scatter(*zip(*pts), c=colour, marker=marker, s=40 if ok else 70, label=label)
+    ax.set_xlabel("scene")
+    ax.set_ylabel("pixels off [%]")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -248,7 +248,8 @@ def plot_scenes(rows: list[dict], path: Path) -> None:
             ]
             if pts:
                 label = f"{'retrieved' if ok else 'failed'}, perception {'right' if right else 'wrong'}"
-                ax.scatter(*zip(*pts), c=colour, marker=marker, s=40 if ok else 70, label=label)
+                xs, ys = zip(*pts)
+                ax.scatter(xs, ys, c=colour, marker=marker, s=40 if ok else 70, label=label)
     ax.set_xlabel("scene")
     ax.set_ylabel("pixels off [%]")
     ax.set_ylim(bottom=0)

@@ -177,8 +177,9 @@ def plan_grasp(
     `must_exit` (the target) also checks the straight way out of the shelf when the approach
     began inside it; obstacles are carried to the tub in free space instead."""
     last: MotionError | None = None
-    for sigma_k in preshape_levels(obj, config):
-        travel = preshape_travel(obj, phi, config, sigma_k)
+    # levels whose opening the stroke caps alike are one opening, tried once
+    travels = dict.fromkeys(preshape_travel(obj, phi, config, k) for k in preshape_levels(obj, config))
+    for travel in travels:
         world.set_fingers(travel)
         # after the fingers: the compiled world's checker takes them as they stand when made
         checker = make_checker(world, config.sim.motion.collision_margin, ignore={world.bodies[obj.id]})

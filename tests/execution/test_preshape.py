@@ -62,3 +62,22 @@ def test_with_room_the_jaw_opens_for_the_whole_sigma(config):
     with SimWorld(scene, config) as w:
         grasp = plan_any_direction(w, m, m.target, m.all, w.arm_q(), config, 0, (), PlanStats())
     assert grasp.finger_travel == pytest.approx(preshape_travel(scene.get("t"), grasp.phi, config))
+
+
+def test_allowances_the_stroke_caps_alike_are_one_opening_tried_once(config, monkeypatch):
+    # 73 mm across: 2 σ and 1 σ both ask for more than the stroke, the grip margin alone not
+    import shelfpick.execution.grasping as grasping
+    from shelfpick.execution.motion import MotionError
+
+    wide = box("t", 0.0, 0.3, 0.073, 0.06).moved(pose_sigma=SIGMA)
+    tried = []
+
+    def refuse(world, obj, phi, q_start, cfg, rng, stats, must_exit, travel, checker):
+        tried.append(round(travel, 6))
+        raise MotionError("refused")
+
+    monkeypatch.setattr(grasping, "_grasp_with_fingers", refuse)
+    scene = make_scene([wide], x=(-0.3, 0.3), y=(0.0, 0.4))
+    with SimWorld(scene, config) as w, pytest.raises(MotionError, match="refused"):
+        grasping.plan_grasp(w, wide, np.pi / 2, w.arm_q(), config, np.random.default_rng(0), PlanStats())
+    assert tried == [0.0, round((0.085 - 0.073 - 0.010) / 2, 6)]

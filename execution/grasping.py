@@ -176,56 +176,34 @@ def plan_grasp(
 
     `must_exit` (the target) also checks the straight way out of the shelf when the approach
     began inside it; obstacles are carried to the tub in free space instead."""
-    last: MotionError | None = None
-    # levels whose opening the stroke caps alike are one opening, tried once
-    travels = dict.fromkeys(preshape_travel(obj, phi, config, k) for k in preshape_levels(obj, config))
-    for travel in travels:
-        world.set_fingers(travel)
-        # after the fingers: the compiled world's checker takes them as they stand when made
-        checker = make_checker(world, config.sim.motion.collision_margin, ignore={world.bodies[obj.id]})
-        try:
-            return _grasp_with_fingers(world, obj, phi, q_start, config, rng, stats, must_exit, travel, checker)
-        except MotionError as exc:
-            last = exc
-    raise last or MotionError(f"no grasp of {obj.id!r} tried")
-
-
-def _grasp_with_fingers(
-    world: SimWorld,
-    obj: SceneObject,
-    phi: float,
-    q_start,
-    config: Config,
-    rng: np.random.Generator,
-    stats: PlanStats,
-    must_exit: bool,
-    travel: float,
-    checker: CollisionChecker,
-) -> GraspMotion:
-    """`plan_grasp` with the fingers pre-shaped to `travel` already."""
     motion = config.sim.motion
     grasp_pos = grasp_position(obj, phi, config)
     pre_pos = pregrasp_position(world, grasp_pos, phi, config)
     last: MotionError | None = None
-    for flip in (False, True):
-        orn = horizontal_grasp(phi, flip)
-        for attempt in range(motion.grasp_ik_solutions):
-            # the first try starts from the current arm; later ones from random seeds, which
-            # reach other elbow and wrist branches whose straight approach may be feasible
-            seeds = [q_start] if attempt == 0 else []
-            q_grasp = solve_ik(world, grasp_pos, orn, motion, rng, seeds=seeds, accept=checker.free)
-            if q_grasp is None:
-                last = MotionError(f"no collision-free IK for the grasp pose of {obj.id!r}")
-                break
-            try:
-                out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
-                lift, back = _way_out(world, obj, q_grasp, grasp_pos, pre_pos, orn, config, stats, must_exit)
-                to_pre = rrt_connect(
-                    world, _free_space(world, checker, out.waypoints[-1]), q_start, out.waypoints[-1], motion, stats
-                )
-            except MotionError as exc:
-                last = exc
-                continue
-            approach = JointPath(out.waypoints[::-1], "line", out.planning_time_s)
-            return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach, travel, lift, back)
+    # levels whose opening the stroke caps alike are one opening, tried once
+    for travel in dict.fromkeys(preshape_travel(obj, phi, config, k) for k in preshape_levels(obj, config)):
+        world.set_fingers(travel)
+        # after the fingers: the compiled world's checker takes them as they stand when made
+        checker = make_checker(world, motion.collision_margin, ignore={world.bodies[obj.id]})
+        for flip in (False, True):
+            orn = horizontal_grasp(phi, flip)
+            for attempt in range(motion.grasp_ik_solutions):
+                # the first try starts from the current arm; later ones from random seeds, which
+                # reach other elbow and wrist branches whose straight approach may be feasible
+                seeds = [q_start] if attempt == 0 else []
+                q_grasp = solve_ik(world, grasp_pos, orn, motion, rng, seeds=seeds, accept=checker.free)
+                if q_grasp is None:
+                    last = MotionError(f"no collision-free IK for the grasp pose of {obj.id!r}")
+                    break
+                try:
+                    out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
+                    lift, back = _way_out(world, obj, q_grasp, grasp_pos, pre_pos, orn, config, stats, must_exit)
+                    to_pre = rrt_connect(
+                        world, _free_space(world, checker, out.waypoints[-1]), q_start, out.waypoints[-1], motion, stats
+                    )
+                except MotionError as exc:
+                    last = exc
+                    continue
+                approach = JointPath(out.waypoints[::-1], "line", out.planning_time_s)
+                return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach, travel, lift, back)
     raise last or MotionError(f"no grasp of {obj.id!r} tried (grasp_ik_solutions is 0)")

@@ -65,19 +65,23 @@ def test_with_room_the_jaw_opens_for_the_whole_sigma(config):
 
 
 def test_allowances_the_stroke_caps_alike_are_one_opening_tried_once(config, monkeypatch):
-    # 73 mm across: 2 σ and 1 σ both ask for more than the stroke, the grip margin alone not
+    # 73 mm across: 2 σ and 1 σ both ask for more than the stroke, the grip margin alone not;
+    # a checker that refuses every configuration makes every opening fail in turn
     import shelfpick.execution.grasping as grasping
     from shelfpick.execution.motion import MotionError
 
     wide = box("t", 0.0, 0.3, 0.073, 0.06).moved(pose_sigma=SIGMA)
     tried = []
 
-    def refuse(world, obj, phi, q_start, cfg, rng, stats, must_exit, travel, checker):
-        tried.append(round(travel, 6))
-        raise MotionError("refused")
+    class Refusing:
+        def __init__(self, world):
+            tried.append(round(world.finger_travel(), 4))
 
-    monkeypatch.setattr(grasping, "_grasp_with_fingers", refuse)
+        def free(self, q):
+            return False
+
+    monkeypatch.setattr(grasping, "make_checker", lambda world, margin, **kw: Refusing(world))
     scene = make_scene([wide], x=(-0.3, 0.3), y=(0.0, 0.4))
-    with SimWorld(scene, config) as w, pytest.raises(MotionError, match="refused"):
-        grasping.plan_grasp(w, wide, np.pi / 2, w.arm_q(), config, np.random.default_rng(0), PlanStats())
-    assert tried == [0.0, round((0.085 - 0.073 - 0.010) / 2, 6)]
+    with SimWorld(scene, config) as w, pytest.raises(MotionError, match="no collision-free IK"):
+        grasping.plan_grasp(w, wide, -np.pi / 2, w.arm_q(), config, np.random.default_rng(0), PlanStats())
+    assert tried == [0.0, round((0.085 - 0.073 - 0.010) / 2, 4)]

@@ -159,6 +159,14 @@ class CollisionChecker:
         n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
         return all(self.free(a + (b - a) * (k / n)) for k in range(n + 1))
 
+    def first_blocked(self, qs: np.ndarray) -> int:
+        """The index of the first of the configurations qs (k, 7) that is not free, checked in
+        their order and stopping there, or len(qs) when all are: a whole edge in one call."""
+        for k, q in enumerate(qs):
+            if not self.free(q):
+                return k
+        return len(qs)
+
     def describe(self, q) -> str:
         """What configuration q touches, for error messages."""
         q = np.asarray(q)

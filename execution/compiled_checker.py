@@ -52,12 +52,7 @@ class CompiledChecker(CollisionChecker):
         known = pw.checker_pairs.get(key)
         if known is None:
             thresholds = self._thresholds(pw)
-            gd = pin.GeometryData(pw.geom)
-            gd.deactivateAllCollisionPairs()
-            for k, m in thresholds.items():
-                gd.activateCollisionPair(k)
-                gd.collisionRequests[k].security_margin = m
-                gd.distanceRequests[k].security_margin = 0.0
+            gd = pw.pair_settings(thresholds)
             known = pw.checker_pairs[key] = (
                 thresholds,
                 gd,
@@ -121,17 +116,23 @@ class CompiledChecker(CollisionChecker):
         a, b = np.asarray(a, float), np.asarray(b, float)
         n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
         qs = a + (b - a) * (np.arange(n + 1)[:, None] / n)
-        if not ((qs >= self._lower).all() and (qs <= self._upper).all()):
-            return False
-        self._pose(a)
-        full = np.hstack([qs, np.broadcast_to(self._tail, (n + 1, len(self._tail)))])
+        return self.first_blocked(qs) == len(qs)
+
+    def first_blocked(self, qs: np.ndarray) -> int:
+        """`CollisionChecker.first_blocked`: limits for all rows in numpy, then one call into
+        C++ per configuration, the held object placed once."""
+        qs = np.asarray(qs, float)
+        if len(qs) == 0:
+            return 0
+        inside = ((qs >= self._lower) & (qs <= self._upper)).all(axis=1)
+        self._pose(qs[0])
+        full = np.hstack([qs, np.broadcast_to(self._tail, (len(qs), len(self._tail)))])
         model, data, manager = self.pw.model, self.pw.data, self.manager
         for k, q in enumerate(full):
-            if pin.computeCollisions(model, data, manager, q, True):
-                self.checks += k + 1
-                return False
-        self.checks += n + 1
-        return True
+            self.checks += 1
+            if not inside[k] or pin.computeCollisions(model, data, manager, q, True):
+                return k
+        return len(qs)
 
     def collisions(self, q) -> list[tuple[int, int, float]]:
         """(PyBullet body, PyBullet link or -1 for the held object, distance) of every pair

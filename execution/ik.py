@@ -8,6 +8,7 @@ tolerances, and retried from random seeds (drawn from a seeded generator) when i
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 import pybullet as pb
@@ -94,8 +95,15 @@ def _jacobian(world: SimWorld, q: np.ndarray, pose_at_q, step: float) -> np.ndar
 def bounded_step(q, jac, err, damp, lower, upper) -> np.ndarray:
     """A damped least-squares step that leaves a joint at its limit out of the solve instead of
     clipping it, so the other joints make up for it (clipping alone stalls the step there)."""
-    free = np.ones(len(q), dtype=bool)
-    for _ in range(len(q)):
+    # the first solve with every joint in it, as the loop below would make it (jac * all-ones is
+    # jac): most steps stay inside the limits and end here
+    new = q + jac.T @ np.linalg.solve(jac @ jac.T + damp, err)
+    over = (new < lower) | (new > upper)
+    if not over.any():
+        return new
+    free = ~over
+    q = np.where(over, np.clip(new, lower, upper), q)
+    for _ in range(len(q) - 1):
         J = jac * free
         dq = J.T @ np.linalg.solve(J @ J.T + damp, err)
         new = q + dq
@@ -139,25 +147,39 @@ def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list
     return None
 
 
+@lru_cache(maxsize=256)
+def _rotation(orn: tuple[float, ...]) -> np.ndarray:
+    """The tool orientation's matrix, once per orientation (a line asks for it every waypoint)."""
+    from scipy.spatial.transform import Rotation
+
+    out = Rotation.from_quat(np.asarray(orn, float)).as_matrix()
+    out.setflags(write=False)
+    return out
+
+
+def _within_tol(err: np.ndarray, tol_p: float, tol_o: float) -> bool:
+    # math.sqrt of the dot product is what np.linalg.norm computes for a vector, without its checks
+    p, o = err[:3], err[3:]
+    return math.sqrt(p.dot(p)) <= tol_p and math.sqrt(o.dot(o)) <= tol_o
+
+
 def _compiled_line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig) -> np.ndarray | None:
     """`line_step` on Pinocchio's kinematics: the same damped, limit-aware Newton steps with
     the exact Jacobian (no finite differences) and a double-precision rotation error."""
-    from scipy.spatial.transform import Rotation
-
     from shelfpick.execution.planning_world import planning_world
 
     pw, r = planning_world(world), world.robot
-    rot = Rotation.from_quat(np.asarray(orn, float)).as_matrix()
+    rot = _rotation(tuple(float(v) for v in orn))
     tol_p, tol_o = motion.line_ik_position_tol, motion.line_ik_orientation_tol
     damp = motion.line_ik_damping**2 * np.eye(6)
     q = np.asarray(q_prev, float).copy()
     for _ in range(motion.line_ik_iterations):
-        err, jac = pw.pinch_error(q, pos, rot, jacobian=True)
-        if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
+        err, _ = pw.pinch_error(q, pos, rot, jacobian=False)
+        if _within_tol(err, tol_p, tol_o):
             return q
-        q = bounded_step(q, jac, err, damp, r.lower, r.upper)
+        q = bounded_step(q, pw.pinch_jacobian(q), err, damp, r.lower, r.upper)
     err, _ = pw.pinch_error(q, pos, rot, jacobian=False)
-    if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
+    if _within_tol(err, tol_p, tol_o):
         return q
     return None
 

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from ompl import base as ob
@@ -124,6 +126,45 @@ def _within(count: int) -> ob.PlannerTerminationCondition:
     return ob.PlannerTerminationCondition(enough)
 
 
+@lru_cache(maxsize=512)
+def _bisection(count: int) -> np.ndarray:
+    """The fractions of an edge OMPL's discrete motion validator checks between its ends when
+    it is `count` segments long, in the order it checks them: the middle first, then the
+    middles of the halves, breadth first (a collision is found sooner than end to end)."""
+    order = []
+    queue = deque([(1, count - 1)] if count >= 2 else [])
+    while queue:
+        lo, hi = queue.popleft()
+        mid = (lo + hi) // 2
+        order.append(mid)
+        if lo < mid:
+            queue.append((lo, mid - 1))
+        if hi > mid:
+            queue.append((mid + 1, hi))
+    return np.array(order, float) / float(count)
+
+
+class _EdgeValidator(ob.MotionValidator):
+    """OMPL's discrete motion validator, the same configurations in the same order, with the
+    whole edge handed to the checker at once (`first_blocked`): OMPL's own calls back into
+    Python once per configuration, and that callback cost as much as the check itself."""
+
+    def __init__(self, si, space, checker: CollisionChecker, checks: list[int]):
+        super().__init__(si)
+        self.space, self.checker, self.checks = space, checker, checks
+        self.dim = space.getDimension()
+
+    def checkMotion(self, s1, s2) -> bool:
+        dim = self.dim
+        a = np.array([s1[i] for i in range(dim)])
+        b = np.array([s2[i] for i in range(dim)])
+        # the far end first, then the inner configurations as OMPL interpolates them
+        qs = np.vstack((b, a + (b - a) * _bisection(self.space.validSegmentCount(s1, s2))[:, None]))
+        k = self.checker.first_blocked(qs)
+        self.checks[0] += min(k + 1, len(qs))
+        return k == len(qs)
+
+
 def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: MotionConfig, check_step: float):
     # Everything OMPL owns stays local to this function: nanobind reports leaks otherwise.
     _reseed()
@@ -142,8 +183,11 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
         return checker.free([s[i] for i in range(dim)])
 
     setup.setStateValidityChecker(valid)
+    si = setup.getSpaceInformation()
     # OMPL takes the resolution as a fraction of the space's extent (13.4 rad for the Panda)
-    setup.getSpaceInformation().setStateValidityCheckingResolution(check_step / space.getMaximumExtent())
+    si.setStateValidityCheckingResolution(check_step / space.getMaximumExtent())
+    edges = _EdgeValidator(si, space, checker, checks)
+    si.setMotionValidator(edges)
     s, g = space.allocState(), space.allocState()
     for i in range(dim):
         s[i], g[i] = float(start[i]), float(goal[i])

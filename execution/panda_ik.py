@@ -111,30 +111,34 @@ def flange_ik_batch(
     root = np.sqrt(np.where(disc >= 0, disc, np.nan))
     r = np.hypot(p[:, 0], p[:, 1])
     phi = np.arctan2(p[:, 1], p[:, 0])
+    # the four (t root, q6 branch) answers side by side, (4, m) rows flattened: one numpy call per
+    # step for all of them (the arrays are small; calls, not arithmetic, are what cost)
+    t = np.stack([(-2 * d5 * k + sign_t * root) / (2 * l46) for sign_t in (1.0, 1.0, -1.0, -1.0)])
+    ratio = np.where(np.abs(t) <= r, t / np.where(r > 0, r, 1.0), np.nan)
+    base = np.arcsin(ratio)
+    q6 = (np.stack([base[0], np.pi - base[1], base[2], np.pi - base[3]]) - phi).ravel()
+    t, p4, k4, t06_4 = t.ravel(), np.tile(p, (4, 1)), np.tile(k, 4), np.tile(t06, (4, 1, 1))
+    c6, s6 = np.cos(q6), np.sin(q6)
+    px = c6 * p4[:, 0] - s6 * p4[:, 1]
+    sigma = np.where(k4 + d5 * t >= 0, 1.0, -1.0)
+    q5 = np.arctan2(sigma * p4[:, 2], sigma * px)
+    t46 = _link(*DH[4], q5) @ _link(*DH[5], q6)
+    t04 = t06_4 @ _inv(t46)
+    u = np.einsum("mji,mj->mi", t04[:, :3, :3], SHOULDER - t04[:, :3, 3])
+    q4 = np.arctan2(-UPPER[0], -UPPER[1]) - np.arctan2(u[:, 1], u[:, 0])
+    # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
+    r34 = _link(*DH[3], q4)[:, :3, :3]
+    r03 = t04[:, :3, :3] @ np.swapaxes(r34, 1, 2)
+    sb = np.hypot(r03[:, 0, 2], r03[:, 1, 2])
+    q7_4 = np.tile(q7, 4)
     sols = []
-    for sign_t in (1.0, -1.0):
-        t = (-2 * d5 * k + sign_t * root) / (2 * l46)
-        ratio = np.where(np.abs(t) <= r, t / np.where(r > 0, r, 1.0), np.nan)
-        base = np.arcsin(ratio)
-        for branch in (base, np.pi - base):
-            q6 = branch - phi
-            c6, s6 = np.cos(q6), np.sin(q6)
-            px = c6 * p[:, 0] - s6 * p[:, 1]
-            sigma = np.where(k + d5 * t >= 0, 1.0, -1.0)
-            q5 = np.arctan2(sigma * p[:, 2], sigma * px)
-            t46 = _link(*DH[4], q5) @ _link(*DH[5], q6)
-            t04 = t06 @ _inv(t46)
-            u = np.einsum("mji,mj->mi", t04[:, :3, :3], SHOULDER - t04[:, :3, 3])
-            q4 = np.arctan2(-UPPER[0], -UPPER[1]) - np.arctan2(u[:, 1], u[:, 0])
-            # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
-            r34 = _link(*DH[3], q4)[:, :3, :3]
-            r03 = t04[:, :3, :3] @ np.swapaxes(r34, 1, 2)
-            sb = np.hypot(r03[:, 0, 2], r03[:, 1, 2])
-            for sign_b in (1.0, -1.0):
-                q2 = np.arctan2(sign_b * sb, r03[:, 2, 2])
-                q1 = np.arctan2(sign_b * r03[:, 1, 2], sign_b * r03[:, 0, 2])
-                q3 = np.arctan2(sign_b * r03[:, 2, 1], -sign_b * r03[:, 2, 0])
-                sols.append(np.stack([q1, q2, q3, q4, q5, q6, q7], axis=1))
+    for sign_b in (1.0, -1.0):
+        q2 = np.arctan2(sign_b * sb, r03[:, 2, 2])
+        q1 = np.arctan2(sign_b * r03[:, 1, 2], sign_b * r03[:, 0, 2])
+        q3 = np.arctan2(sign_b * r03[:, 2, 1], -sign_b * r03[:, 2, 0])
+        sols.append(np.stack([q1, q2, q3, q4, q5, q6, q7_4], axis=1).reshape(4, len(q7), 7))
+    # in the order (t root, q6 branch, shoulder sign), each block one row per target
+    sols = list(np.stack(sols, axis=1).reshape(8, len(q7), 7))
     cand = np.concatenate(sols)
     which = np.tile(index, len(sols))
     for j in range(7):

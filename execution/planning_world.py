@@ -155,6 +155,8 @@ class PlanningWorld:
                 for a in self.arm_geoms:
                     pair(a, h)
         self.geom = geom
+        # each pair's two geometries, for switching pairs on by matrix (`pair_settings`)
+        self.pair_ends = np.array([(c.first, c.second) for c in geom.collisionPairs], dtype=int).reshape(-1, 2)
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
         # a checker's rules -> (pair thresholds, their GeometryData, its broad phase); kept for
@@ -191,6 +193,26 @@ class PlanningWorld:
             entry.held.append(geom.addGeometryObject(pin.GeometryObject(f"{oid}_held_{k}", seven, local, shape)))
             entry.local.append(local)
         return entry
+
+    def pair_settings(self, thresholds: dict[int, float]) -> pin.GeometryData:
+        """A GeometryData with exactly the pairs of `thresholds` active, each with its distance
+        threshold as coal's security margin: set by two matrices in C++ (one call each), not
+        pair by pair from Python (a grasp makes a few new checkers; that loop was most of their
+        cost)."""
+        n = self.geom.ngeoms
+        active = np.zeros((n, n), dtype=bool)
+        margins = np.zeros((n, n))
+        if thresholds:
+            ends = self.pair_ends[np.fromiter(thresholds, dtype=int, count=len(thresholds))]
+            values = np.fromiter(thresholds.values(), dtype=float, count=len(thresholds))
+            for i, j in ((0, 1), (1, 0)):  # both triangles: a pair's first geometry may be the larger
+                active[ends[:, i], ends[:, j]] = True
+                margins[ends[:, i], ends[:, j]] = values
+        gd = pin.GeometryData(self.geom)
+        gd.setActiveCollisionPairs(self.geom, active)
+        # the distance requests' bound stays as it is: only the collision test takes the margin
+        gd.setSecurityMargins(self.geom, margins, True, False)
+        return gd
 
     # -- state -------------------------------------------------------------------------------
     def sync(self) -> None:
@@ -233,9 +255,15 @@ class PlanningWorld:
         err = np.concatenate([np.asarray(pos) - m.translation, pin.log3(rot @ m.rotation.T)])
         if not jacobian:
             return err, None
+        return err, self.pinch_jacobian(q)
+
+    def pinch_jacobian(self, q) -> np.ndarray:
+        """The world-frame Jacobian (6, 7) of the pinch pose at arm configuration q: asked for
+        apart from the error, so that a Newton step that has converged does not compute it."""
+        full = np.concatenate((q, self._no_fingers))
         pin.computeJointJacobians(self.model, self.data, full)
         jac = pin.getFrameJacobian(self.model, self.data, self.pinch_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return err, jac[:, : len(q)]
+        return jac[:, : len(q)]
 
     def ik(self, pos, orn, q7: np.ndarray) -> np.ndarray:
         """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for the given

@@ -64,6 +64,7 @@ class CompiledChecker(CollisionChecker):
             entry = pw.bodies[held.body]
             at = hand_placement(pw, held.offset_pos, held.offset_orn)
             self._held_geoms = [(g, at * local) for g, local in zip(entry.held, entry.local)]
+        self._riding = frozenset(g for g, _ in self._held_geoms)
 
     def _thresholds(self, pw: PlanningWorld) -> dict[int, float]:
         """Pair index -> the distance below which that pair is a collision."""
@@ -90,9 +91,25 @@ class CompiledChecker(CollisionChecker):
                     out[pw.pair_index[(a, h)]] = self.margin
         return out
 
+    def _take(self) -> None:
+        """Make the shared geometry model this checker's: its hold placed in the hand, and the
+        copies of the other objects that ride on joint 7 switched off (the broad phase then
+        skips them: a quarter of a query's cost when they were all in it). Done only when
+        another checker used the model last."""
+        pw = self.pw
+        if pw.user is self:
+            return
+        objects = pw.geom.geometryObjects
+        for g, at in self._held_geoms:
+            objects[g].placement = at
+        if pw.riding != self._riding:
+            for g in pw.held_geoms:
+                objects[g].disableCollision = g not in self._riding
+            pw.riding = self._riding
+        pw.user = self
+
     def _pose(self, q) -> np.ndarray:
-        for g, at in self._held_geoms:  # the geometry model is shared: the hold is this checker's
-            self.pw.geom.geometryObjects[g].placement = at
+        self._take()
         return np.concatenate((q, self._tail))
 
     def place_held(self) -> None:
@@ -105,8 +122,8 @@ class CompiledChecker(CollisionChecker):
                 return False
         buf = self._buf
         buf[: len(self._lo)] = q
-        for g, at in self._held_geoms:  # the geometry model is shared: the hold is this checker's
-            self.pw.geom.geometryObjects[g].placement = at
+        if self.pw.user is not self:
+            self._take()
         self.checks += 1
         return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, buf, True)
 

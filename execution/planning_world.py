@@ -159,6 +159,11 @@ class PlanningWorld:
         self.pair_ends = np.array([(c.first, c.second) for c in geom.collisionPairs], dtype=int).reshape(-1, 2)
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
+        # the objects' copies riding on joint 7, and which of them are switched on now for the
+        # checker that used the model last (`CompiledChecker._take`)
+        self.held_geoms = [g for e in self.bodies.values() for g in e.held]
+        self.riding: frozenset[int] | None = None
+        self.user: object | None = None
         # a checker's rules -> (pair thresholds, their GeometryData, its broad phase); kept for
         # the world's life: the rules name bodies and margins only, never poses
         self.checker_pairs: dict[tuple, tuple] = {}

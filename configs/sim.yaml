@@ -106,7 +106,9 @@ motion:
   line_ik_orientation_tol: 0.0001   # rad: ... and this close to the tool orientation
   line_ik_damping: 0.01             # damped least squares (m or rad): keeps a step bounded near a singularity
   line_ik_fd_step: 0.00001          # rad: joint step of the finite-difference Jacobian
-  simplify_rounds: 200               # cap on OMPL's simplification rounds per path (it converges in 25-90)
+  simplifier: rope                  # how an RRTConnect path is shortened: rope (vertex reduction around one rope
+                                    # shortcut), ompl (OMPL's whole simplify, a third more checks per grasp), none
+  simplify_rounds: 200              # simplifier ompl: cap on its rounds per path (it converges in 25-90); 0: none
   max_directions: 10                # free approach directions tried per grasp before giving up
   why_directions: 3                 # of those, how many are planned again with the shelf otherwise empty when all
                                     # fail, to name the objects the arm would hit (the feasibility hook's "why")

@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 from shelfpick.config import MotionConfig
 from shelfpick.execution.collision import CollisionChecker, compiled
 from shelfpick.execution.ik import line_step, solve_ik
+from shelfpick.execution.simplify import SIMPLIFIERS
 from shelfpick.execution.world import SimWorld
 
 ou.setLogLevel(ou.LOG_WARN)
@@ -200,8 +201,8 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
         return None
     sol = setup.getSolutionPath()
     if motion.simplify_rounds > 0:
-        # bounded by rounds, not seconds: a time budget would make the path depend on the load
-        setup.getPathSimplifier().simplify(sol, _within(motion.simplify_rounds))
+        # bounded by rounds or by the path, not seconds: a time budget would make the path depend on the load
+        SIMPLIFIERS[motion.simplifier](setup.getPathSimplifier(), sol, _within(motion.simplify_rounds))
     return [np.array([sol.getState(k)[i] for i in range(dim)]) for k in range(sol.getStateCount())]
 
 

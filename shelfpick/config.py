@@ -34,7 +34,8 @@ def registered_names(kind: str) -> tuple[str, ...]:
     """The names a registry offers: `algorithm` (planning.policies.POLICIES), `perception`
     (execution.perceivers.PERCEPTION_MODES), `appearance` (execution.appearance.APPEARANCE_MODES),
     `target rule` (perception.target_rules.TARGET_RULES), `detector` (perception.detectors.DETECTORS)
-    or `motion world` (execution.collision.MOTION_WORLDS).
+    `motion world` (execution.collision.MOTION_WORLDS) or `simplifier`
+    (execution.simplify.SIMPLIFIERS).
     Looked up when a config is validated, not when this module is imported, since the registries'
     modules import this one."""
     if kind == "algorithm":
@@ -61,6 +62,10 @@ def registered_names(kind: str) -> tuple[str, ...]:
         from shelfpick.execution.collision import MOTION_WORLDS
 
         return MOTION_WORLDS
+    if kind == "simplifier":
+        from shelfpick.execution.simplify import SIMPLIFIERS
+
+        return tuple(SIMPLIFIERS)
     raise KeyError(kind)
 
 
@@ -80,6 +85,7 @@ AppearanceMode = Annotated[str, _registered("appearance")]
 TargetRuleName = Annotated[str, _registered("target rule")]
 DetectorName = Annotated[str, _registered("detector")]
 MotionWorldName = Annotated[str, _registered("motion world")]
+SimplifierName = Annotated[str, _registered("simplifier")]
 
 
 # Upper bounds of command-line values (the CLI's options are built before any config is read,
@@ -447,6 +453,7 @@ class MotionConfig(_Strict):
     line_ik_fd_step: float = Field(gt=0, lt=0.01)
     sigma_margin_k: float = Field(ge=0)
     sigma_margin_cap: float = Field(ge=0, le=0.02)  # Bullet reports no contact beyond its 2 cm breaking threshold
+    simplifier: SimplifierName  # how an RRTConnect path is shortened (execution.simplify.SIMPLIFIERS)
     simplify_rounds: int = Field(ge=0)
     max_directions: int = Field(gt=0)
     why_directions: int = Field(ge=0)

@@ -156,7 +156,13 @@ class CompiledChecker(CollisionChecker):
         closer than its threshold at q."""
         pw, gd = self.pw, self.gdata
         self.checks += 1
-        pin.computeCollisions(pw.model, pw.data, pw.geom, gd, self._pose(q), False)
+        full = self._pose(q)
+        # the broad phase first: its boxes are grown by each geometry's widest margin, so a free
+        # answer there is the pairs' answer, at a hundredth of the pair-by-pair pass (most
+        # configurations a motion's replay asks about are free)
+        if not pin.computeCollisions(pw.model, pw.data, self.manager, full, True):
+            return []
+        pin.computeCollisions(pw.model, pw.data, pw.geom, gd, full, False)
         owner = self._owners()
         hits = []
         for k in self.thresholds:

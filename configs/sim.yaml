@@ -79,6 +79,8 @@ motion:
                                     # for contacts; iterative IK) or pinocchio (the compiled planning world: distance
                                     # thresholds in coal, closed-form IK; docs/planning-world.md). Paths are driven in PyBullet either way
   ik_q7_step: 0.05                  # rad between the seventh-joint values the closed-form IK sweeps (119 over its range)
+  ik_cache_poses: 64                # the last this many poses' closed-form IK answers are kept per world (about 20 kB
+                                    # each): a grasp pose is solved again per IK solution tried, preshape and state
   max_checks: 100000                # collision checks RRTConnect may make per joint-space query (about 3-4 s
                                     # on an idle core): a count, not seconds, so whether a path is found does not
                                     # depend on how busy the machine is

@@ -38,8 +38,9 @@ class CompiledChecker(CollisionChecker):
         self._lower, self._upper = world.robot.lower, world.robot.upper
         self._lo, self._hi = self._lower.tolist(), self._upper.tolist()
         self._buf = np.concatenate((np.zeros(len(self._lo)), self._tail))
-        # the rules make the pairs and thresholds; checkers with the same rules share them (a grasp
-        # makes about ten checkers, and switching the pairs on costs more than its queries)
+        # the rules make the pairs and thresholds, worked out once per world for each set of rules
+        # (a grasp makes about ten checkers, few of them with new rules); the world's one
+        # GeometryData is switched to them when this checker is used (`_take`)
         key = (
             self.margin,
             self.held_margin,
@@ -52,13 +53,10 @@ class CompiledChecker(CollisionChecker):
         known = pw.checker_pairs.get(key)
         if known is None:
             thresholds = self._thresholds(pw)
-            gd = pw.pair_settings(thresholds)
-            known = pw.checker_pairs[key] = (
-                thresholds,
-                gd,
-                pin.BroadPhaseManager_NaiveCollisionManager(pw.model, pw.geom, gd),
-            )
-        self.thresholds, self.gdata, self.manager = known
+            known = pw.checker_pairs[key] = (thresholds, pw.pair_settings(thresholds))
+        self.key = key
+        self.thresholds, self._settings = known
+        self.gdata, self.manager = pw.gdata, pw.manager
         self._held_geoms: list[tuple[int, pin.SE3]] = []
         if held is not None:
             entry = pw.bodies[held.body]
@@ -99,6 +97,7 @@ class CompiledChecker(CollisionChecker):
         pw = self.pw
         if pw.user is self:
             return
+        pw.use_rules(self.key, self._settings)
         objects = pw.geom.geometryObjects
         for g, at in self._held_geoms:
             objects[g].placement = at

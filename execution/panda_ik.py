@@ -49,15 +49,32 @@ def _link(a: float, d: float, alpha: float, q: np.ndarray) -> np.ndarray:
     return t
 
 
+# the chain's constant parts, joints 1..7 then the flange (a fixed joint at 0)
+_A = np.array([a for a, _, _ in DH] + [0.0])
+_D = np.array([d for _, d, _ in DH] + [FLANGE_D])
+_CA = np.array([np.cos(alpha) for _, _, alpha in DH] + [1.0])
+_SA = np.array([np.sin(alpha) for _, _, alpha in DH] + [0.0])
+
+
 def flange_fk(q: np.ndarray) -> np.ndarray:
-    """Flange poses (m, 4, 4) of configurations q (m, 7), or (4, 4) of one configuration (7,)."""
+    """Flange poses (m, 4, 4) of configurations q (m, 7), or (4, 4) of one configuration (7,).
+
+    All eight links of all configurations are built at once and multiplied pairwise (three
+    batched products instead of eight): the same chain as `_link` joint by joint, the
+    products grouped differently (a rounding apart, far below the checks' 1e-9)."""
     q = np.asarray(q, float)
     one = q.ndim == 1
     qs = np.atleast_2d(q)
-    t = np.broadcast_to(np.eye(4), (len(qs), 4, 4)).copy()
-    for i, (a, d, alpha) in enumerate(DH):
-        t = t @ _link(a, d, alpha, qs[:, i])
-    t = t @ _link(0.0, FLANGE_D, 0.0, np.zeros(len(qs)))
+    angles = np.concatenate((qs, np.zeros((len(qs), 1))), axis=1)
+    c, s = np.cos(angles), np.sin(angles)
+    t = np.zeros((len(qs), 8, 4, 4))
+    t[..., 0, 0], t[..., 0, 1], t[..., 0, 3] = c, -s, _A
+    t[..., 1, 0], t[..., 1, 1], t[..., 1, 2], t[..., 1, 3] = s * _CA, c * _CA, -_SA, -_SA * _D
+    t[..., 2, 0], t[..., 2, 1], t[..., 2, 2], t[..., 2, 3] = s * _SA, c * _SA, _CA, _CA * _D
+    t[..., 3, 3] = 1.0
+    while t.shape[1] > 1:
+        t = t[:, 0::2] @ t[:, 1::2]
+    t = t[:, 0]
     return t[0] if one else t
 
 

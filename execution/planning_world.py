@@ -18,6 +18,7 @@ stays the physics: every path is still driven and judged there.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 from weakref import WeakKeyDictionary
@@ -164,9 +165,13 @@ class PlanningWorld:
         self.held_geoms = [g for e in self.bodies.values() for g in e.held]
         self.riding: frozenset[int] | None = None
         self.user: object | None = None
-        # a checker's rules -> (pair thresholds, their GeometryData, its broad phase); kept for
-        # the world's life: the rules name bodies and margins only, never poses
+        # a checker's rules -> (pair thresholds, their `pair_settings`); kept for the world's
+        # life: the rules name bodies and margins only, never poses
         self.checker_pairs: dict[tuple, tuple] = {}
+        self.gdata = pin.GeometryData(geom)
+        self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
+        self.rules: tuple | None = None
+        self._ik_cache: OrderedDict[tuple[bytes, bytes, bytes], np.ndarray] = OrderedDict()
 
     # -- building ----------------------------------------------------------------------------
     def _add_static(self, geom: pin.GeometryModel, body: int) -> _Geoms:
@@ -199,11 +204,9 @@ class PlanningWorld:
             entry.local.append(local)
         return entry
 
-    def pair_settings(self, thresholds: dict[int, float]) -> pin.GeometryData:
-        """A GeometryData with exactly the pairs of `thresholds` active, each with its distance
-        threshold as coal's security margin: set by two matrices in C++ (one call each), not
-        pair by pair from Python (a grasp makes a few new checkers; that loop was most of their
-        cost)."""
+    def pair_settings(self, thresholds: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+        """(which pairs are active, each one's distance threshold as coal's security margin)
+        as the two (ngeoms, ngeoms) matrices `use_rules` hands to C++ in one call each."""
         n = self.geom.ngeoms
         active = np.zeros((n, n), dtype=bool)
         margins = np.zeros((n, n))
@@ -213,11 +216,21 @@ class PlanningWorld:
             for i, j in ((0, 1), (1, 0)):  # both triangles: a pair's first geometry may be the larger
                 active[ends[:, i], ends[:, j]] = True
                 margins[ends[:, i], ends[:, j]] = values
-        gd = pin.GeometryData(self.geom)
-        gd.setActiveCollisionPairs(self.geom, active)
+        return active, margins
+
+    def use_rules(self, key: tuple, settings: tuple[np.ndarray, np.ndarray]) -> None:
+        """Switch the world's pairs to a checker's rules (`pair_settings`), unless they are on.
+
+        One GeometryData and one broad phase serve every checker of the world: switching the
+        rules is two calls into C++ (about 13 µs), where a GeometryData and broad phase per set
+        of rules cost about a millisecond to make, and a grasp makes a few new ones."""
+        if self.rules == key:
+            return
+        active, margins = settings
+        self.gdata.setActiveCollisionPairs(self.geom, active)
         # the distance requests' bound stays as it is: only the collision test takes the margin
-        gd.setSecurityMargins(self.geom, margins, True, False)
-        return gd
+        self.gdata.setSecurityMargins(self.geom, margins, True, False)
+        self.rules = key
 
     # -- state -------------------------------------------------------------------------------
     def sync(self) -> None:
@@ -272,10 +285,24 @@ class PlanningWorld:
 
     def ik(self, pos, orn, q7: np.ndarray) -> np.ndarray:
         """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for the given
-        values of q7 (closed form, `panda_ik`)."""
+        values of q7 (closed form, `panda_ik`), read-only.
+
+        The answers of the last `ik_cache_poses` questions are kept: a grasp pose is solved
+        again for every further IK solution tried, each preshape and each state the hook asks
+        about, and the sweep is the same every time (the key is the exact numbers asked)."""
+        key = (np.asarray(pos, float).tobytes(), np.asarray(orn, float).tobytes(), np.asarray(q7, float).tobytes())
+        known = self._ik_cache.get(key)
+        if known is not None:
+            self._ik_cache.move_to_end(key)
+            return known
         pinch = _se3(pos, orn)
         flange = self.base.inverse() * pinch * self.pinch_in_flange.inverse()
-        return flange_ik(flange.homogeneous, q7, self.lower, self.upper)
+        sols = flange_ik(flange.homogeneous, q7, self.lower, self.upper)
+        sols.setflags(write=False)
+        self._ik_cache[key] = sols
+        while len(self._ik_cache) > self.world.config.sim.motion.ik_cache_poses:
+            self._ik_cache.popitem(last=False)
+        return sols
 
     def line_ik(self, q_start, positions: np.ndarray, orn, max_step: float) -> list[np.ndarray]:
         """Configurations reaching `positions` in turn with the tool at `orn` and q7 held at its

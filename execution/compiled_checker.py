@@ -140,13 +140,13 @@ class CompiledChecker(CollisionChecker):
         qs = np.asarray(qs, float)
         if len(qs) == 0:
             return 0
-        inside = ((qs >= self._lower) & (qs <= self._upper)).all(axis=1)
+        inside: list[bool] = np.all((qs >= self._lower) & (qs <= self._upper), axis=1).tolist()
         self._pose(qs[0])
         full = np.hstack([qs, np.broadcast_to(self._tail, (len(qs), len(self._tail)))])
         model, data, manager = self.pw.model, self.pw.data, self.manager
-        for k, q in enumerate(full):
+        for k, (q, ok) in enumerate(zip(full, inside)):
             self.checks += 1
-            if not inside[k] or pin.computeCollisions(model, data, manager, q, True):
+            if not ok or pin.computeCollisions(model, data, manager, q, True):
                 return k
         return len(qs)
 

@@ -145,7 +145,7 @@ def _bisection(count: int) -> np.ndarray:
     return np.array(order, float) / float(count)
 
 
-class _EdgeValidator(ob.MotionValidator):
+class EdgeValidator(ob.MotionValidator):
     """OMPL's discrete motion validator, the same configurations in the same order, with the
     whole edge handed to the checker at once (`first_blocked`): OMPL's own calls back into
     Python once per configuration, and that callback cost as much as the check itself."""
@@ -187,7 +187,7 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
     si = setup.getSpaceInformation()
     # OMPL takes the resolution as a fraction of the space's extent (13.4 rad for the Panda)
     si.setStateValidityCheckingResolution(check_step / space.getMaximumExtent())
-    edges = _EdgeValidator(si, space, checker, checks)
+    edges = EdgeValidator(si, space, checker, checks)
     si.setMotionValidator(edges)
     s, g = space.allocState(), space.allocState()
     for i in range(dim):

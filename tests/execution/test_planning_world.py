@@ -271,3 +271,100 @@ def test_bench_motion_small(tmp_path):
     assert "shelfpick bench motion --grasp-n 3 --plan-n 3 --instances 1 --seed 0 --world pybullet pinocchio" in page
     bad = CliRunner().invoke(cli, [*args, "--world", "fcl", "--force"])
     assert bad.exit_code == 2 and "fcl" in bad.output
+
+
+class _Recorder(CollisionChecker):
+    """A checker that notes every configuration it is asked about, blocked where q1 > 0.3."""
+
+    def __init__(self):  # no world: only `free` and `first_blocked` are asked
+        self.asked: list[tuple[float, ...]] = []
+
+    def free(self, q) -> bool:
+        self.asked.append(tuple(float(v) for v in q))
+        return float(q[1]) <= 0.3
+
+
+def test_the_edge_validator_checks_what_ompls_own_validator_checks():
+    """The whole-edge validator asks about the same configurations, bit for bit and in the
+    same order, and answers the same, as OMPL's discrete validator calling back per state."""
+    from ompl import base as ob
+
+    from shelfpick.execution.motion import EdgeValidator
+
+    space = ob.RealVectorStateSpace(7)
+    bounds = ob.RealVectorBounds(7)
+    bounds.setLow(-3.0)
+    bounds.setHigh(3.0)
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+    ompl_side = _Recorder()
+    si.setStateValidityChecker(lambda s: ompl_side.free([s[i] for i in range(7)]))
+    si.setStateValidityCheckingResolution(0.06 / space.getMaximumExtent())
+    si.setup()
+    rng = np.random.default_rng(3)
+    a, b = space.allocState(), space.allocState()
+    ours, checks = _Recorder(), [0]
+    mine = EdgeValidator(si, space, ours, checks)
+    answers = set()
+    for _ in range(20):
+        for i, (u, v) in enumerate(zip(rng.uniform(-1, 0.3, 7), rng.uniform(-1, 1, 7))):
+            a[i], b[i] = float(u), float(v)
+        ompl_side.asked.clear()
+        ours.asked.clear()
+        expected = si.checkMotion(a, b)
+        got = mine.checkMotion(a, b)
+        answers.add(got)
+        assert got == expected
+        assert ours.asked == ompl_side.asked
+    assert answers == {True, False}
+    assert checks[0] > 0
+
+
+def test_first_blocked_is_where_free_first_says_no(world, compiled_config):
+    checker = make_checker(world, compiled_config.sim.motion.collision_margin)
+    qs = np.array(_near_shelf_configs(world, compiled_config, 2))
+    verdicts = [checker.free(q) for q in qs]
+    assert not all(verdicts)
+    for start in range(0, len(qs), 7):
+        expected = next((k for k, ok in enumerate(verdicts[start:]) if not ok), len(qs) - start)
+        assert checker.first_blocked(qs[start:]) == expected
+
+
+def test_checkers_with_other_rules_share_the_world_without_changing_answers(world, compiled_config):
+    """One GeometryData serves every checker of a world, switched to each one's rules when it is
+    used: interleaving a checker with a 2 cm clearance changes no answer of a plain one, every
+    configuration the plain one blocks the wider one blocks too, and a free configuration has no
+    hits."""
+    margin = compiled_config.sim.motion.collision_margin
+    qs = _near_shelf_configs(world, compiled_config, 2)
+    plain, wide = make_checker(world, margin), make_checker(world, margin, clearance=0.02)
+    alone = [plain.free(q) for q in qs]
+    mixed = []
+    for q in qs:
+        w = wide.free(q)
+        mixed.append(plain.free(q))
+        assert w <= mixed[-1]
+        assert (plain.collisions(q) == []) == mixed[-1]
+    assert mixed == alone
+    assert sum(alone) > sum(wide.free(q) for q in qs)
+
+
+def test_ik_answers_are_kept_per_question(world):
+    """The kept answers are those of the exact question: another q7 sweep of the same pose is
+    solved anew, and a kept answer cannot be changed by whoever asked."""
+    pw = planning_world(world)
+    pos, orn = np.array([0.05, 0.1, 0.12]), horizontal_grasp(-math.pi / 2 + 0.3)
+    wide, narrow = np.linspace(-2.8, 2.8, 40), np.linspace(-0.5, 0.5, 5)
+    first = pw.ik(pos, orn, wide)
+    other = pw.ik(pos, orn, narrow)
+    assert set(np.round(other[:, 6], 12)) <= set(np.round(narrow, 12))
+    assert len(other) < len(first)
+    again = pw.ik(pos, orn, wide)
+    assert np.array_equal(again, first)
+    with pytest.raises(ValueError):
+        again[0, 0] = 0.0
+
+
+def test_an_unknown_simplifier_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="simplifier 'smooth'"):
+        cfg_with(tmp_path, sim={"motion": {"simplifier": "smooth"}})

@@ -148,7 +148,7 @@ def _bisection(count: int) -> np.ndarray:
 class EdgeValidator(ob.MotionValidator):
     """OMPL's discrete motion validator, the same configurations in the same order, with the
     whole edge handed to the checker at once (`first_blocked`): OMPL's own calls back into
-    Python once per configuration, and that callback cost as much as the check itself."""
+    Python once per configuration, about a quarter of what a compiled check costs."""
 
     def __init__(self, si, space, checker: CollisionChecker, checks: list[int]):
         super().__init__(si)

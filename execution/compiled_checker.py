@@ -38,8 +38,9 @@ class CompiledChecker(CollisionChecker):
         self._lower, self._upper = world.robot.lower, world.robot.upper
         self._lo, self._hi = self._lower.tolist(), self._upper.tolist()
         self._buf = np.concatenate((np.zeros(len(self._lo)), self._tail))
-        # the rules make the pairs and thresholds; checkers with the same rules share them (a grasp
-        # makes about ten checkers, and switching the pairs on costs more than its queries)
+        # the rules make the pairs and thresholds, worked out once per world for each set of rules
+        # (a grasp makes about ten checkers, few of them with new rules); the world's one
+        # GeometryData is switched to them when this checker is used (`_take`)
         key = (
             self.margin,
             self.held_margin,
@@ -52,23 +53,16 @@ class CompiledChecker(CollisionChecker):
         known = pw.checker_pairs.get(key)
         if known is None:
             thresholds = self._thresholds(pw)
-            gd = pin.GeometryData(pw.geom)
-            gd.deactivateAllCollisionPairs()
-            for k, m in thresholds.items():
-                gd.activateCollisionPair(k)
-                gd.collisionRequests[k].security_margin = m
-                gd.distanceRequests[k].security_margin = 0.0
-            known = pw.checker_pairs[key] = (
-                thresholds,
-                gd,
-                pin.BroadPhaseManager_NaiveCollisionManager(pw.model, pw.geom, gd),
-            )
-        self.thresholds, self.gdata, self.manager = known
+            known = pw.checker_pairs[key] = (thresholds, pw.pair_settings(thresholds))
+        self.key = key
+        self.thresholds, self._settings = known
+        self.gdata, self.manager = pw.gdata, pw.manager
         self._held_geoms: list[tuple[int, pin.SE3]] = []
         if held is not None:
             entry = pw.bodies[held.body]
             at = hand_placement(pw, held.offset_pos, held.offset_orn)
             self._held_geoms = [(g, at * local) for g, local in zip(entry.held, entry.local)]
+        self._riding = frozenset(g for g, _ in self._held_geoms)
 
     def _thresholds(self, pw: PlanningWorld) -> dict[int, float]:
         """Pair index -> the distance below which that pair is a collision."""
@@ -95,9 +89,26 @@ class CompiledChecker(CollisionChecker):
                     out[pw.pair_index[(a, h)]] = self.margin
         return out
 
+    def _take(self) -> None:
+        """Make the shared geometry model this checker's: its hold placed in the hand, and the
+        copies of the other objects that ride on joint 7 switched off (the broad phase then
+        skips them: a quarter of a query's cost when they were all in it). Done only when
+        another checker used the model last."""
+        pw = self.pw
+        if pw.user is self:
+            return
+        pw.use_rules(self.key, self._settings)
+        objects = pw.geom.geometryObjects
+        for g, at in self._held_geoms:
+            objects[g].placement = at
+        if pw.riding != self._riding:
+            for g in pw.held_geoms:
+                objects[g].disableCollision = g not in self._riding
+            pw.riding = self._riding
+        pw.user = self
+
     def _pose(self, q) -> np.ndarray:
-        for g, at in self._held_geoms:  # the geometry model is shared: the hold is this checker's
-            self.pw.geom.geometryObjects[g].placement = at
+        self._take()
         return np.concatenate((q, self._tail))
 
     def place_held(self) -> None:
@@ -110,8 +121,8 @@ class CompiledChecker(CollisionChecker):
                 return False
         buf = self._buf
         buf[: len(self._lo)] = q
-        for g, at in self._held_geoms:  # the geometry model is shared: the hold is this checker's
-            self.pw.geom.geometryObjects[g].placement = at
+        if self.pw.user is not self:
+            self._take()
         self.checks += 1
         return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, buf, True)
 
@@ -121,24 +132,36 @@ class CompiledChecker(CollisionChecker):
         a, b = np.asarray(a, float), np.asarray(b, float)
         n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
         qs = a + (b - a) * (np.arange(n + 1)[:, None] / n)
-        if not ((qs >= self._lower).all() and (qs <= self._upper).all()):
-            return False
-        self._pose(a)
-        full = np.hstack([qs, np.broadcast_to(self._tail, (n + 1, len(self._tail)))])
+        return self.first_blocked(qs) == len(qs)
+
+    def first_blocked(self, qs: np.ndarray) -> int:
+        """`CollisionChecker.first_blocked`: limits for all rows in numpy, then one call into
+        C++ per configuration, the held object placed once."""
+        qs = np.asarray(qs, float)
+        if len(qs) == 0:
+            return 0
+        inside: list[bool] = np.all((qs >= self._lower) & (qs <= self._upper), axis=1).tolist()
+        self._pose(qs[0])
+        full = np.hstack([qs, np.broadcast_to(self._tail, (len(qs), len(self._tail)))])
         model, data, manager = self.pw.model, self.pw.data, self.manager
-        for k, q in enumerate(full):
-            if pin.computeCollisions(model, data, manager, q, True):
-                self.checks += k + 1
-                return False
-        self.checks += n + 1
-        return True
+        for k, (q, ok) in enumerate(zip(full, inside)):
+            self.checks += 1
+            if not ok or pin.computeCollisions(model, data, manager, q, True):
+                return k
+        return len(qs)
 
     def collisions(self, q) -> list[tuple[int, int, float]]:
         """(PyBullet body, PyBullet link or -1 for the held object, distance) of every pair
         closer than its threshold at q."""
         pw, gd = self.pw, self.gdata
         self.checks += 1
-        pin.computeCollisions(pw.model, pw.data, pw.geom, gd, self._pose(q), False)
+        full = self._pose(q)
+        # the broad phase first: its boxes are grown by each geometry's widest margin, so a free
+        # answer there is the pairs' answer, at a hundredth of the pair-by-pair pass (most
+        # configurations a motion's replay asks about are free)
+        if not pin.computeCollisions(pw.model, pw.data, self.manager, full, True):
+            return []
+        pin.computeCollisions(pw.model, pw.data, pw.geom, gd, full, False)
         owner = self._owners()
         hits = []
         for k in self.thresholds:

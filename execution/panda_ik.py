@@ -49,15 +49,32 @@ def _link(a: float, d: float, alpha: float, q: np.ndarray) -> np.ndarray:
     return t
 
 
+# the chain's constant parts, joints 1..7 then the flange (a fixed joint at 0)
+_A = np.array([a for a, _, _ in DH] + [0.0])
+_D = np.array([d for _, d, _ in DH] + [FLANGE_D])
+_CA = np.array([np.cos(alpha) for _, _, alpha in DH] + [1.0])
+_SA = np.array([np.sin(alpha) for _, _, alpha in DH] + [0.0])
+
+
 def flange_fk(q: np.ndarray) -> np.ndarray:
-    """Flange poses (m, 4, 4) of configurations q (m, 7), or (4, 4) of one configuration (7,)."""
+    """Flange poses (m, 4, 4) of configurations q (m, 7), or (4, 4) of one configuration (7,).
+
+    All eight links of all configurations are built at once and multiplied pairwise (three
+    batched products instead of eight): the same chain as `_link` joint by joint, the
+    products grouped differently (a rounding apart, far below the checks' 1e-9)."""
     q = np.asarray(q, float)
     one = q.ndim == 1
     qs = np.atleast_2d(q)
-    t = np.broadcast_to(np.eye(4), (len(qs), 4, 4)).copy()
-    for i, (a, d, alpha) in enumerate(DH):
-        t = t @ _link(a, d, alpha, qs[:, i])
-    t = t @ _link(0.0, FLANGE_D, 0.0, np.zeros(len(qs)))
+    angles = np.concatenate((qs, np.zeros((len(qs), 1))), axis=1)
+    c, s = np.cos(angles), np.sin(angles)
+    t = np.zeros((len(qs), 8, 4, 4))
+    t[..., 0, 0], t[..., 0, 1], t[..., 0, 3] = c, -s, _A
+    t[..., 1, 0], t[..., 1, 1], t[..., 1, 2], t[..., 1, 3] = s * _CA, c * _CA, -_SA, -_SA * _D
+    t[..., 2, 0], t[..., 2, 1], t[..., 2, 2], t[..., 2, 3] = s * _SA, c * _SA, _CA, _CA * _D
+    t[..., 3, 3] = 1.0
+    while t.shape[1] > 1:
+        t = t[:, 0::2] @ t[:, 1::2]
+    t = t[:, 0]
     return t[0] if one else t
 
 
@@ -111,30 +128,34 @@ def flange_ik_batch(
     root = np.sqrt(np.where(disc >= 0, disc, np.nan))
     r = np.hypot(p[:, 0], p[:, 1])
     phi = np.arctan2(p[:, 1], p[:, 0])
+    # the four (t root, q6 branch) answers side by side, (4, m) rows flattened: one numpy call per
+    # step for all of them (the arrays are small; calls, not arithmetic, are what cost)
+    t = np.stack([(-2 * d5 * k + sign_t * root) / (2 * l46) for sign_t in (1.0, 1.0, -1.0, -1.0)])
+    ratio = np.where(np.abs(t) <= r, t / np.where(r > 0, r, 1.0), np.nan)
+    base = np.arcsin(ratio)
+    q6 = (np.stack([base[0], np.pi - base[1], base[2], np.pi - base[3]]) - phi).ravel()
+    t, p4, k4, t06_4 = t.ravel(), np.tile(p, (4, 1)), np.tile(k, 4), np.tile(t06, (4, 1, 1))
+    c6, s6 = np.cos(q6), np.sin(q6)
+    px = c6 * p4[:, 0] - s6 * p4[:, 1]
+    sigma = np.where(k4 + d5 * t >= 0, 1.0, -1.0)
+    q5 = np.arctan2(sigma * p4[:, 2], sigma * px)
+    t46 = _link(*DH[4], q5) @ _link(*DH[5], q6)
+    t04 = t06_4 @ _inv(t46)
+    u = np.einsum("mji,mj->mi", t04[:, :3, :3], SHOULDER - t04[:, :3, 3])
+    q4 = np.arctan2(-UPPER[0], -UPPER[1]) - np.arctan2(u[:, 1], u[:, 0])
+    # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
+    r34 = _link(*DH[3], q4)[:, :3, :3]
+    r03 = t04[:, :3, :3] @ np.swapaxes(r34, 1, 2)
+    sb = np.hypot(r03[:, 0, 2], r03[:, 1, 2])
+    q7_4 = np.tile(q7, 4)
     sols = []
-    for sign_t in (1.0, -1.0):
-        t = (-2 * d5 * k + sign_t * root) / (2 * l46)
-        ratio = np.where(np.abs(t) <= r, t / np.where(r > 0, r, 1.0), np.nan)
-        base = np.arcsin(ratio)
-        for branch in (base, np.pi - base):
-            q6 = branch - phi
-            c6, s6 = np.cos(q6), np.sin(q6)
-            px = c6 * p[:, 0] - s6 * p[:, 1]
-            sigma = np.where(k + d5 * t >= 0, 1.0, -1.0)
-            q5 = np.arctan2(sigma * p[:, 2], sigma * px)
-            t46 = _link(*DH[4], q5) @ _link(*DH[5], q6)
-            t04 = t06 @ _inv(t46)
-            u = np.einsum("mji,mj->mi", t04[:, :3, :3], SHOULDER - t04[:, :3, 3])
-            q4 = np.arctan2(-UPPER[0], -UPPER[1]) - np.arctan2(u[:, 1], u[:, 0])
-            # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
-            r34 = _link(*DH[3], q4)[:, :3, :3]
-            r03 = t04[:, :3, :3] @ np.swapaxes(r34, 1, 2)
-            sb = np.hypot(r03[:, 0, 2], r03[:, 1, 2])
-            for sign_b in (1.0, -1.0):
-                q2 = np.arctan2(sign_b * sb, r03[:, 2, 2])
-                q1 = np.arctan2(sign_b * r03[:, 1, 2], sign_b * r03[:, 0, 2])
-                q3 = np.arctan2(sign_b * r03[:, 2, 1], -sign_b * r03[:, 2, 0])
-                sols.append(np.stack([q1, q2, q3, q4, q5, q6, q7], axis=1))
+    for sign_b in (1.0, -1.0):
+        q2 = np.arctan2(sign_b * sb, r03[:, 2, 2])
+        q1 = np.arctan2(sign_b * r03[:, 1, 2], sign_b * r03[:, 0, 2])
+        q3 = np.arctan2(sign_b * r03[:, 2, 1], -sign_b * r03[:, 2, 0])
+        sols.append(np.stack([q1, q2, q3, q4, q5, q6, q7_4], axis=1).reshape(4, len(q7), 7))
+    # in the order (t root, q6 branch, shoulder sign), each block one row per target
+    sols = list(np.stack(sols, axis=1).reshape(8, len(q7), 7))
     cand = np.concatenate(sols)
     which = np.tile(index, len(sols))
     for j in range(7):

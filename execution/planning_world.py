@@ -18,6 +18,7 @@ stays the physics: every path is still driven and judged there.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 from weakref import WeakKeyDictionary
@@ -155,11 +156,22 @@ class PlanningWorld:
                 for a in self.arm_geoms:
                     pair(a, h)
         self.geom = geom
+        # each pair's two geometries, for switching pairs on by matrix (`pair_settings`)
+        self.pair_ends = np.array([(c.first, c.second) for c in geom.collisionPairs], dtype=int).reshape(-1, 2)
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
-        # a checker's rules -> (pair thresholds, their GeometryData, its broad phase); kept for
-        # the world's life: the rules name bodies and margins only, never poses
+        # the objects' copies riding on joint 7, and which of them are switched on now for the
+        # checker that used the model last (`CompiledChecker._take`)
+        self.held_geoms = [g for e in self.bodies.values() for g in e.held]
+        self.riding: frozenset[int] | None = None
+        self.user: object | None = None
+        # a checker's rules -> (pair thresholds, their `pair_settings`); kept for the world's
+        # life: the rules name bodies and margins only, never poses
         self.checker_pairs: dict[tuple, tuple] = {}
+        self.gdata = pin.GeometryData(geom)
+        self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
+        self.rules: tuple | None = None
+        self._ik_cache: OrderedDict[tuple[bytes, bytes, bytes], np.ndarray] = OrderedDict()
 
     # -- building ----------------------------------------------------------------------------
     def _add_static(self, geom: pin.GeometryModel, body: int) -> _Geoms:
@@ -191,6 +203,34 @@ class PlanningWorld:
             entry.held.append(geom.addGeometryObject(pin.GeometryObject(f"{oid}_held_{k}", seven, local, shape)))
             entry.local.append(local)
         return entry
+
+    def pair_settings(self, thresholds: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+        """(which pairs are active, each one's distance threshold as coal's security margin)
+        as the two (ngeoms, ngeoms) matrices `use_rules` hands to C++ in one call each."""
+        n = self.geom.ngeoms
+        active = np.zeros((n, n), dtype=bool)
+        margins = np.zeros((n, n))
+        if thresholds:
+            ends = self.pair_ends[np.fromiter(thresholds, dtype=int, count=len(thresholds))]
+            values = np.fromiter(thresholds.values(), dtype=float, count=len(thresholds))
+            for i, j in ((0, 1), (1, 0)):  # both triangles: a pair's first geometry may be the larger
+                active[ends[:, i], ends[:, j]] = True
+                margins[ends[:, i], ends[:, j]] = values
+        return active, margins
+
+    def use_rules(self, key: tuple, settings: tuple[np.ndarray, np.ndarray]) -> None:
+        """Switch the world's pairs to a checker's rules (`pair_settings`), unless they are on.
+
+        One GeometryData and one broad phase serve every checker of the world: switching the
+        rules is two calls into C++ (about 13 µs), where a GeometryData and broad phase per set
+        of rules cost about a millisecond to make, and a grasp makes a few new ones."""
+        if self.rules == key:
+            return
+        active, margins = settings
+        self.gdata.setActiveCollisionPairs(self.geom, active)
+        # the distance requests' bound stays as it is: only the collision test takes the margin
+        self.gdata.setSecurityMargins(self.geom, margins, True, False)
+        self.rules = key
 
     # -- state -------------------------------------------------------------------------------
     def sync(self) -> None:
@@ -233,16 +273,36 @@ class PlanningWorld:
         err = np.concatenate([np.asarray(pos) - m.translation, pin.log3(rot @ m.rotation.T)])
         if not jacobian:
             return err, None
+        return err, self.pinch_jacobian(q)
+
+    def pinch_jacobian(self, q) -> np.ndarray:
+        """The world-frame Jacobian (6, 7) of the pinch pose at arm configuration q: asked for
+        apart from the error, so that a Newton step that has converged does not compute it."""
+        full = np.concatenate((q, self._no_fingers))
         pin.computeJointJacobians(self.model, self.data, full)
         jac = pin.getFrameJacobian(self.model, self.data, self.pinch_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return err, jac[:, : len(q)]
+        return jac[:, : len(q)]
 
     def ik(self, pos, orn, q7: np.ndarray) -> np.ndarray:
         """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for the given
-        values of q7 (closed form, `panda_ik`)."""
+        values of q7 (closed form, `panda_ik`), read-only.
+
+        The answers of the last `ik_cache_poses` questions are kept: a grasp pose is solved
+        again for every further IK solution tried, each preshape and each state the hook asks
+        about, and the sweep is the same every time (the key is the exact numbers asked)."""
+        key = (np.asarray(pos, float).tobytes(), np.asarray(orn, float).tobytes(), np.asarray(q7, float).tobytes())
+        known = self._ik_cache.get(key)
+        if known is not None:
+            self._ik_cache.move_to_end(key)
+            return known
         pinch = _se3(pos, orn)
         flange = self.base.inverse() * pinch * self.pinch_in_flange.inverse()
-        return flange_ik(flange.homogeneous, q7, self.lower, self.upper)
+        sols = flange_ik(flange.homogeneous, q7, self.lower, self.upper)
+        sols.setflags(write=False)
+        self._ik_cache[key] = sols
+        while len(self._ik_cache) > self.world.config.sim.motion.ik_cache_poses:
+            self._ik_cache.popitem(last=False)
+        return sols
 
     def line_ik(self, q_start, positions: np.ndarray, orn, max_step: float) -> list[np.ndarray]:
         """Configurations reaching `positions` in turn with the tool at `orn` and q7 held at its

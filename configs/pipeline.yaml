@@ -11,6 +11,10 @@ robust:
                                   # first; the first level whose optimum is short enough is the plan
   max_extra_removals: 0           # a margin may cost this many removals beyond the plain optimum
   min_clearance: 0.002            # m: grown at least this much even when pose_sigma is small
+  grip_extent_k: 0.5              # grip widths planned this many extent σ wider first (a face seen 72 mm wide
+                                  # with σ 2 cm may be past the 75 mm stroke); the widths as seen when no plan
+                                  # with them fits within the same removals; 0: off
+  grip_extra_removals: 0          # the wider grip widths may cost this many removals beyond those
   track_gate_k: 3.0               # each look fused with the earlier looks of an object within this many σ of them
                                   # (an object that stayed put); farther, it moved and its track starts again; 0: off
   max_looks: 3                    # perceptions tried before robust gives up on a step

@@ -1,4 +1,4 @@
-"""The exact optimum that keeps the widest clearance margin it can afford (the `robust` planner).
+"""The exact optimum that keeps the widest margins it can afford (the `robust` planner).
 
 Growing every footprint by k·pose_sigma makes a plan's approach lines stay free for any pose
 within k σ, but a grown scene may need more removals than the perceived one. The margin is
@@ -6,6 +6,16 @@ therefore bought only where it is free: the plain optimum fixes K*, and the firs
 (widest first) whose optimum removes at most K* + `max_extra_removals` objects is the plan. So
 `robust` removes no more than the optimum on what it sees unless configured to, and keeps as
 much room as that allows.
+
+The grip width gets a margin the same way. An object's extents are perceived with their own σ
+(a box whose far side is hidden is known to ~2 cm), and a face seen 72 mm wide may be 76 mm,
+past the stroke: a plan that grips across it is then no plan at all on the real shelf. So the
+levels are first planned with every object's grip widths `grip_extent_k` extent σ wider, and
+only when none of those fits within K* + `max_extra_removals` + `grip_extra_removals` are they
+planned on the widths as seen. That never turns a plan into no plan, nor (by default) costs a
+removal the plain optimum does not. Where the face past the stroke is the only way within K*,
+only removals buy safety, which is what `grip_extra_removals` allows (docs/design.md, "robust",
+has the measured trade).
 """
 
 from __future__ import annotations
@@ -17,6 +27,34 @@ from shelfpick.planning.model import GraspModel
 from shelfpick.planning.plan import PlanResult
 from shelfpick.planning.runner import plan_scene
 from shelfpick.scene import Scene
+
+
+class _Levels:
+    """The margin levels of one grip scene: each level's model optimum, and the hook's where
+    that could fit (`feasible`), computed on first need."""
+
+    def __init__(self, grip: Scene, grown: dict[float, Scene], config: Config, feasible: Feasibility | None):
+        self.grip, self.grown, self.config, self.feasible = grip, grown, config, feasible
+        self.bound = {k: plan_scene(grip, "optimal", config, reference=False, obstacles=o) for k, o in grown.items()}
+        self.checked: dict[float, PlanResult] = dict(self.bound) if feasible is None else {}
+
+    def fits(self, k: float, limit: int) -> bool:
+        if not _within(self.bound[k], limit):
+            return False
+        if k not in self.checked:
+            self.checked[k] = plan_scene(
+                self.grip, "optimal", self.config, feasible=self.feasible, reference=False, obstacles=self.grown[k]
+            )
+        return _within(self.checked[k], limit)
+
+    def first(self, limit: int) -> tuple[PlanResult, float] | None:
+        """The widest level whose plan removes at most `limit` objects, with its σ multiple."""
+        k = next((k for k in self.grown if self.fits(k, limit)), None)
+        return None if k is None else (self.checked[k], k)
+
+
+def _within(plan: PlanResult, limit: int) -> bool:
+    return plan.valid and plan.removed is not None and plan.removed <= limit
 
 
 def plan_with_margin(scene: Scene, config: Config, feasible: Feasibility | None = None) -> tuple[PlanResult, float]:
@@ -35,36 +73,36 @@ def plan_with_margin(scene: Scene, config: Config, feasible: Feasibility | None 
     checked plain optimum), a margin plan already checked within K_model* stands, where the
     first order fell back on the benefit of the doubt. Without `feasible` the model's optima
     are the plans.
+
+    The wider grip widths (`grip_extent_k`) are tried first, at every level and then with no
+    clearance margin, within the model's K* + `max_extra_removals` + `grip_extra_removals`
+    (fewest removals first): the model's K* needs no motion checks, and a bound on it bounds
+    the hook's K* too.
     """
     r = config.pipeline.robust
     free = plan_scene(scene, "optimal", config, reference=False)
     if not free.valid:
         # nothing the model allows, so nothing the hook would
         return _benefit_of_doubt(scene, free, config, feasible), 0.0
+    assert free.removed is not None  # a valid plan has a K
     levels = sorted(r.sigma_levels, reverse=True)
     grown = {k: inflated_scene(scene, k, r.min_clearance) for k in levels}
-    bound = {k: plan_scene(scene, "optimal", config, reference=False, obstacles=grown[k]) for k in levels}
-    checked: dict[float, PlanResult] = dict(bound) if feasible is None else {}
-
-    def within(plan: PlanResult, limit: int) -> bool:
-        return plan.valid and plan.removed is not None and plan.removed <= limit
-
-    def fits(k: float, limit: int) -> bool:
-        if not within(bound[k], limit):
-            return False
-        if k not in checked:
-            checked[k] = plan_scene(scene, "optimal", config, feasible=feasible, reference=False, obstacles=grown[k])
-        return within(checked[k], limit)
-
-    assert free.removed is not None  # a valid plan has a K
-    k = next((k for k in levels if fits(k, free.removed + r.max_extra_removals)), None)
-    if k is not None:
-        return checked[k], k
+    wide = resized_scene(scene, r.grip_extent_k) if r.grip_extent_k > 0 else scene
+    if wide != scene:
+        gripping = _Levels(wide, {**grown, 0.0: scene}, config, feasible)
+        # fewest removals first: grip_extra_removals buys grip width, never a wider clearance
+        for extra in range(r.grip_extra_removals + 1):
+            gripped = gripping.first(free.removed + r.max_extra_removals + extra)
+            if gripped is not None:
+                return gripped
+    seen = _Levels(scene, grown, config, feasible)
+    found = seen.first(free.removed + r.max_extra_removals)
+    if found is not None:
+        return found
     plain = free if feasible is None else plan_scene(scene, "optimal", config, feasible=feasible, reference=False)
     if not plain.valid or plain.removed is None:
         return _benefit_of_doubt(scene, plain, config, feasible), 0.0
-    k = next((k for k in levels if fits(k, plain.removed + r.max_extra_removals)), None)
-    return (checked[k], k) if k is not None else (plain, 0.0)
+    return seen.first(plain.removed + r.max_extra_removals) or (plain, 0.0)
 
 
 def doubt_scenes(scene: Scene, config: Config) -> tuple[Scene, list[Scene]]:

@@ -917,6 +917,8 @@ class RobustConfig(_Strict):
     drop_arm_margin: bool
     extent_doubt_k: float = Field(ge=0, le=5)
     yaw_doubt_k: float = Field(ge=0, le=5)
+    grip_extent_k: float = Field(ge=0, le=5)
+    grip_extra_removals: int = Field(ge=0)
 
 
 class PipelineConfig(_Strict):

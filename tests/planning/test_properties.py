@@ -263,3 +263,46 @@ def test_margin_choice_with_motion_checks_matches_the_plain_order(n, seed, sigma
         assert k == 0.0 or (plan.valid and plan.removed <= free.removed + BASE.pipeline.robust.max_extra_removals)
         return
     assert (plan.valid, plan.sequence, k) == (ref[0].valid, ref[0].sequence, ref[1])
+
+
+@PROPS
+@given(
+    st.integers(4, 8),
+    st.integers(0, 10**6),
+    st.lists(st.sampled_from([0.0, 0.005, 0.01, 0.02]), min_size=8, max_size=8),
+    st.sampled_from([0, 1]),
+)
+def test_the_grip_margin_never_costs_a_plan_or_a_removal(n, seed, extent_sigmas, extra):
+    # the grip widths planned wider first: a plan exists exactly when it did without, removes no
+    # more than K* + max_extra_removals, and keeps the wider widths whenever some plan could
+    from shelfpick.planning.inflate import resized_scene
+    from shelfpick.planning.margin_plan import plan_with_margin
+    from shelfpick.scene import PoseSigma, Scene
+
+    base = scene_for(n, seed, LOOSE)
+    scene = Scene(
+        base.workspace,
+        base.robot_base,
+        base.target,
+        tuple(o.moved(pose_sigma=PoseSigma(0.002, 0.002, 0.01, (e, e))) for o, e in zip(base.objects, extent_sigmas)),
+    )
+    robust = BASE.pipeline.robust
+
+    def with_robust(**changes):
+        pipeline = BASE.pipeline.model_copy(update={"robust": robust.model_copy(update=changes)})
+        return BASE.model_copy(update={"pipeline": pipeline})
+
+    on, off = with_robust(max_extra_removals=extra), with_robust(max_extra_removals=extra, grip_extent_k=0.0)
+    plan, _ = plan_with_margin(scene, on)
+    as_was, _ = plan_with_margin(scene, off)
+    assert plan.valid == as_was.valid
+    free = plan_scene(scene, "optimal", on, reference=False)
+    if not free.valid:
+        return
+    assert plan.removed <= free.removed + extra
+    wide = resized_scene(scene, robust.grip_extent_k)
+    fits_wide = plan_scene(wide, "optimal", on, reference=False, obstacles=scene)
+    seq = [scene.index(i) for i in plan.sequence]
+    assert GraspModel(scene, on).check_plan(seq) is None
+    if fits_wide.valid and fits_wide.removed <= free.removed + extra:
+        assert GraspModel(wide, on, scene).check_plan(seq) is None

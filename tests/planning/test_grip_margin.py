@@ -92,3 +92,11 @@ def test_extents_known_exactly_leave_the_plan_as_it_was(config, off):
     scene = make_scene([o.moved(pose_sigma=KNOWN) for o in _shelf().objects])
     (plan, k), (as_was, k_was) = plan_with_margin(scene, config), plan_with_margin(scene, off)
     assert (plan.sequence, k) == (as_was.sequence, k_was) == (["a", "t"], 2.0)
+
+
+@pytest.mark.parametrize("key, value", [("grip_extent_k", -0.5), ("grip_extent_k", 6.0), ("grip_extra_removals", -1)])
+def test_a_bad_grip_margin_setting_is_refused_by_name(tmp_path, key, value):
+    from shelfpick.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"pipeline.robust.{key}"):
+        cfg_with(tmp_path, pipeline={"robust": {key: value}})

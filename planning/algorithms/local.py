@@ -12,6 +12,8 @@ candidate; [20] takes it untested.
 from __future__ import annotations
 
 import time
+from functools import reduce
+from operator import or_
 
 from shelfpick.config import PlannerConfig
 from shelfpick.planning.algorithms.budget import Budget, BudgetExceeded
@@ -20,44 +22,98 @@ from shelfpick.planning.model import INF, GraspModel, bits
 from shelfpick.planning.plan import SearchOutcome
 
 
+def _nearest(model: GraspModel, q: int, mask: int) -> list[int]:
+    """The objects of `mask`, nearest to q first (ties: smaller id)."""
+    return sorted(bits(mask), key=lambda i: (model.dist[q, i], model.id_order[i]))
+
+
+def _levels(model: GraspModel, q: int, others: int, near: int, in_chain: int) -> list[tuple[int, list[int]]]:
+    """q's usable graspable bins grouped by how many objects within the focus block them,
+    fewest first: (that count, per bin the mask of every object blocking it that may come out
+    before q). A bin that a member of the chain blocks (the target among them) is not usable:
+    that member comes out only after q."""
+    groups: dict[int, list[int]] = {}
+    for m in model.grasp_masks[q]:
+        if m & in_chain:
+            continue
+        groups.setdefault((m & others & near).bit_count(), []).append(m & others)
+    return sorted(groups.items())
+
+
 def decide(
-    model: GraspModel, remaining: int, d_max: float, feasible: Feasibility | None, budget: Budget
+    model: GraspModel, remaining: int, d_max: float, feasible: Feasibility, budget: Budget
 ) -> tuple[int | None, bool]:
     """One LocalSearch decision: (the object to take out next, or None when the chain finds
     none; whether the chain reached it through an object the arm would hit).
 
-    Objects already in the chain are not counted as obstacles of later queries, which keeps
-    the chain acyclic; `feasible=None` skips the check (the [20] behaviour).
+    From each query the chain goes to the nearest object of its H_G sector; when that leads
+    nowhere, to the next one, then to the objects of the next-emptiest sector, and so on
+    (`_levels`): the paper's "searches another object", in the order the chain makes its
+    first choice in. A query free within the focus but blocked beyond it goes on to what
+    blocks it there; a free query the hook refuses, to the objects the arm would hit. Each
+    query is expanded once per set of chain members shutting some of its bins, so a
+    decision asks the hook at most once per object and ends well within its budget.
     """
+    answers: dict[int, str | None] = {}
+    tried: set[tuple[int, int]] = set()
+    around: dict[int, int] = {}
+
+    def ask(q: int) -> str | None:
+        if q not in answers:
+            answers[q] = feasible(model, remaining, q)
+        return answers[q]
 
     def chain(q: int, in_chain: int, for_arm: bool) -> tuple[int, bool] | None:
+        budget.spend()
+        if q not in around:
+            around[q] = reduce(or_, model.grasp_masks[q], 0)
+        key = (q, in_chain & around[q])
+        if key in tried:
+            return None
+        tried.add(key)
+        below = in_chain | (1 << q)
+        others = remaining & ~below
+        for count, masks in _levels(model, q, others, model.near(q, d_max), in_chain):
+            steps: list[tuple[list[int], bool]] = []
+            if count == 0 and not all(masks):
+                why = ask(q)
+                if why is None:
+                    return q, for_arm
+                # the arm, not the gripper, is in the way: what it would hit comes out first
+                steps.append((arm_blockers(model, why, others, q), True))
+            # the sector's blockers; at count 0, those the focus hid
+            steps.append((_nearest(model, q, reduce(or_, masks, 0)), for_arm))
+            for nexts, arm in steps:
+                for c in nexts:
+                    found = chain(c, below, arm)
+                    if found is not None:
+                        return found
+        return None
+
+    found = chain(model.target, 0, False)
+    return (None, False) if found is None else found
+
+
+def decide_untested(model: GraspModel, remaining: int, d_max: float, budget: Budget) -> int | None:
+    """The chain of [20]: from the target through the nearest object of each query's H_G
+    sector, until a query is free within the focus, taken without asking the arm. Objects
+    already in the chain are not counted as obstacles of later queries, which keeps it acyclic."""
+
+    def chain(q: int, in_chain: int) -> int | None:
         budget.spend()
         counted = remaining & ~in_chain & model.near(q, d_max)
         hg = model.h_g(q, counted)
         if hg == INF:
             return None
-        below = in_chain | (1 << q)
         if hg == 0:
-            if feasible is None:
-                return q, for_arm
-            why = feasible(model, remaining, q)
-            if why is None:
-                return q, for_arm
-            # the arm, not the gripper, is in the way: what it would hit comes out first
-            for c in arm_blockers(model, why, remaining & ~below, q):
-                found = chain(c, below, True)
-                if found is not None:
-                    return found
-            return None
-        blockers = bits(model.sector_blockers(q, counted))
-        for c in sorted(blockers, key=lambda i: (model.dist[q, i], model.id_order[i])):
-            found = chain(c, below, for_arm)
+            return q
+        for c in _nearest(model, q, model.sector_blockers(q, counted)):
+            found = chain(c, in_chain | (1 << q))
             if found is not None:
                 return found
         return None
 
-    found = chain(model.target, 0, False)
-    return (None, False) if found is None else found
+    return chain(model.target, 0)
 
 
 def next_removal(
@@ -66,6 +122,11 @@ def next_removal(
     """One online decision, as a robot re-planning after every removal makes it: (object,
     checks, whether it comes out for the arm)."""
     budget = Budget(planner.local.max_checks)
+    if feasible is None:
+        q, for_arm = decide_untested(model, remaining, d_max, budget), False
+        if q is None and d_max < model.farthest(model.target):
+            q = decide_untested(model, remaining, INF, budget)
+        return q, budget.used, for_arm
     q, for_arm = decide(model, remaining, d_max, feasible, budget)
     if q is None and d_max < model.farthest(model.target):
         # The focus hid what blocks the chain: look again with every object counted.

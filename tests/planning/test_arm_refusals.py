@@ -213,3 +213,72 @@ def test_optimal_is_exact_under_the_model_and_the_arm(n, seed, salt):
         other = plan_scene(scene, algo, EXACT, feasible=random_arm(model, salt), reference=False)
         if other.valid:
             assert other.removed >= k_star, algo
+
+
+# -- local backs up when its chain leads nowhere ------------------------------------------------
+
+
+@pytest.fixture()
+def three_bins(tmp_path):
+    """Three bins per object, 20° apart around the direction to the robot."""
+    return cfg_with(tmp_path, model={"sector_deg": 30, "bin_deg": 20})
+
+
+def cycle_scene():
+    # t's emptiest sector holds a alone, but a stands beside t and every bin of a crosses t,
+    # which comes out last: a is a dead end. t's other bins hold {b, c} and {a, b}; b is free
+    # along one bin, c along all; d, behind c in every bin of its own, is what the arm would
+    # hit on its way to b (the fake arm's rule).
+    objs = [cyl("t", 0.0, 0.35), cyl("a", 0.06, 0.35), cyl("b", -0.07, 0.25), cyl("c", -0.12, 0.15)]
+    return make_scene([*objs, cyl("d", -0.2, 0.2)])
+
+
+def test_the_cycle_scene_is_as_drawn(three_bins):
+    m = GraspModel(cycle_scene(), three_bins)
+    t, a, b, c, d = range(5)
+
+    def named(q):
+        return sorted(sorted(m.ids[i] for i in range(m.n) if mask >> i & 1) for mask in m.grasp_masks[q])
+
+    assert named(t) == [["a"], ["a", "b"], ["b", "c"]]
+    assert named(a) == [["b", "c", "t"], ["t"], ["t"]]
+    assert named(b) == [[], ["c"], ["c"]]
+    assert named(c) == [[], [], []]
+    assert named(d) == [["c"], ["c"], ["c"]]
+    assert m.h_g(t, m.all) == 1 and m.sector_blockers(t, m.all) == 1 << a
+
+
+def test_local_leaves_a_dead_end_sector_for_the_next_one(three_bins):
+    """The shape of the bench's "the chain found no removable object": the chain's only
+    candidate in the target's emptiest sector can never come out before the target. The
+    chain used to stop there; it now goes on to the next sector's objects, and on to what
+    the arm would hit, and removes no more than the optimum under the model and the arm."""
+    hook = ArmRule({"b": {"d"}})
+    r = plan_scene(cycle_scene(), "local", three_bins, feasible=hook)
+    assert r.valid, r.reason
+    # c comes out first, reached through d (the arm's), so both are marked as for the arm
+    assert r.sequence == ["c", "d", "b", "t"] and r.for_arm == ["c", "d"]
+    best = plan_scene(cycle_scene(), "optimal", three_bins, feasible=ArmRule({"b": {"d"}}))
+    assert best.removed == r.removed == 3
+    # without the arm's rule, b (free along one bin, and nearer t than c) comes out first
+    assert plan_scene(cycle_scene(), "local", three_bins).sequence == ["b", "c", "t"]
+
+
+def test_vfh2019_keeps_the_chain_of_20(three_bins):
+    # [20] takes the first query free within the focus untested: a, with t not counted
+    r = plan_scene(cycle_scene(), "vfh2019", three_bins)
+    assert not r.valid
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(3, 9), st.integers(0, 10**6), st.integers(0, 10**6))
+def test_local_solves_whatever_has_a_plan_under_the_model_and_the_arm(n, seed, salt):
+    """Removing an object never blocks another, under the model or this arm, so a chain that
+    backs up far enough always finds a first removal while a plan exists. Of 300 draws, 247
+    have a plan; the chain that stopped in its first sector missed 3 of them."""
+    scene = scene_for(n, seed, EXACT)
+    model = GraspModel(scene, EXACT)
+    if brute_force_k(model, random_arm(model, salt)) is None:
+        return
+    r = plan_scene(scene, "local", EXACT, feasible=random_arm(model, salt), reference=False)
+    assert r.valid, r.reason

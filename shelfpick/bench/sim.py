@@ -86,6 +86,12 @@ def run(
             pool.map(_episode, jobs), total=len(jobs), desc="bench sim", unit="episode", disable=not progress
         ):
             rows.append(row)
+    settings = {"n": ns, "instances": instances, "seed": seed, "algorithms": algorithms, "workers": workers}
+    return SimBench(rows, summarise(rows, ns, algorithms), settings)
+
+
+def summarise(rows: list[dict], ns: Sequence[int], algorithms: Sequence[str]) -> list[dict]:
+    """One summary row per (algorithm, N) of the episodes' rows."""
     summary = []
     for a in algorithms:
         for n in ns:
@@ -116,21 +122,35 @@ def run(
                     "failure_causes": causes,
                 }
             )
-    settings = {"n": ns, "instances": instances, "seed": seed, "algorithms": algorithms, "workers": workers}
-    return SimBench(rows, summary, settings)
+    return summary
 
 
-def k_comparison(rows: list[dict], better: str = "global", than: str = "local") -> tuple[int, int] | None:
-    """(scenes both algorithms solved, of those where `better` removed no more than `than`),
-    the paper's claim that GlobalSearch never removes more than LocalSearch; None unless both ran."""
-    solved: dict[str, dict[tuple[int, int], int]] = {better: {}, than: {}}
+@dataclass
+class KComparison:
+    """The paper's claim that GlobalSearch never removes more than LocalSearch, on the scenes
+    both solved: how many, in how many `better` removed no more, and the others as
+    (N, instance, scene seed, K of `better`, K of `than`)."""
+
+    both: int
+    holds: int
+    exceptions: list[tuple[int, int, int, int, int]]
+
+
+def k_comparison(rows: list[dict], better: str = "global", than: str = "local") -> KComparison | None:
+    """`better` against `than` on the scenes both solved; None unless both ran."""
+    solved: dict[str, dict[tuple[int, int], dict]] = {better: {}, than: {}}
     for r in rows:
         if r["algorithm"] in solved and r["success"]:
-            solved[r["algorithm"]][(r["n"], r["instance"])] = r["removed"]
+            solved[r["algorithm"]][(r["n"], r["instance"])] = r
     if not {r["algorithm"] for r in rows} >= {better, than}:
         return None
-    both = solved[better].keys() & solved[than].keys()
-    return len(both), sum(solved[better][k] <= solved[than][k] for k in both)
+    both = sorted(solved[better].keys() & solved[than].keys())
+    worse = [
+        (n, i, solved[better][(n, i)]["scene_seed"], solved[better][(n, i)]["removed"], solved[than][(n, i)]["removed"])
+        for n, i in both
+        if solved[better][(n, i)]["removed"] > solved[than][(n, i)]["removed"]
+    ]
+    return KComparison(len(both), len(both) - len(worse), worse)
 
 
 def table(b: SimBench) -> str:
@@ -174,8 +194,65 @@ def table(b: SimBench) -> str:
     ]
     compared = k_comparison(b.rows)
     if compared is not None:
-        notes.append(f"global removed no more than local in {compared[1]} of the {compared[0]} scenes both solved.")
+        note = f"global removed no more than local in {compared.holds} of the {compared.both} scenes both solved"
+        more = "; ".join(
+            f"N={n} instance {i} (scene seed {seed}): global K={kg}, local K={kl}"
+            for n, i, seed, kg, kl in compared.exceptions
+        )
+        notes.append(note + (f"; more in {more}." if more else "."))
     return text + "\n\n" + "\n".join(notes) + cause_lines(b.summary)
+
+
+def merge(folders: Sequence[Path]) -> SimBench:
+    """The runs of several `bench sim` output folders as one, summarised afresh: runs of the
+    same scenes (same seed; each N's instances numbered alike) with different algorithms or
+    sizes, so that they compare scene by scene. An episode measured in two folders, or runs
+    of different seeds, are refused: the merged table would not say which it shows."""
+    import json
+
+    from shelfpick.errors import InputError
+
+    if not folders:
+        raise InputError("no bench sim folders given")
+    rows: list[dict] = []
+    seeds, ns, algorithms, instances = set(), [], [], 0
+    where: dict[tuple[str, int, int], Path] = {}
+    for folder in folders:
+        path = Path(folder) / "results.json"
+        try:
+            data = json.loads(path.read_text())
+            settings, found = data["settings"], data["rows"]
+            seeds.add(settings["seed"])
+        except FileNotFoundError:
+            raise InputError("no results.json here: not a bench sim output folder", str(folder)) from None
+        except (json.JSONDecodeError, KeyError, TypeError):
+            raise InputError("results.json is not a bench sim result (settings, rows)", str(path)) from None
+        if len(seeds) > 1:
+            raise InputError(f"runs of different seeds ({sorted(seeds)}): their scenes differ", str(folder))
+        instances = max(instances, int(settings.get("instances", 0)))
+        for r in found:
+            try:
+                key = (r["algorithm"], r["n"], r["instance"])
+            except (KeyError, TypeError):
+                raise InputError("results.json rows lack algorithm, n or instance", str(path)) from None
+            if key in where:
+                raise InputError(
+                    f"{key[0]} N={key[1]} instance {key[2]} is also in {where[key]}: an episode measured twice",
+                    str(folder),
+                )
+            where[key] = Path(folder)
+            rows.append(r)
+            ns += [] if r["n"] in ns else [r["n"]]
+            algorithms += [] if r["algorithm"] in algorithms else [r["algorithm"]]
+    ns.sort()
+    settings = {
+        "n": ns,
+        "instances": instances,
+        "seed": seeds.pop(),
+        "algorithms": algorithms,
+        "merged from": [str(f) for f in folders],
+    }
+    return SimBench(rows, summarise(rows, ns, algorithms), settings)
 
 
 def write(b: SimBench, out: Path) -> list[Path]:

@@ -124,6 +124,24 @@ def sim(ns, instances, seed, algos, workers, out, force, config_path) -> None:
     click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
 
 
+@bench.command("sim-merge")
+@click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
+@click.option("--out", type=click.Path(file_okay=False), default="out/bench-sim-merged", show_default=True)
+@force_option
+@reports_errors
+def sim_merge(folders, out, force) -> None:
+    """One `bench sim` table of several runs on the same scenes (same --seed), e.g. one per
+    algorithm run one after another: summarised afresh, with global's K against local's
+    scene by scene."""
+    from shelfpick.bench import sim as sim_bench
+
+    check_output(out, inputs=list(folders), force=force, kinds="folder")
+    result = sim_bench.merge([Path(f) for f in folders])
+    paths = _write_folder(sim_bench.write, result, out)
+    click.echo(sim_bench.table(result))
+    click.echo("\nwrote " + ", ".join(str(p) for p in paths), err=True)
+
+
 @bench.command("motion")
 @click.option("--grasp-n", type=click.IntRange(min=2), default=None, help="Objects per scene of the one-grasp timing.")
 @click.option(

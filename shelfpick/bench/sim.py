@@ -91,11 +91,14 @@ def run(
 
 
 def summarise(rows: list[dict], ns: Sequence[int], algorithms: Sequence[str]) -> list[dict]:
-    """One summary row per (algorithm, N) of the episodes' rows."""
+    """One summary row per (algorithm, N) that has episodes among the rows (merged runs need
+    not have run every algorithm at every N)."""
     summary = []
     for a in algorithms:
         for n in ns:
             sel = [r for r in rows if r["algorithm"] == a and r["n"] == n]
+            if not sel:
+                continue
             ok = [r for r in sel if r["success"]]
             k_mean, k_std = mean_std([r["removed"] for r in ok])
             causes = failure_causes(sel)

@@ -62,6 +62,11 @@ def test_merged_runs_compare_k_scene_by_scene(tmp_path):
     assert by["local", 7]["success_rate"] == 2 / 3 and by["global", 7]["success_rate"] == 1.0
     assert by["global", 7]["k_mean"] == 2.0
     assert data["settings"]["merged from"] == [str(local), str(glob)]
+    # a size only one run has gets no empty row for the other algorithm
+    more = folder(tmp_path, "local10", [episode("local", 10, 0, True, 1)])
+    res = run("bench", "sim-merge", local, glob, more, "--out", tmp_path / "merged2")
+    rows = json.loads((tmp_path / "merged2" / "results.json").read_text())["summary"]
+    assert sorted((s["algorithm"], s["n"]) for s in rows) == [("global", 7), ("local", 7), ("local", 10)]
 
 
 def test_an_episode_in_two_folders_or_two_seeds_is_refused(tmp_path):

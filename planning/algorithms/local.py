@@ -3,10 +3,10 @@
 Both are online: each decision chains from the target through the nearest object blocking
 the current query's H_G sector until a query is free within the focus radius d_max, and the
 world is re-read after every removal. LocalSearch accepts a free query only if it passes the
-feasibility hook; when the hook says which objects the arm would hit (`Refusal.blockers`),
-those become the chain's next candidates, nearest first (the paper's "when motion planning
-fails, LocalSearch searches another object"), and otherwise it backtracks to the next
-candidate; [20] takes it untested.
+feasibility hook; when it does not, the chain searches another object (the paper's words):
+the objects the hook says the arm would hit (`Refusal.blockers`), nearest first, then the
+sector's other objects, then the next-emptiest sectors, before it backs up (`decide`). [20]
+takes the first free query untested (`decide_untested`).
 """
 
 from __future__ import annotations

@@ -12,6 +12,7 @@ from shelfpick.cli.common import (
     ListOption,
     algorithm_choice,
     appearance_options,
+    bag_format_option,
     config_option,
     detector_choice,
     force_option,
@@ -21,7 +22,6 @@ from shelfpick.cli.common import (
     reports_errors,
 )
 from shelfpick.config import CAMERA_MOUNTS, MAX_SHELF_SIZE
-from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
 from shelfpick.outputs import check_output, staged_folder
 
 
@@ -226,14 +226,7 @@ def retrieve(n, seeds, algo, perception, target_s, out, force, config_path) -> N
 @click.option("--n", "ns", type=click.IntRange(min=1), cls=ListOption, help="Scene sizes, e.g. --n 5 8 10.")
 @click.option("--instances", type=click.IntRange(min=1), default=None, help="Default: configs/bench.yaml.")
 @click.option("--seed", type=click.IntRange(min=0), default=None)
-@click.option(
-    "--format",
-    "fmt_bag",
-    type=click.Choice(BAG_FORMAT_NAMES),
-    default="ros2",
-    show_default=True,
-    help="Bag format each scene is recorded to and read back from.",
-)
+@bag_format_option("fmt_bag", "Bag format each scene is recorded to and read back from.")
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Processes (default: every core).")
 @click.option(
     "--camera",

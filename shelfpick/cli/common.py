@@ -42,6 +42,15 @@ extrinsics_option = click.option(
 )
 
 
+def bag_format_option(dest: str, help: str):
+    """`--format`, one of the registered bag formats (ROS 2 by default), stored as `dest`."""
+    from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
+
+    return click.option(
+        "--format", dest, type=click.Choice(BAG_FORMAT_NAMES), default="ros2", show_default=True, help=help
+    )
+
+
 def ros_distro_option(func):
     from shelfpick.datasets.bag_formats import DEFAULT_ROS_DISTRO, ROS_DISTRO_NAMES
 

@@ -9,6 +9,7 @@ import click
 
 from shelfpick.cli.common import (
     appearance_options,
+    bag_format_option,
     cell_option,
     config_option,
     force_option,
@@ -18,7 +19,6 @@ from shelfpick.cli.common import (
     ros_distro_option,
 )
 from shelfpick.config import CAMERA_MOUNTS
-from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
 
 
 @click.command("record")
@@ -26,14 +26,7 @@ from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
 @click.option(
     "--out", "out", required=True, type=click.Path(), help="Bag to write (a directory for ROS2, a .bag for ROS1)."
 )
-@click.option(
-    "--format",
-    "fmt",
-    type=click.Choice(BAG_FORMAT_NAMES),
-    default="ros2",
-    show_default=True,
-    help="ROS2 (sqlite3 or mcap storage) or ROS1.",
-)
+@bag_format_option("fmt", "ROS2 (sqlite3 or mcap storage) or ROS1.")
 @click.option(
     "--camera",
     "cameras",

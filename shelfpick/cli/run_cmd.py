@@ -9,6 +9,7 @@ import click
 
 from shelfpick.cli.common import (
     algorithm_choice,
+    bag_format_option,
     cell_option,
     config_option,
     detector_option,
@@ -21,7 +22,6 @@ from shelfpick.cli.common import (
     with_target,
 )
 from shelfpick.cli.perceive_cmd import perceive_bag, read_recording
-from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
 from shelfpick.errors import InputError
 
 
@@ -76,14 +76,7 @@ def _replay(recording, config, algo: str, target_image=None) -> list[dict]:
     default=None,
     help="With --execute: write the twin's episode as a bag (the recorded views, before each removal and after the last).",
 )
-@click.option(
-    "--format",
-    "fmt",
-    type=click.Choice(BAG_FORMAT_NAMES),
-    default="ros2",
-    show_default=True,
-    help="Bag format for --record.",
-)
+@bag_format_option("fmt", "Bag format for --record.")
 @click.option(
     "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="With --execute: the episode's seed."
 )

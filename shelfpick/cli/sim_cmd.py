@@ -12,6 +12,7 @@ import click
 from shelfpick.cli.common import (
     algorithm_choice,
     appearance_options,
+    bag_format_option,
     cell_option,
     config_option,
     detector_option,
@@ -25,7 +26,6 @@ from shelfpick.cli.common import (
 )
 from shelfpick.cli.episode_output import describe_step, exit_code, verdict
 from shelfpick.config import CAMERA_MOUNTS
-from shelfpick.datasets.bag_formats import BAG_FORMAT_NAMES
 from shelfpick.errors import InputError
 
 
@@ -52,14 +52,7 @@ from shelfpick.errors import InputError
 @click.option(
     "--camera", type=click.Choice(CAMERA_MOUNTS), default="fixed", show_default=True, help="Which camera --record uses."
 )
-@click.option(
-    "--format",
-    "fmt",
-    type=click.Choice(BAG_FORMAT_NAMES),
-    default="ros2",
-    show_default=True,
-    help="Bag format for --record.",
-)
+@bag_format_option("fmt", "Bag format for --record.")
 @ros_distro_option
 @appearance_options
 @detector_option

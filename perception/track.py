@@ -130,14 +130,8 @@ class LookTracker:
                     gap = _gap_sigmas(t, o)
                     if gap <= self.gate_k:
                         pairs.append((gap, i, j))
-        # nearest pairs first, each look and each track used once
-        used_i, used_j, match = set(), set(), {}
-        for _gap, i, j in sorted(pairs):
-            if i not in used_i and j not in used_j:
-                used_i.add(i)
-                used_j.add(j)
-                match[i] = j
-        kept = self._shapes_kept(look, used_i, used_j)
+        match = _nearest_first(pairs)
+        kept = self._shapes_kept(look, set(match), set(match.values()))
         tracks, objects = [], []
         for i, o in enumerate(look.objects):
             if o.pose_sigma is None:
@@ -175,11 +169,19 @@ class LookTracker:
                 gap = _gap_sigmas(t, o)
                 if gap <= self.gate_k and _unseen(t.obj) < _unseen(o):
                     pairs.append((gap, i, j))
-        kept: dict[int, int] = {}
-        for _gap, i, j in sorted(pairs):
-            if i not in kept and j not in kept.values():
-                kept[i] = j
-        return kept
+        return _nearest_first(pairs)
+
+
+def _nearest_first(pairs: list[tuple[float, int, int]]) -> dict[int, int]:
+    """(gap, look index, track index) pairs matched nearest first, each look and each track
+    used once: look index -> track index."""
+    match: dict[int, int] = {}
+    taken: set[int] = set()
+    for _gap, i, j in sorted(pairs):
+        if i not in match and j not in taken:
+            match[i] = j
+            taken.add(j)
+    return match
 
 
 def _unseen(o: SceneObject) -> float:

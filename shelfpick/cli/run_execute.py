@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 from contextlib import ExitStack
 from pathlib import Path
@@ -10,7 +9,7 @@ from pathlib import Path
 import click
 
 from shelfpick.bench.stats import fmt, markdown_table
-from shelfpick.cli.episode_output import describe_step
+from shelfpick.cli.episode_output import describe_step, write_episode_bag
 
 
 def execute_in_twin(
@@ -38,30 +37,9 @@ def execute_in_twin(
     check = twin.checks[0]
     draw_twin(views[0], twin.twin_frames[0], check.diff_mm, check.median_mm, tc.heat_max_mm, folder / "twin.png")
     if camera is not None:
-        _write_episode_bag(record_path, camera, seen.scene, fmt, config)
+        with ExitStack() as outputs:
+            write_episode_bag(outputs, record_path, camera.frames, seen.scene, fmt, config)
     return twin
-
-
-def _write_episode_bag(record_path, camera, scene, fmt: str, config) -> None:
-    from shelfpick.cli.perceive_cmd import bag_input_error
-    from shelfpick.datasets.bag_common import BagError
-    from shelfpick.datasets.bag_writer import write_bag
-    from shelfpick.frame import Recording
-    from shelfpick.outputs import staged
-    from shelfpick.scene_io import scene_to_dict
-
-    with ExitStack() as outputs:
-        bag = outputs.enter_context(staged(record_path))
-        try:
-            write_bag(
-                bag,
-                Recording(camera.frames, json.dumps(scene_to_dict(scene))),
-                fmt,
-                config.perception.topics,
-                config.camera.frame_ids,
-            )
-        except BagError as exc:
-            raise bag_input_error(exc, record_path, bag) from None
 
 
 def copy_gif(folder: Path, gif_path: str) -> None:

@@ -24,7 +24,7 @@ from shelfpick.cli.common import (
     ros_distro_option,
     with_detector,
 )
-from shelfpick.cli.episode_output import describe_step, exit_code, verdict
+from shelfpick.cli.episode_output import describe_step, exit_code, verdict, write_episode_bag
 from shelfpick.config import CAMERA_MOUNTS
 from shelfpick.errors import InputError
 
@@ -82,7 +82,6 @@ def sim(
     Exit status 0 on success, 3 when no plan was found, 4 when the retrieval failed (the cause
     is reported), 2 on bad input.
     """
-    from shelfpick.cli.perceive_cmd import bag_input_error
     from shelfpick.execution.episode import EpisodeCamera, run_episode
     from shelfpick.outputs import bag_kind, check_distinct, check_output, staged
 
@@ -112,23 +111,7 @@ def sim(
             camera=cam,
         )
         if cam is not None:
-            from shelfpick.datasets.bag_common import BagError
-            from shelfpick.datasets.bag_writer import write_bag
-            from shelfpick.frame import Recording
-            from shelfpick.scene_io import scene_to_dict
-
-            bag = outputs.enter_context(staged(record_path))
-            try:
-                write_bag(
-                    bag,
-                    Recording(cam.frames, json.dumps(scene_to_dict(scene))),
-                    fmt,
-                    config.perception.topics,
-                    config.camera.frame_ids,
-                    ros_distro=ros_distro,
-                )
-            except BagError as exc:
-                raise bag_input_error(exc, record_path, bag) from None
+            write_episode_bag(outputs, record_path, cam.frames, scene, fmt, config, ros_distro)
     if cam is not None:
         click.echo(f"wrote {record_path} ({len(cam.frames)} frames)", err=True)
     if as_json:

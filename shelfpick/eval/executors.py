@@ -12,8 +12,10 @@ import contextlib
 import multiprocessing
 import signal
 import threading
+import traceback
+import typing
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from multiprocessing.connection import Connection, wait
 
 from shelfpick.errors import InputError
 
@@ -22,70 +24,133 @@ OnResult = Callable[[dict], None]
 
 
 @contextlib.contextmanager
-def _sigint_held():
+def sigint_held():
     """Ctrl-C held back until the block is done, then delivered.
 
-    Why: the pool starts its first worker, and its manager thread, inside `submit`. A Ctrl-C
-    landing while a worker is being spawned leaves that process unregistered, so nothing can
-    terminate it, and it prints a traceback once this process is gone. The manager thread is
-    created here, so it inherits the mask and no Ctrl-C ever lands on it while it spawns the
-    later workers."""
+    Why: a Ctrl-C landing between a worker's fork and the parent writing it its start-up data
+    leaves a process that nothing knows of, which prints a traceback once this process is gone.
+    Blocking the signal in this thread is not enough: the kernel hands it to any other thread
+    (the libraries start some), and Python then runs its handler in this thread all the same;
+    so the handler is swapped for one that only notes the Ctrl-C. The mask is still set for what
+    it gives the workers started in the block: they inherit it, so a Ctrl-C at the terminal
+    (sent to the whole process group) stops only this process, which then terminates them."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    caught: list = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending Ctrl-C is noted here
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            if callable(previous):
+                previous(signal.SIGINT, caught[-1])  # Python's own handler raises KeyboardInterrupt
+            elif previous == signal.SIG_DFL:
+                signal.raise_signal(signal.SIGINT)
 
 
-# s: how long an interrupted pool's manager thread is waited for (it takes milliseconds)
-MANAGER_JOIN_S = 5.0
+# s: how long a terminated episode process is waited for before it is killed (it takes milliseconds)
+TERMINATE_JOIN_S = 5.0
+
+
+def _episode_process(conn: Connection, fn: Fn, job: tuple) -> None:
+    """Runs in the worker: one job, and its result or its failure sent back whole."""
+    try:
+        try:
+            message: tuple = ("result", fn(job))
+        except BaseException as exc:  # handed to the parent, which raises it
+            message = ("error", exc, traceback.format_exc())
+        try:
+            conn.send(message)
+        except Exception:  # a result or an exception that does not pickle: its text goes back
+            conn.send(("error", None, traceback.format_exc()))
+    finally:
+        conn.close()
+
+
+class _Episode:
+    """One job in its own process, and the read end of the pipe its result comes back on."""
+
+    def __init__(self, context, fn: Fn, job: tuple) -> None:
+        self.job = job
+        self.conn, child_end = context.Pipe(duplex=False)
+        self.process = context.Process(target=_episode_process, args=(child_end, fn, job), daemon=True)
+        self.process.start()
+        child_end.close()  # only the child holds the write end: its exit reads as end of file
+
+    def receive(self) -> dict:
+        """The result, or the job's own exception raised here."""
+        try:
+            message = self.conn.recv()
+        except EOFError:
+            self.process.join()
+            raise RuntimeError(
+                f"the episode process for job {self.job!r} ended (exit code {self.process.exitcode}) without a result"
+            ) from None
+        finally:
+            self.conn.close()
+        self.process.join()
+        if message[0] == "result":
+            return message[1]
+        if message[1] is not None:
+            raise message[1]
+        raise RuntimeError(f"the episode for job {self.job!r} failed:\n{message[2]}")
+
+    def sent(self) -> dict | None:
+        """The result if the job had finished and sent it, else None (the job is being stopped)."""
+        if self.conn.closed or not self.conn.poll(0):
+            return None
+        try:
+            return self.receive()
+        except Exception:  # a job that failed is simply not recorded
+            return None
+
+    def stop(self) -> None:
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join(TERMINATE_JOIN_S)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+        self.conn.close()
 
 
 def run_local(fn: Fn, jobs: list[tuple], workers: int, on_result: OnResult) -> None:
-    """Run the jobs in a process pool, calling `on_result` (in this process) as each finishes.
+    """Run each job in a fresh process, at most `workers` at once, calling `on_result` (in this
+    process) as each finishes.
 
-    On any exception here, Ctrl-C included, nothing more is started: the pending jobs are
-    cancelled, the running episodes' processes are terminated (an episode holds nothing worth
-    keeping until it returns), the results that came back meanwhile are still passed to
-    `on_result`, and the exception goes on up without waiting for the pool.
+    One process per job: nothing an episode leaves in PyBullet or OMPL (both process-wide) can
+    reach the next; the episode's randomness comes from its own seed either way. Every process
+    is started here, in this thread, with Ctrl-C held (the standard pool starts replacements from
+    a thread of its own, which a Ctrl-C can leave half-started). On any exception, Ctrl-C
+    included, nothing more is started, the running episodes are terminated (an episode holds
+    nothing worth keeping until it returns), the results already sent back are still passed to
+    `on_result`, and the exception goes on up.
     """
-    # one process per episode: nothing an episode leaves in PyBullet or OMPL (both process-wide)
-    # can reach the next; the episode's randomness comes from its own seed either way
-    futures: list[Future] = []
-    reported: set[Future] = set()
-    with _sigint_held():
-        pool = ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1)
+    context = multiprocessing.get_context("spawn")
+    waiting = list(reversed(jobs))
+    running: dict[Connection, _Episode] = {}
     try:
-        with _sigint_held():
-            futures = [pool.submit(fn, job) for job in jobs]
-        for fut in as_completed(futures):
-            reported.add(fut)
-            on_result(fut.result())
+        while waiting or running:
+            while waiting and len(running) < workers:
+                with sigint_held():  # registered before a held Ctrl-C can land
+                    episode = _Episode(context, fn, waiting.pop())
+                    running[episode.conn] = episode
+            for ready in wait(list(running)):
+                conn = typing.cast(Connection, ready)  # wait() hands back the objects it was given
+                row = running[conn].receive()
+                del running[conn]
+                on_result(row)
     except BaseException:
-        # the pool has no public way to stop a running call, and at exit Python joins its manager
-        # thread, which waits for them: so its processes are terminated (taken before shutdown,
-        # which forgets them)
-        running = list((getattr(pool, "_processes", None) or {}).values())
-        manager = getattr(pool, "_executor_manager_thread", None)
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in running:
-            proc.terminate()
-        # a worker that had just finished its one episode is replaced by the manager thread; the
-        # replacement is handed its start-up data only while that thread runs, and one left without
-        # it prints a traceback when this process is gone: so the thread is let finish (it does once
-        # the terminated workers are reaped), bounded, as a stuck join must not hold up Ctrl-C
-        if manager is not None and manager.is_alive():  # Ctrl-C can come before it ever started
-            manager.join(timeout=MANAGER_JOIN_S)
-        for proc in multiprocessing.active_children():  # a replacement spawned meanwhile, too
-            proc.terminate()
-        for fut in futures:
-            if fut not in reported and fut.done() and not fut.cancelled() and fut.exception() is None:
-                on_result(fut.result())
+        for episode in running.values():
+            finished = episode.sent()
+            episode.stop()
+            if finished is not None:
+                on_result(finished)
         raise
-    pool.shutdown()
 
 
 def run_ray(fn: Fn, jobs: list[tuple], workers: int, address: str | None, on_result: OnResult) -> None:

@@ -9,7 +9,6 @@ runs on it with its default seed, so a row can be re-run by hand.
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from tqdm import tqdm
 from shelfpick.bench.plots import write_results
 from shelfpick.bench.stats import fmt, markdown_table, quantile
 from shelfpick.config import Config
+from shelfpick.eval.executors import run_in_order
 
 
 def _episode(job: tuple) -> dict:
@@ -51,13 +51,12 @@ def run(
     n: int, seeds: list[int], algo: str, perception: str, target_s: float, config: Config, progress: bool = True
 ) -> EpisodeTimes:
     jobs = [(n, s, algo, perception, config) for s in seeds]
-    rows = []
-    with ProcessPoolExecutor(max_workers=1, max_tasks_per_child=1) as pool:
-        for row in tqdm(
-            pool.map(_episode, jobs), total=len(jobs), desc="bench retrieve", unit="episode", disable=not progress
-        ):
-            row["within_target"] = row["wall_time_s"] <= target_s
-            rows.append(row)
+    # one episode at a time, each in a fresh process (run_in_order), so no episode's wall time
+    # includes another's
+    with tqdm(total=len(jobs), desc="bench retrieve", unit="episode", disable=not progress) as bar:
+        rows = run_in_order(_episode, jobs, 1, bar.update)
+    for row in rows:
+        row["within_target"] = row["wall_time_s"] <= target_s
     walls = [r["wall_time_s"] for r in rows]
     summary = [
         {

@@ -6,7 +6,6 @@ derived from (run seed, N, instance), so results do not depend on the number of 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +25,7 @@ from shelfpick.bench.stats import (
     success_where_reachable,
 )
 from shelfpick.config import Config
+from shelfpick.eval.executors import run_in_order
 
 
 def _episode(args) -> dict:
@@ -78,14 +78,10 @@ def run(
     progress: bool = True,
 ) -> SimBench:
     jobs = [(n, i, scene_seed(seed, n, i), a, config) for n in ns for i in range(instances) for a in algorithms]
-    rows = []
-    # one process per episode: nothing an episode leaves in PyBullet or OMPL (both process-wide)
-    # can reach the next; the episode's randomness comes from its own seed either way
-    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
-        for row in tqdm(
-            pool.map(_episode, jobs), total=len(jobs), desc="bench sim", unit="episode", disable=not progress
-        ):
-            rows.append(row)
+    # one process per episode (run_in_order): nothing an episode leaves in PyBullet or OMPL can
+    # reach the next, and a Ctrl-C stops the run at once
+    with tqdm(total=len(jobs), desc="bench sim", unit="episode", disable=not progress) as bar:
+        rows = run_in_order(_episode, jobs, workers, bar.update)
     settings = {"n": ns, "instances": instances, "seed": seed, "algorithms": algorithms, "workers": workers}
     return SimBench(rows, summarise(rows, ns, algorithms), settings)
 

@@ -153,6 +153,25 @@ def run_local(fn: Fn, jobs: list[tuple], workers: int, on_result: OnResult) -> N
         raise
 
 
+def _numbered(job: tuple) -> tuple[int, object]:
+    index, fn, inner = job
+    return index, fn(inner)
+
+
+def run_in_order(fn: Callable[[tuple], object], jobs: list[tuple], workers: int, on_each: Callable[[], object]) -> list:
+    """`run_local` for callers that want the results in the jobs' order (the benchmarks' tables
+    list scenes as generated), calling `on_each` as each finishes (a progress bar's tick)."""
+    results: dict[int, object] = {}
+
+    def keep(numbered) -> None:
+        index, result = numbered
+        results[index] = result
+        on_each()
+
+    run_local(_numbered, [(i, fn, job) for i, job in enumerate(jobs)], workers, keep)  # type: ignore[arg-type]
+    return [results[i] for i in range(len(jobs))]
+
+
 def run_ray(fn: Fn, jobs: list[tuple], workers: int, address: str | None, on_result: OnResult) -> None:
     try:
         import ray

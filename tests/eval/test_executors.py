@@ -10,7 +10,7 @@ import threading
 
 import pytest
 
-from shelfpick.eval.executors import run_local, sigint_held
+from shelfpick.eval.executors import run_in_order, run_local, sigint_held
 
 
 def square(job: tuple) -> dict:
@@ -75,3 +75,10 @@ def test_a_ctrl_c_inside_the_held_block_lands_after_it():
         wake_w.close()
         stop.set()
         other.join()
+
+
+def test_in_order_hands_back_the_jobs_order_whatever_finishes_first():
+    ticks: list[int] = []
+    rows = run_in_order(square, [(k,) for k in (3, 1, 2, 0)], 2, lambda: ticks.append(1))
+    assert [r["key"] for r in rows] == [3, 1, 2, 0]
+    assert len(ticks) == 4

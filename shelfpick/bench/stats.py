@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
@@ -31,11 +32,15 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def failure_causes(rows: list[dict]) -> dict[str, int]:
-    """Failed runs counted by the last clause of their cause (the kind, without the object)."""
+    """Failed runs counted by the last clause of their cause once its parenthesised details are
+    dropped (the kind, without the object or the search's own figures)."""
     causes: dict[str, int] = {}
     for r in rows:
         if not r["success"]:
-            kind = (r["cause"] or "?").split(":")[-1].strip()[:60]
+            text = r["cause"] or "?"
+            while (plain := re.sub(r"\([^()]*\)", "", text)) != text:  # innermost first
+                text = plain
+            kind = text.split(":")[-1].strip()[:60] or "?"
             causes[kind] = causes.get(kind, 0) + 1
     return causes
 

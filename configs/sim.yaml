@@ -11,8 +11,11 @@ tub:                                # how the arm puts removed obstacles down in
                                     # which hangs 8 cm below the tool, no room to go all the way down
   drop_headings_deg: [0, 30, -30, 60, -60, 90, -90]   # tool headings tried over the tub
   spot_offset: 0.07                 # release spots: a spot_grid x spot_grid grid, this far apart,
-  spot_grid: 5                      # about the tub's middle; the emptiest spot is tried first (a finer grid
-                                    # than the objects' size: beside a set-down object there is often room for the wrist)
+  spot_grid: 5                      # about the tub's middle (a finer grid than the objects' size: beside a
+                                    # set-down object there is often room for the wrist)
+  spot_order: far_first             # far_first: the tub filled from its far side towards the robot, free spots
+                                    # first, so the hand never reaches down past what it set down before;
+                                    # emptiest: the spot farthest from every set-down object first
   max_spot_plans: 3                 # spots a carrying path is planned to before giving up
   arm_clearance: 0.01               # m between the arm and anything on the way down into the tub, where a spot allows
   carry_clearance: 0.03             # m: carried to above a spot, the object's bottom this far over the rim

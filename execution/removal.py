@@ -20,6 +20,7 @@ from shelfpick.execution.collision import CollisionChecker, Held, make_checker, 
 from shelfpick.execution.grasping import exit_position
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
+from shelfpick.execution.tub_spots import release_spots
 from shelfpick.execution.world import SimWorld
 
 
@@ -254,16 +255,8 @@ def _drop_in_tub(world: SimWorld, held: Held, config: Config, rng, stats: PlanSt
     # the set-down keeps the arm farther from the tub than any path must: low in the tub, a link
     # a millimetre from a wall sags onto it and the way home starts in collision
     roomy = make_checker(world, sim.tub.arm_clearance, held=held, held_margin=sim.motion.held_margin)
-    g, step = sim.tub.spot_grid, sim.tub.spot_offset
-    spots = [((i - (g - 1) / 2) * step, (j - (g - 1) / 2) * step) for i in range(g) for j in range(g)]
     occupied = [world.pose(oid)[0][:2] - world.tub_centre for oid in world.bodies if world.in_tub(oid)]
-    # emptiest spot first (objects already set down stand on some), the middle before the rim
-    spots.sort(
-        key=lambda s_: (
-            -min((float(np.hypot(s_[0] - o[0], s_[1] - o[1])) for o in occupied), default=0.0),
-            float(np.hypot(*s_)),
-        )
-    )
+    spots = release_spots(sim.tub, occupied, base[:2] - world.tub_centre)
     with preserved(world):
         path, down, last = _plan_set_down(
             world, held, spots, facing, heights, (roomy, checker), checker, config, rng, stats

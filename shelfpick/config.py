@@ -377,6 +377,7 @@ class TubConfig(_Strict):
     drop_headings_deg: list[float]
     spot_offset: float = Field(ge=0)
     spot_grid: int = Field(ge=1)
+    spot_order: Literal["far_first", "emptiest"]
     max_spot_plans: int = Field(ge=1)
     arm_clearance: float = Field(ge=0)
     carry_clearance: float = Field(ge=0)

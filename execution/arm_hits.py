@@ -5,7 +5,7 @@ The motion is one planned with the shelf otherwise empty (so it exists, and its 
 what stands on the shelf); it is replayed here against the objects present: the way to the
 pre-grasp pose and the straight approach with the arm alone, the lift and the way back out
 with the object held, as execution will carry it (`sim.grasp.pullout_margin` from its
-neighbours). The caller restores the world (`preserved`).
+neighbours), inside the caller's `planning` block.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from shelfpick.config import Config
-from shelfpick.execution.collision import CollisionChecker, Held, hold_offset, make_checker
+from shelfpick.execution.collision import CollisionChecker, Held, hold_offset_at, make_checker, pose_fingers
 from shelfpick.execution.grasping import GraspMotion
 from shelfpick.execution.motion import JointPath
 from shelfpick.execution.world import SimWorld
@@ -46,12 +46,11 @@ def motion_hits(world: SimWorld, grasp: GraspMotion, config: Config, candidates:
         for q in poses:
             hits.update(by_body[b] for b, _, _ in checker.collisions(q) if b in by_body)
 
-    world.set_fingers(grasp.finger_travel)
+    pose_fingers(world, grasp.finger_travel)
     arm = make_checker(world, motion.collision_margin, ignore={body})
     scan(arm, _poses(grasp.to_pre, motion.rrt_check_step) + _poses(grasp.approach, motion.rrt_check_step))
     if grasp.approach.waypoints:
-        world.set_arm(grasp.approach.waypoints[-1])
-        held = Held(grasp.oid, body, *hold_offset(world, body))
+        held = Held(grasp.oid, body, *hold_offset_at(world, body, grasp.approach.waypoints[-1]))
         carry = make_checker(
             world, motion.collision_margin, held=held, ignore={body}, held_margin=config.sim.grasp.pullout_margin
         )

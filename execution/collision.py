@@ -2,8 +2,10 @@
 object not held, and the arm itself; a held object is carried along and checked too, against
 everything but the hand holding it.
 
-Checks teleport the robot (and the held object) in the live PyBullet world, so callers wrap
-planning in `preserved(world)`, which restores every body exactly afterwards.
+PyBullet's checks teleport the robot (and the held object) in the live PyBullet world, so
+callers wrap planning in `planning(world)`, which restores every body exactly afterwards; the
+compiled world's checks move nothing, and there a planning block poses its hypothetical state
+(fingers, parked objects) in the planning world alone.
 """
 
 from __future__ import annotations
@@ -51,6 +53,76 @@ def preserved(world: SimWorld):
     finally:
         pb.restoreState(stateId=state, physicsClientId=world.client)
         pb.removeState(state, physicsClientId=world.client)
+
+
+def _hypothesis(world: SimWorld):
+    """The compiled world's innermost planning block's state, or None (PyBullet's checker, or
+    outside every block: the world itself is posed then)."""
+    if not compiled(world):
+        return None
+    from shelfpick.execution.planning_world import planning_world
+
+    return planning_world(world).hypothesis
+
+
+@contextmanager
+def planning(world: SimWorld):
+    """A block that poses the world for planning (`pose_arm`, `pose_fingers`, `park`) and
+    leaves it as it was. With PyBullet's checker the physics world is posed and `preserved`
+    restores it; with the compiled world's, which never reads PyBullet's arm, the fingers and
+    parked bodies are posed in the planning world alone and PyBullet is not touched, where
+    saving and restoring its whole state took 5-10 ms a block (two per grasp planned)."""
+    if compiled(world):
+        from shelfpick.execution.planning_world import planning_world
+
+        with planning_world(world).hypothetical():
+            yield
+    else:
+        with preserved(world):
+            yield
+
+
+def pose_arm(world: SimWorld, q) -> None:
+    """The arm at q for the checks that follow in a planning block; nothing in a compiled
+    world's block, whose queries all name their configuration."""
+    if _hypothesis(world) is None:
+        world.set_arm(q)
+
+
+def pose_fingers(world: SimWorld, travel: float) -> None:
+    """The fingers at `travel` for the checkers made next (`SimWorld.set_fingers`)."""
+    h = _hypothesis(world)
+    if h is None:
+        world.set_fingers(travel)
+    else:
+        h.fingers = np.full(len(world.robot.fingers), float(travel))
+
+
+def park(world: SimWorld, bodies: list[int], pos: tuple, orn: tuple) -> None:
+    """Move bodies out of the way for the checkers made next, in the order given (the order
+    bodies are moved in changes Bullet's contact order)."""
+    h = _hypothesis(world)
+    for b in bodies:
+        if h is None:
+            pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=world.client)
+        else:
+            h.poses[b] = (tuple(pos), tuple(orn))
+
+
+def hold_offset_at(world: SimWorld, body: int, q) -> tuple[tuple, tuple]:
+    """`hold_offset` with the arm at q: in a compiled world's planning block by the planning
+    world's forward kinematics and the body's pose there, the arm left where it is."""
+    h = _hypothesis(world)
+    if h is None:
+        world.set_arm(q)
+        return hold_offset(world, body)
+    from shelfpick.execution.planning_world import planning_world
+
+    pw = planning_world(world)
+    pos, orn = pw.pinch_pose(np.asarray(q, float))
+    opos, oorn = pw.body_pose(body)
+    inv_p, inv_o = pb.invertTransform(pos.tolist(), orn.tolist())
+    return pb.multiplyTransforms(inv_p, inv_o, opos, oorn)
 
 
 class CollisionChecker:

@@ -14,12 +14,11 @@ import time
 from weakref import WeakKeyDictionary
 
 import numpy as np
-import pybullet as pb
 
 from shelfpick.config import Config
 from shelfpick.execution.appearance import plain
 from shelfpick.execution.arm_hits import motion_hits
-from shelfpick.execution.collision import preserved
+from shelfpick.execution.collision import park, planning, pose_arm
 from shelfpick.execution.grasping import GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
 from shelfpick.execution.reach_map import arm_reach
@@ -233,9 +232,9 @@ class MotionFeasibility:
         """Plan q's grasp along `directions` with `gone` parked away, the arm at home; the
         answers go into `known`, a motion found into `motions`."""
         w = self.world
-        with preserved(w):
+        with planning(w):
             self._park(gone)
-            w.set_arm(self.config.sim.robot.home)
+            pose_arm(w, self.config.sim.robot.home)
             try:
                 grasp = plan_any_direction(
                     w,
@@ -259,9 +258,7 @@ class MotionFeasibility:
         w = self.world
         # in a fixed order: a set's order follows PYTHONHASHSEED, and the order bodies are
         # moved in changes Bullet's contact order, so physics after this would differ per process
-        for oid in sorted(gone):
-            if oid in w.bodies:
-                pb.resetBasePositionAndOrientation(w.bodies[oid], AWAY, (0, 0, 0, 1), physicsClientId=w.client)
+        park(w, [w.bodies[oid] for oid in sorted(gone) if oid in w.bodies], AWAY, (0, 0, 0, 1))
 
     def _explain(self, model: GraspModel, q: int, remaining: int, directions: list[float], why: str) -> str:
         """The refusal of q in `remaining`, with its reasons where they can be found."""
@@ -288,7 +285,7 @@ class MotionFeasibility:
         best: list[int] | None = None
         w = self.world
         for grasp in motions:
-            with preserved(w):
+            with planning(w):
                 self._park(gone)
                 hits = motion_hits(w, grasp, self.config, present)
             ranked = sorted((model.scene.index(o) for o in hits), key=lambda i: (model.dist[q, i], model.id_order[i]))

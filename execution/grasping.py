@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shelfpick.config import Config
-from shelfpick.execution.collision import CollisionChecker, Held, hold_offset, make_checker, preserved
+from shelfpick.execution.collision import CollisionChecker, Held, hold_offset_at, make_checker, planning, pose_fingers
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
 from shelfpick.execution.world import SimWorld
@@ -132,9 +132,8 @@ def _way_out(
     motion = config.sim.motion
     body = world.bodies[obj.id]
     up = np.array([0.0, 0.0, config.sim.grasp.lift])
-    with preserved(world):
-        world.set_arm(q_grasp)
-        held = Held(obj.id, body, *hold_offset(world, body))
+    with planning(world):
+        held = Held(obj.id, body, *hold_offset_at(world, body, q_grasp))
         carry = make_checker(world, motion.collision_margin, held=held, held_vs_others=False)
         lift = cartesian_line(world, carry, q_grasp, grasp_pos, grasp_pos + up, orn, motion, stats)
         back = cartesian_line(world, carry, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion, stats)
@@ -172,7 +171,7 @@ def plan_grasp(
     stats: PlanStats,
     must_exit: bool = False,
 ) -> GraspMotion:
-    """Plan with the fingers pre-shaped; the caller restores the world (`preserved`).
+    """Plan with the fingers pre-shaped, inside the caller's `planning` block (which puts them back).
 
     `must_exit` (the target) also checks the straight way out of the shelf when the approach
     began inside it; obstacles are carried to the tub in free space instead."""
@@ -182,7 +181,7 @@ def plan_grasp(
     last: MotionError | None = None
     # levels whose opening the stroke caps alike are one opening, tried once
     for travel in dict.fromkeys(preshape_travel(obj, phi, config, k) for k in preshape_levels(obj, config)):
-        world.set_fingers(travel)
+        pose_fingers(world, travel)
         # after the fingers: the compiled world's checker takes them as they stand when made
         checker = make_checker(world, motion.collision_margin, ignore={world.bodies[obj.id]})
         for flip in (False, True):

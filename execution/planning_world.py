@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
 from weakref import WeakKeyDictionary
@@ -66,6 +68,16 @@ class _Geoms:
     standing: list[int]
     held: list[int] = field(default_factory=list)
     local: list[pin.SE3] = field(default_factory=list)  # each shape's placement in the body's frame
+
+
+@dataclass
+class Hypothesis:
+    """What a planning block poses differently from PyBullet (`PlanningWorld.hypothetical`):
+    the fingers' joint values, and bodies' poses (objects parked away); the rest is read from
+    PyBullet as it stands."""
+
+    fingers: np.ndarray | None = None
+    poses: dict[int, tuple] = field(default_factory=dict)
 
 
 class PlanningWorld:
@@ -172,6 +184,8 @@ class PlanningWorld:
         self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
         self.rules: tuple | None = None
         self._ik_cache: OrderedDict[tuple[bytes, bytes, bytes], np.ndarray] = OrderedDict()
+        # the state the innermost planning block poses, or None outside every block
+        self.hypothesis: Hypothesis | None = None
 
     # -- building ----------------------------------------------------------------------------
     def _add_static(self, geom: pin.GeometryModel, body: int) -> _Geoms:
@@ -233,12 +247,31 @@ class PlanningWorld:
         self.rules = key
 
     # -- state -------------------------------------------------------------------------------
+    @contextmanager
+    def hypothetical(self) -> Iterator[Hypothesis]:
+        """A block in which the fingers and parked bodies are posed here alone
+        (`collision.pose_fingers`, `collision.park`), PyBullet untouched, and forgotten at its
+        end: what `preserved` does for PyBullet's checker without saving and restoring the
+        physics world's whole state (5-10 ms each). A nested block starts from its parent's."""
+        before = self.hypothesis
+        self.hypothesis = Hypothesis() if before is None else Hypothesis(before.fingers, dict(before.poses))
+        try:
+            yield self.hypothesis
+        finally:
+            self.hypothesis = before
+
+    def body_pose(self, body: int) -> tuple:
+        """The body's (position, orientation): the hypothesis's where it parks the body, else PyBullet's."""
+        h = self.hypothesis
+        if h is not None and body in h.poses:
+            return h.poses[body]
+        return pb.getBasePositionAndOrientation(body, physicsClientId=self.world.client)
+
     def sync(self) -> None:
-        """Take every body's pose from PyBullet (cheap: a few dozen reads); the compiled world
-        then stands as the physics world does."""
-        c = self.world.client
+        """Take every body's pose from PyBullet, or the hypothesis where it parks one (cheap: a
+        few dozen reads); the compiled world then stands as the physics world does."""
         for b, e in self.bodies.items():
-            pose = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+            pose = self.body_pose(b)
             if self._poses.get(b) == pose:
                 continue
             self._poses[b] = pose
@@ -247,6 +280,9 @@ class PlanningWorld:
                 self.geom.geometryObjects[g].placement = at * local
 
     def fingers(self) -> np.ndarray:
+        h = self.hypothesis
+        if h is not None and h.fingers is not None:
+            return h.fingers.copy()
         c, r = self.world.client, self.world.robot
         return np.array([pb.getJointState(r.body, j, physicsClientId=c)[0] for j in r.fingers])
 

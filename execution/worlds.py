@@ -23,7 +23,7 @@ import numpy as np
 
 from shelfpick.config import Config
 from shelfpick.execution.appearance import plain
-from shelfpick.execution.collision import preserved
+from shelfpick.execution.collision import planning
 from shelfpick.execution.feasibility import MotionFeasibility, direction_tries, plan_any_direction, query_rng
 from shelfpick.execution.grasping import GraspMotion
 from shelfpick.execution.motion import PlanStats
@@ -78,7 +78,7 @@ class SharedWorld:
         model = policy.grasp_model(scene, oid)
         q = scene.index(oid)
         gone = [o for o in self.truth.scene.ids if o not in present]
-        with preserved(self.truth):
+        with planning(self.truth):
             grasp = plan_any_direction(
                 self.truth, model, q, model.all, self.truth.arm_q(), self.config, self.seed, gone, stats
             )
@@ -124,7 +124,7 @@ class TwinWorld:
         hook = decision.feasibility
         verified = hook.verified_angles(oid) if isinstance(hook, MotionFeasibility) else []
         tries = verified + [phi for phi in direction_tries(model, q, model.all, self.config) if phi not in verified]
-        with preserved(bw):
+        with planning(bw):
             grasp = plan_any_direction(
                 bw, model, q, model.all, np.array(self.config.sim.robot.home), self.config, self.seed, [], stats, tries
             )

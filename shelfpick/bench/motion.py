@@ -42,7 +42,7 @@ def _in_world(config: Config, world: str) -> Config:
 
 
 def _grasp_rows(scene, config: Config, world: str, seed: int, instance: int, scene_s: int) -> list[dict]:
-    from shelfpick.execution.collision import compiled, preserved
+    from shelfpick.execution.collision import compiled, planning, pose_arm
     from shelfpick.execution.feasibility import direction_tries, query_rng
     from shelfpick.execution.grasping import plan_grasp
     from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
@@ -65,8 +65,8 @@ def _grasp_rows(scene, config: Config, world: str, seed: int, instance: int, sce
                 continue
             obj = scene.objects[q]
             t0, c0 = time.perf_counter(), time.process_time()
-            with preserved(w):
-                w.set_arm(home)
+            with planning(w):
+                pose_arm(w, home)
                 try:
                     plan_grasp(w, obj, tries[0], home, config, query_rng(seed, obj.id, (), tries[0]), PlanStats())
                     found, why = True, None

@@ -12,6 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 import pybullet as pb
+from scipy.linalg import lapack
 
 from shelfpick.config import MotionConfig
 from shelfpick.execution.collision import compiled
@@ -92,12 +93,22 @@ def _jacobian(world: SimWorld, q: np.ndarray, pose_at_q, step: float) -> np.ndar
     return jac
 
 
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with a x = b, by LAPACK's dgesv (LU with partial pivoting), the routine np.linalg.solve
+    calls: the same answer to the bit (20 000 of 20 000 random damped 6x6 systems) at a quarter
+    of the cost, which on these small systems is numpy's per-call checks."""
+    _, _, x, info = lapack.dgesv(a, b)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return x
+
+
 def bounded_step(q, jac, err, damp, lower, upper) -> np.ndarray:
     """A damped least-squares step that leaves a joint at its limit out of the solve instead of
     clipping it, so the other joints make up for it (clipping alone stalls the step there)."""
     # the first solve with every joint in it, as the loop below would make it (jac * all-ones is
     # jac): most steps stay inside the limits and end here
-    new = q + jac.T @ np.linalg.solve(jac @ jac.T + damp, err)
+    new = q + jac.T @ _solve(jac @ jac.T + damp, err)
     over = (new < lower) | (new > upper)
     if not over.any():
         return new
@@ -105,7 +116,7 @@ def bounded_step(q, jac, err, damp, lower, upper) -> np.ndarray:
     q = np.where(over, np.clip(new, lower, upper), q)
     for _ in range(len(q) - 1):
         J = jac * free
-        dq = J.T @ np.linalg.solve(J @ J.T + damp, err)
+        dq = J.T @ _solve(J @ J.T + damp, err)
         new = q + dq
         over = free & ((new < lower) | (new > upper))
         if not over.any():
@@ -253,8 +264,8 @@ def closed_form_ik(
         refs.append(rng.uniform(r.lower, r.upper))
     if not refs:
         return None
-    q7 = np.concatenate([q7_sweep(r.lower[6], r.upper[6], motion.ik_q7_step), [q[6] for q in refs]])
-    sols = pw.ik(pos, orn, q7)
+    sweep = q7_sweep(r.lower[6], r.upper[6], motion.ik_q7_step)
+    sols = pw.ik(pos, orn, sweep, np.array([q[6] for q in refs]))
     if len(sols) == 0:
         return None
     tried = np.zeros(len(sols), dtype=bool)

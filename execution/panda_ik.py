@@ -109,11 +109,21 @@ def flange_ik_batch(
 ) -> tuple[np.ndarray, np.ndarray]:
     """`flange_ik` for pairs (targets[i], q7[i]) at once: the configurations (k, 7) and, for
     each, the index i of the pair it solves (a straight line's waypoints in one call)."""
+    sols, which, _ = flange_ik_rows(targets, q7, lower, upper, tol)
+    return sols, which
+
+
+def flange_ik_rows(
+    targets: np.ndarray, q7: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float = 1e-9
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`flange_ik_batch`, with each configuration's branch (0-7: t root, q6 branch, shoulder
+    sign) beside its pair index. The answers are listed branch by branch, pair by pair within
+    a branch, so two calls' answers merge into the one call's order over both (`PlanningWorld.ik`)."""
     q7 = _wrap(np.asarray(q7, float), lower[6], upper[6])
     keep = ~np.isnan(q7)
     q7, targets, index = q7[keep], np.asarray(targets, float)[keep], np.flatnonzero(keep)
     if len(q7) == 0:
-        return np.zeros((0, 7)), np.zeros(0, dtype=int)
+        return np.zeros((0, 7)), np.zeros(0, dtype=int), np.zeros(0, dtype=int)
     t07 = targets @ _inv(_link(0.0, FLANGE_D, 0.0, np.zeros(1)))[0]
     t06 = t07 @ _inv(_link(*DH[6], q7))
     r6, o6 = t06[:, :3, :3], t06[:, :3, 3]
@@ -158,12 +168,14 @@ def flange_ik_batch(
     sols = list(np.stack(sols, axis=1).reshape(8, len(q7), 7))
     cand = np.concatenate(sols)
     which = np.tile(index, len(sols))
+    branch = np.repeat(np.arange(len(sols)), len(index))
     for j in range(7):
         cand[:, j] = _wrap(cand[:, j], lower[j], upper[j])
     ok = ~np.isnan(cand).any(axis=1)
-    cand, which = cand[ok], which[ok]
+    cand, which, branch = cand[ok], which[ok], branch[ok]
     if len(cand) == 0:
-        return cand, which
+        return cand, which, branch
     goal = np.asarray(targets)[np.searchsorted(index, which)]
     err = np.abs(flange_fk(cand) - goal).reshape(len(cand), -1).max(axis=1)
-    return cand[err <= tol], which[err <= tol]
+    good = err <= tol
+    return cand[good], which[good], branch[good]

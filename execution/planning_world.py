@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 
-from shelfpick.execution.panda_ik import flange_ik, flange_ik_batch
+from shelfpick.execution.panda_ik import flange_ik_batch, flange_ik_rows
 from shelfpick.execution.robot_model import ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, PINCH_LINK, robot_urdf_path
 from shelfpick.execution.world import SimWorld
 
@@ -183,7 +183,7 @@ class PlanningWorld:
         self.gdata = pin.GeometryData(geom)
         self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
         self.rules: tuple | None = None
-        self._ik_cache: OrderedDict[tuple[bytes, bytes, bytes], np.ndarray] = OrderedDict()
+        self._ik_cache: OrderedDict[tuple, object] = OrderedDict()
         # the state the innermost planning block poses, or None outside every block
         self.hypothesis: Hypothesis | None = None
 
@@ -319,26 +319,53 @@ class PlanningWorld:
         jac = pin.getFrameJacobian(self.model, self.data, self.pinch_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         return jac[:, : len(q)]
 
-    def ik(self, pos, orn, q7: np.ndarray) -> np.ndarray:
-        """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for the given
-        values of q7 (closed form, `panda_ik`), read-only.
+    def ik(self, pos, orn, sweep: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for q7 each
+        value of `sweep` and then of `extra`, in the order one closed-form call over both lists
+        them (`panda_ik.flange_ik`), read-only.
 
-        The answers of the last `ik_cache_poses` questions are kept: a grasp pose is solved
-        again for every further IK solution tried, each preshape and each state the hook asks
-        about, and the sweep is the same every time (the key is the exact numbers asked)."""
-        key = (np.asarray(pos, float).tobytes(), np.asarray(orn, float).tobytes(), np.asarray(q7, float).tobytes())
+        The answers of the last `ik_cache_poses` questions are kept, and the sweep's part of
+        each on its own: a grasp pose is solved again for every further IK solution tried, each
+        preshape and each state the hook asks about, always with the same sweep but with other
+        seeds' q7 (`extra`), whose few values cost half of what the 120 of the sweep do."""
+        extra = np.zeros(0) if extra is None else np.asarray(extra, float)
+        sweep = np.asarray(sweep, float)
+        p, o = np.asarray(pos, float).tobytes(), np.asarray(orn, float).tobytes()
+        key = (p, o, sweep.tobytes(), extra.tobytes())
+        known = self._recall(key)
+        if known is not None:
+            return known
+        flange = (self.base.inverse() * _se3(pos, orn) * self.pinch_in_flange.inverse()).homogeneous
+        part = self._recall((p, o, sweep.tobytes()))
+        if part is None:
+            # one call over both (a call's cost is mostly numpy's per-call overhead); the sweep's
+            # rows, in their order, are what a call over the sweep alone gives
+            q7 = np.concatenate((sweep, extra))
+            sols, which, branch = flange_ik_rows(np.broadcast_to(flange, (len(q7), 4, 4)), q7, self.lower, self.upper)
+            mine = which < len(sweep)
+            self._keep((p, o, sweep.tobytes()), (sols[mine], which[mine], branch[mine]))
+        elif len(extra):
+            more = flange_ik_rows(np.broadcast_to(flange, (len(extra), 4, 4)), extra, self.lower, self.upper)
+            which = np.concatenate((part[1], more[1] + len(sweep)))
+            branch = np.concatenate((part[2], more[2]))
+            # branch by branch, then by the q7 value's place in sweep + extra: one call's order
+            sols = np.concatenate((part[0], more[0]))[np.lexsort((which, branch))]
+        else:
+            sols = part[0].copy()
+        sols.setflags(write=False)
+        self._keep(key, sols)
+        return sols
+
+    def _recall(self, key: tuple):
         known = self._ik_cache.get(key)
         if known is not None:
             self._ik_cache.move_to_end(key)
-            return known
-        pinch = _se3(pos, orn)
-        flange = self.base.inverse() * pinch * self.pinch_in_flange.inverse()
-        sols = flange_ik(flange.homogeneous, q7, self.lower, self.upper)
-        sols.setflags(write=False)
-        self._ik_cache[key] = sols
+        return known
+
+    def _keep(self, key: tuple, value) -> None:
+        self._ik_cache[key] = value
         while len(self._ik_cache) > self.world.config.sim.motion.ik_cache_poses:
             self._ik_cache.popitem(last=False)
-        return sols
 
     def line_ik(self, q_start, positions: np.ndarray, orn, max_step: float) -> list[np.ndarray]:
         """Configurations reaching `positions` in turn with the tool at `orn` and q7 held at its
@@ -351,8 +378,13 @@ class PlanningWorld:
             self._flange_targets(positions, orn), np.full(len(positions), q_prev[6]), self.lower, self.upper
         )
         out: list[np.ndarray] = []
+        # each waypoint's solutions in the order the batch lists them (a stable sort by
+        # waypoint), split once: a mask over all of them per waypoint was most of the loop's cost
+        order = np.argsort(which, kind="stable")
+        bounds = np.searchsorted(which[order], np.arange(len(positions) + 1))
+        sols = sols[order]
         for k in range(len(positions)):
-            mine = sols[which == k]
+            mine = sols[bounds[k] : bounds[k + 1]]
             if len(mine) == 0:
                 break
             step = np.abs(mine - q_prev).max(axis=1)

@@ -136,17 +136,22 @@ class CompiledChecker(CollisionChecker):
 
     def first_blocked(self, qs: np.ndarray) -> int:
         """`CollisionChecker.first_blocked`: limits for all rows in numpy, then one call into
-        C++ per configuration, the held object placed once."""
+        C++ per configuration, each written into the checker's one query buffer (the fingers'
+        part stays), the model made this checker's once: OMPL's edges are mostly a few
+        configurations long, so what a call costs besides the checks counts."""
         qs = np.asarray(qs, float)
         if len(qs) == 0:
             return 0
-        inside: list[bool] = np.all((qs >= self._lower) & (qs <= self._upper), axis=1).tolist()
-        self._pose(qs[0])
-        full = np.hstack([qs, np.broadcast_to(self._tail, (len(qs), len(self._tail)))])
-        model, data, manager = self.pw.model, self.pw.data, self.manager
-        for k, (q, ok) in enumerate(zip(full, inside)):
+        inside: list[bool] = ((qs >= self._lower) & (qs <= self._upper)).all(axis=1).tolist()
+        if self.pw.user is not self:
+            self._take()
+        model, data, manager, buf, n = self.pw.model, self.pw.data, self.manager, self._buf, len(self._lo)
+        for k, ok in enumerate(inside):
             self.checks += 1
-            if not ok or pin.computeCollisions(model, data, manager, q, True):
+            if not ok:
+                return k
+            buf[:n] = qs[k]
+            if pin.computeCollisions(model, data, manager, buf, True):
                 return k
         return len(qs)
 

@@ -145,9 +145,11 @@ class PlanningWorld:
 
         # the pairs a checker may ask about; each checker switches on the ones it needs
         self.pair_index: dict[tuple[int, int], int] = {}
+        ends: list[tuple[int, int]] = []  # each pair's two geometries, in the model's order
 
         def pair(a: int, b: int) -> None:
-            self.pair_index[(a, b)] = len(geom.collisionPairs)
+            self.pair_index[(a, b)] = len(ends)
+            ends.append((a, b))
             geom.addCollisionPair(pin.CollisionPair(a, b))
 
         others = [g for e in self.bodies.values() for g in e.standing]
@@ -169,7 +171,9 @@ class PlanningWorld:
                     pair(a, h)
         self.geom = geom
         # each pair's two geometries, for switching pairs on by matrix (`pair_settings`)
-        self.pair_ends = np.array([(c.first, c.second) for c in geom.collisionPairs], dtype=int).reshape(-1, 2)
+        # (read back from the model pair by pair, they took longer than building the rest)
+        assert len(ends) == len(geom.collisionPairs)
+        self.pair_ends = np.array(ends, dtype=int).reshape(-1, 2)
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
         # the objects' copies riding on joint 7, and which of them are switched on now for the

@@ -11,6 +11,7 @@ import hashlib
 import os
 import tempfile
 import xml.etree.ElementTree as ET
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -49,7 +50,10 @@ def _panda_without_hand() -> ET.Element:
     return root
 
 
+@lru_cache(maxsize=1)
 def combined_urdf_text() -> str:
+    """The merged URDF's text, built once per process from files that do not change while it
+    runs: parsing and writing the XML again took a few milliseconds per world built."""
     root = _panda_without_hand()
     gripper = ET.fromstring(gripper_urdf_text())
     known = {m.get("name") for m in root.iter("material") if m.get("name")}

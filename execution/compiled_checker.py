@@ -142,7 +142,7 @@ class CompiledChecker(CollisionChecker):
         qs = np.asarray(qs, float)
         if len(qs) == 0:
             return 0
-        inside: list[bool] = ((qs >= self._lower) & (qs <= self._upper)).all(axis=1).tolist()
+        inside = np.all((qs >= self._lower) & (qs <= self._upper), axis=1).tolist()
         if self.pw.user is not self:
             self._take()
         model, data, manager, buf, n = self.pw.model, self.pw.data, self.manager, self._buf, len(self._lo)

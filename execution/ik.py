@@ -168,30 +168,50 @@ def _rotation(orn: tuple[float, ...]) -> np.ndarray:
     return out
 
 
-def _within_tol(err: np.ndarray, tol_p: float, tol_o: float) -> bool:
-    # math.sqrt of the dot product is what np.linalg.norm computes for a vector, without its checks
-    p, o = err[:3], err[3:]
-    return math.sqrt(p.dot(p)) <= tol_p and math.sqrt(o.dot(o)) <= tol_o
+@lru_cache(maxsize=16)
+def _damping(damping: float) -> np.ndarray:
+    out = damping**2 * np.eye(6)
+    out.setflags(write=False)
+    return out
 
 
 def _compiled_line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig) -> np.ndarray | None:
     """`line_step` on Pinocchio's kinematics: the same damped, limit-aware Newton steps with
-    the exact Jacobian (no finite differences) and a double-precision rotation error."""
+    the exact Jacobian (no finite differences) and a double-precision rotation error.
+
+    The rotation error is the world-axes rotation vector log(R_goal R^T), which the
+    Jacobian's angular rows (world axes) move; the Jacobian is computed only where a step is
+    taken. Written out on the planning world's model in one loop: a plan's straight lines take
+    thousands of these steps, and the calls between them cost as much as the kinematics.
+    Lengths are compared as math.sqrt of the dot product, which is what np.linalg.norm
+    computes for a vector, without its checks."""
+    import pinocchio as pin
+
     from shelfpick.execution.planning_world import planning_world
 
     pw, r = planning_world(world), world.robot
+    model, data, frame = pw.model, pw.data, pw.pinch_frame
+    aligned = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     rot = _rotation(tuple(float(v) for v in orn))
     tol_p, tol_o = motion.line_ik_position_tol, motion.line_ik_orientation_tol
-    damp = motion.line_ik_damping**2 * np.eye(6)
+    damp = _damping(motion.line_ik_damping)
+    goal = np.asarray(pos)
     q = np.asarray(q_prev, float).copy()
-    for _ in range(motion.line_ik_iterations):
-        err, _ = pw.pinch_error(q, pos, rot, jacobian=False)
-        if _within_tol(err, tol_p, tol_o):
+    full = np.zeros(model.nq)  # the arm's joints first in the model, the fingers at 0 after them
+    n = len(q)
+    for k in range(motion.line_ik_iterations + 1):
+        full[:n] = q
+        pin.forwardKinematics(model, data, full)
+        m = pin.updateFramePlacement(model, data, frame)
+        dp = goal - m.translation
+        dw = pin.log3(rot @ m.rotation.T)
+        if math.sqrt(dp.dot(dp)) <= tol_p and math.sqrt(dw.dot(dw)) <= tol_o:
             return q
-        q = bounded_step(q, pw.pinch_jacobian(q), err, damp, r.lower, r.upper)
-    err, _ = pw.pinch_error(q, pos, rot, jacobian=False)
-    if _within_tol(err, tol_p, tol_o):
-        return q
+        if k == motion.line_ik_iterations:
+            return None
+        pin.computeJointJacobians(model, data, full)
+        jac = pin.getFrameJacobian(model, data, frame, aligned)[:, :n]
+        q = bounded_step(q, jac, np.concatenate((dp, dw)), damp, r.lower, r.upper)
     return None
 
 

@@ -303,26 +303,6 @@ class PlanningWorld:
         xyzq = pin.SE3ToXYZQUAT(m)
         return np.array(xyzq[:3]), np.array(xyzq[3:])
 
-    def pinch_error(self, q, pos, rot: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """(position and rotation error from the pinch pose at q to (pos, rot), the world-frame
-        Jacobian of the pinch pose at q or None): the rotation error as the world-axes rotation
-        vector log(R_goal R^T), which the Jacobian's angular rows (world axes) move."""
-        full = np.concatenate((q, self._no_fingers))
-        pin.forwardKinematics(self.model, self.data, full)
-        m = pin.updateFramePlacement(self.model, self.data, self.pinch_frame)
-        err = np.concatenate([np.asarray(pos) - m.translation, pin.log3(rot @ m.rotation.T)])
-        if not jacobian:
-            return err, None
-        return err, self.pinch_jacobian(q)
-
-    def pinch_jacobian(self, q) -> np.ndarray:
-        """The world-frame Jacobian (6, 7) of the pinch pose at arm configuration q: asked for
-        apart from the error, so that a Newton step that has converged does not compute it."""
-        full = np.concatenate((q, self._no_fingers))
-        pin.computeJointJacobians(self.model, self.data, full)
-        jac = pin.getFrameJacobian(self.model, self.data, self.pinch_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return jac[:, : len(q)]
-
     def ik(self, pos, orn, sweep: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for q7 each
         value of `sweep` and then of `extra`, in the order one closed-form call over both lists

@@ -78,8 +78,9 @@ def flange_fk(q: np.ndarray) -> np.ndarray:
     return t[0] if one else t
 
 
-def _wrap(q: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """The angle's representative in [lo, lo + 2 pi), NaN where that lies above hi."""
+def _wrap(q: np.ndarray, lo, hi) -> np.ndarray:
+    """The angle's representative in [lo, lo + 2 pi), NaN where that lies above hi (lo and hi
+    scalars, or one per column of q)."""
     w = lo + np.mod(q - lo, 2 * np.pi)
     return np.where(w <= hi + 1e-12, np.minimum(w, hi), np.nan)
 
@@ -91,6 +92,10 @@ def _inv(t: np.ndarray) -> np.ndarray:
     out[..., :3, 3] = -np.einsum("...ij,...j->...i", rt, t[..., :3, 3])
     out[..., 3, 3] = 1.0
     return out
+
+
+# joint 7's frame from the flange's (a fixed offset along the axis)
+_FLANGE_INV = _inv(_link(0.0, FLANGE_D, 0.0, np.zeros(1)))[0]
 
 
 def flange_ik(
@@ -124,7 +129,7 @@ def flange_ik_rows(
     q7, targets, index = q7[keep], np.asarray(targets, float)[keep], np.flatnonzero(keep)
     if len(q7) == 0:
         return np.zeros((0, 7)), np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-    t07 = targets @ _inv(_link(0.0, FLANGE_D, 0.0, np.zeros(1)))[0]
+    t07 = targets @ _FLANGE_INV
     t06 = t07 @ _inv(_link(*DH[6], q7))
     r6, o6 = t06[:, :3, :3], t06[:, :3, 3]
     p = np.einsum("mji,mj->mi", r6, SHOULDER - o6)  # O2 seen from O6, in frame 6
@@ -169,8 +174,7 @@ def flange_ik_rows(
     cand = np.concatenate(sols)
     which = np.tile(index, len(sols))
     branch = np.repeat(np.arange(len(sols)), len(index))
-    for j in range(7):
-        cand[:, j] = _wrap(cand[:, j], lower[j], upper[j])
+    cand = _wrap(cand, np.asarray(lower, float), np.asarray(upper, float))  # every joint at once, element by element
     ok = ~np.isnan(cand).any(axis=1)
     cand, which, branch = cand[ok], which[ok], branch[ok]
     if len(cand) == 0:

@@ -15,9 +15,21 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from shelfpick.errors import ConfigError
-from shelfpick.execution.collision import CollisionChecker, Held, make_checker, preserved
+from shelfpick.execution.collision import (
+    CollisionChecker,
+    Held,
+    hold_offset,
+    hold_offset_at,
+    make_checker,
+    park,
+    planning,
+    pose_arm,
+    pose_fingers,
+    preserved,
+)
 from shelfpick.execution.compiled_checker import CompiledChecker
 from shelfpick.execution.episode import run_episode
+from shelfpick.execution.grasping import plan_grasp
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import PlanStats, cartesian_line, horizontal_grasp
 from shelfpick.execution.panda_ik import flange_fk, flange_ik
@@ -222,6 +234,84 @@ def test_the_world_follows_a_parked_object(world, compiled_config):
     assert planning_world(world) is before
 
 
+def _state(world):
+    """Everything a planning block could disturb in PyBullet: every body's pose, every joint."""
+    c = world.client
+    poses = [pb.getBasePositionAndOrientation(b, physicsClientId=c) for b in [*world.bodies.values(), world.robot.body]]
+    joints = [
+        pb.getJointState(world.robot.body, j, physicsClientId=c)[:2] for j in [*world.robot.arm, *world.robot.fingers]
+    ]
+    return poses, joints
+
+
+def test_a_planning_block_poses_the_compiled_world_alone(world, compiled_config):
+    """Inside `planning`, a compiled world's parked object, fingers and arm are posed in the
+    planning world only: checkers made there see them, PyBullet is untouched (no state saved or
+    restored), and after the block the checkers see PyBullet's world again."""
+    margin = compiled_config.sim.motion.collision_margin
+    rng = np.random.default_rng(1)
+    obj = world.scene.get("a")
+    q = solve_ik(world, (obj.x, obj.y, 0.07), horizontal_grasp(-math.pi / 2), compiled_config.sim.motion, rng)
+    assert q is not None
+    before = _state(world)
+    pw = planning_world(world)
+    with planning(world):
+        park(world, [world.bodies["a"]], (0.0, 0.0, -5.0), (0.0, 0.0, 0.0, 1.0))
+        pose_fingers(world, 0.02)
+        pose_arm(world, q)
+        checker = make_checker(world, margin)
+        assert "a" not in checker.describe(q)
+        assert np.array_equal(checker.fingers, [0.02] * len(world.robot.fingers))
+        with planning(world):  # a nested block starts from its parent's state, and drops its own
+            pose_fingers(world, 0.01)
+            assert "a" not in make_checker(world, margin).describe(q)
+        assert np.array_equal(make_checker(world, margin).fingers, [0.02] * len(world.robot.fingers))
+        assert _state(world) == before
+    assert pw.hypothesis is None
+    assert _state(world) == before
+    assert "a" in make_checker(world, margin).describe(q)
+
+
+def test_a_hold_in_a_planning_block_is_the_one_pybullet_gives(world):
+    """The held object's offset from the planning world's kinematics, the arm left where it is,
+    is the one PyBullet gives with the arm posed there (to PyBullet's single precision)."""
+    q = np.array([0.3, 0.4, -0.2, -2.0, 0.1, 2.2, 0.5])
+    body = world.bodies["b"]
+    with preserved(world):
+        world.set_arm(q)
+        want = hold_offset(world, body)
+    before = _state(world)
+    with planning(world):
+        got = hold_offset_at(world, body, q)
+    assert _state(world) == before
+    assert np.abs(np.subtract(got[0], want[0])).max() < 1e-6
+    assert abs(abs(float(np.dot(got[1], want[1]))) - 1.0) < 1e-6
+
+
+def test_planning_a_grasp_in_a_compiled_world_leaves_pybullet_alone(world, compiled_config, monkeypatch):
+    """No PyBullet state is saved, restored or written while a grasp is planned in a compiled
+    world's planning block (a whole grasp motion is found here)."""
+    calls: list[str] = []
+    for name in (
+        "saveState",
+        "restoreState",
+        "resetJointState",
+        "resetJointStatesMultiDof",
+        "resetBasePositionAndOrientation",
+    ):
+        real = getattr(pb, name)
+        monkeypatch.setattr(pb, name, lambda *a, _n=name, _f=real, **k: (calls.append(_n), _f(*a, **k))[1])
+    home = np.array(compiled_config.sim.robot.home)
+    obj = world.scene.get("a")
+    before = _state(world)
+    with planning(world):
+        pose_arm(world, home)
+        grasp = plan_grasp(world, obj, -math.pi / 2, home, compiled_config, np.random.default_rng(0), PlanStats())
+    assert grasp.to_pre.waypoints and grasp.approach.waypoints
+    assert calls == []
+    assert _state(world) == before
+
+
 def test_a_straight_line_in_closed_form_stays_on_the_line(world, compiled_config):
     motion = compiled_config.sim.motion
     home = np.array(compiled_config.sim.robot.home)
@@ -363,6 +453,21 @@ def test_ik_answers_are_kept_per_question(world):
     assert np.array_equal(again, first)
     with pytest.raises(ValueError):
         again[0, 0] = 0.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(ARM, st.lists(st.floats(-3.5, 3.5, allow_nan=False), max_size=6))
+def test_ik_with_a_kept_sweep_answers_as_one_call(world, q, extra):
+    """A sweep kept from an earlier question, with other seeds' q7 solved apart and merged,
+    gives the very answers, in the very order, of one closed-form call over both."""
+    pw = planning_world(world)
+    pos, orn = pw.pinch_pose(q)
+    sweep = np.linspace(-2.8, 2.8, 30)
+    pw.ik(pos, orn, sweep, np.array([0.1]))  # keeps the sweep's part of this pose
+    got = pw.ik(pos, orn, sweep, np.array(extra))
+    flange = (pw.base.inverse() * pin.XYZQUATToSE3(np.r_[pos, orn]) * pw.pinch_in_flange.inverse()).homogeneous
+    want = flange_ik(flange, np.concatenate((sweep, extra)), pw.lower, pw.upper)
+    assert np.array_equal(got, want)
 
 
 def test_an_unknown_simplifier_is_refused(tmp_path):

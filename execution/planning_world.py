@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
 from weakref import WeakKeyDictionary
@@ -28,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 
-from shelfpick.execution.panda_ik import flange_ik, flange_ik_batch
+from shelfpick.execution.panda_ik import flange_ik_batch, flange_ik_rows
 from shelfpick.execution.robot_model import ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, PINCH_LINK, robot_urdf_path
 from shelfpick.execution.world import SimWorld
 
@@ -66,6 +68,16 @@ class _Geoms:
     standing: list[int]
     held: list[int] = field(default_factory=list)
     local: list[pin.SE3] = field(default_factory=list)  # each shape's placement in the body's frame
+
+
+@dataclass
+class Hypothesis:
+    """What a planning block poses differently from PyBullet (`PlanningWorld.hypothetical`):
+    the fingers' joint values, and bodies' poses (objects parked away); the rest is read from
+    PyBullet as it stands."""
+
+    fingers: np.ndarray | None = None
+    poses: dict[int, tuple] = field(default_factory=dict)
 
 
 class PlanningWorld:
@@ -133,9 +145,11 @@ class PlanningWorld:
 
         # the pairs a checker may ask about; each checker switches on the ones it needs
         self.pair_index: dict[tuple[int, int], int] = {}
+        ends: list[tuple[int, int]] = []  # each pair's two geometries, in the model's order
 
         def pair(a: int, b: int) -> None:
-            self.pair_index[(a, b)] = len(geom.collisionPairs)
+            self.pair_index[(a, b)] = len(ends)
+            ends.append((a, b))
             geom.addCollisionPair(pin.CollisionPair(a, b))
 
         others = [g for e in self.bodies.values() for g in e.standing]
@@ -157,7 +171,9 @@ class PlanningWorld:
                     pair(a, h)
         self.geom = geom
         # each pair's two geometries, for switching pairs on by matrix (`pair_settings`)
-        self.pair_ends = np.array([(c.first, c.second) for c in geom.collisionPairs], dtype=int).reshape(-1, 2)
+        # (read back from the model pair by pair, they took longer than building the rest)
+        assert len(ends) == len(geom.collisionPairs)
+        self.pair_ends = np.array(ends, dtype=int).reshape(-1, 2)
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
         # the objects' copies riding on joint 7, and which of them are switched on now for the
@@ -171,7 +187,9 @@ class PlanningWorld:
         self.gdata = pin.GeometryData(geom)
         self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
         self.rules: tuple | None = None
-        self._ik_cache: OrderedDict[tuple[bytes, bytes, bytes], np.ndarray] = OrderedDict()
+        self._ik_cache: OrderedDict[tuple, object] = OrderedDict()
+        # the state the innermost planning block poses, or None outside every block
+        self.hypothesis: Hypothesis | None = None
 
     # -- building ----------------------------------------------------------------------------
     def _add_static(self, geom: pin.GeometryModel, body: int) -> _Geoms:
@@ -233,12 +251,31 @@ class PlanningWorld:
         self.rules = key
 
     # -- state -------------------------------------------------------------------------------
+    @contextmanager
+    def hypothetical(self) -> Iterator[Hypothesis]:
+        """A block in which the fingers and parked bodies are posed here alone
+        (`collision.pose_fingers`, `collision.park`), PyBullet untouched, and forgotten at its
+        end: what `preserved` does for PyBullet's checker without saving and restoring the
+        physics world's whole state (5-10 ms each). A nested block starts from its parent's."""
+        before = self.hypothesis
+        self.hypothesis = Hypothesis() if before is None else Hypothesis(before.fingers, dict(before.poses))
+        try:
+            yield self.hypothesis
+        finally:
+            self.hypothesis = before
+
+    def body_pose(self, body: int) -> tuple:
+        """The body's (position, orientation): the hypothesis's where it parks the body, else PyBullet's."""
+        h = self.hypothesis
+        if h is not None and body in h.poses:
+            return h.poses[body]
+        return pb.getBasePositionAndOrientation(body, physicsClientId=self.world.client)
+
     def sync(self) -> None:
-        """Take every body's pose from PyBullet (cheap: a few dozen reads); the compiled world
-        then stands as the physics world does."""
-        c = self.world.client
+        """Take every body's pose from PyBullet, or the hypothesis where it parks one (cheap: a
+        few dozen reads); the compiled world then stands as the physics world does."""
         for b, e in self.bodies.items():
-            pose = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+            pose = self.body_pose(b)
             if self._poses.get(b) == pose:
                 continue
             self._poses[b] = pose
@@ -247,6 +284,9 @@ class PlanningWorld:
                 self.geom.geometryObjects[g].placement = at * local
 
     def fingers(self) -> np.ndarray:
+        h = self.hypothesis
+        if h is not None and h.fingers is not None:
+            return h.fingers.copy()
         c, r = self.world.client, self.world.robot
         return np.array([pb.getJointState(r.body, j, physicsClientId=c)[0] for j in r.fingers])
 
@@ -263,46 +303,53 @@ class PlanningWorld:
         xyzq = pin.SE3ToXYZQUAT(m)
         return np.array(xyzq[:3]), np.array(xyzq[3:])
 
-    def pinch_error(self, q, pos, rot: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """(position and rotation error from the pinch pose at q to (pos, rot), the world-frame
-        Jacobian of the pinch pose at q or None): the rotation error as the world-axes rotation
-        vector log(R_goal R^T), which the Jacobian's angular rows (world axes) move."""
-        full = np.concatenate((q, self._no_fingers))
-        pin.forwardKinematics(self.model, self.data, full)
-        m = pin.updateFramePlacement(self.model, self.data, self.pinch_frame)
-        err = np.concatenate([np.asarray(pos) - m.translation, pin.log3(rot @ m.rotation.T)])
-        if not jacobian:
-            return err, None
-        return err, self.pinch_jacobian(q)
+    def ik(self, pos, orn, sweep: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for q7 each
+        value of `sweep` and then of `extra`, in the order one closed-form call over both lists
+        them (`panda_ik.flange_ik`), read-only.
 
-    def pinch_jacobian(self, q) -> np.ndarray:
-        """The world-frame Jacobian (6, 7) of the pinch pose at arm configuration q: asked for
-        apart from the error, so that a Newton step that has converged does not compute it."""
-        full = np.concatenate((q, self._no_fingers))
-        pin.computeJointJacobians(self.model, self.data, full)
-        jac = pin.getFrameJacobian(self.model, self.data, self.pinch_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return jac[:, : len(q)]
+        The answers of the last `ik_cache_poses` questions are kept, and the sweep's part of
+        each on its own: a grasp pose is solved again for every further IK solution tried, each
+        preshape and each state the hook asks about, always with the same sweep but with other
+        seeds' q7 (`extra`), whose few values cost half of what the 120 of the sweep do."""
+        extra = np.zeros(0) if extra is None else np.asarray(extra, float)
+        sweep = np.asarray(sweep, float)
+        p, o = np.asarray(pos, float).tobytes(), np.asarray(orn, float).tobytes()
+        key = (p, o, sweep.tobytes(), extra.tobytes())
+        known = self._recall(key)
+        if known is not None:
+            return known
+        flange = (self.base.inverse() * _se3(pos, orn) * self.pinch_in_flange.inverse()).homogeneous
+        part = self._recall((p, o, sweep.tobytes()))
+        if part is None:
+            # one call over both (a call's cost is mostly numpy's per-call overhead); the sweep's
+            # rows, in their order, are what a call over the sweep alone gives
+            q7 = np.concatenate((sweep, extra))
+            sols, which, branch = flange_ik_rows(np.broadcast_to(flange, (len(q7), 4, 4)), q7, self.lower, self.upper)
+            mine = which < len(sweep)
+            self._keep((p, o, sweep.tobytes()), (sols[mine], which[mine], branch[mine]))
+        elif len(extra):
+            more = flange_ik_rows(np.broadcast_to(flange, (len(extra), 4, 4)), extra, self.lower, self.upper)
+            which = np.concatenate((part[1], more[1] + len(sweep)))
+            branch = np.concatenate((part[2], more[2]))
+            # branch by branch, then by the q7 value's place in sweep + extra: one call's order
+            sols = np.concatenate((part[0], more[0]))[np.lexsort((which, branch))]
+        else:
+            sols = part[0].copy()
+        sols.setflags(write=False)
+        self._keep(key, sols)
+        return sols
 
-    def ik(self, pos, orn, q7: np.ndarray) -> np.ndarray:
-        """Every arm configuration (k, 7) putting the pinch point at (pos, orn), for the given
-        values of q7 (closed form, `panda_ik`), read-only.
-
-        The answers of the last `ik_cache_poses` questions are kept: a grasp pose is solved
-        again for every further IK solution tried, each preshape and each state the hook asks
-        about, and the sweep is the same every time (the key is the exact numbers asked)."""
-        key = (np.asarray(pos, float).tobytes(), np.asarray(orn, float).tobytes(), np.asarray(q7, float).tobytes())
+    def _recall(self, key: tuple):
         known = self._ik_cache.get(key)
         if known is not None:
             self._ik_cache.move_to_end(key)
-            return known
-        pinch = _se3(pos, orn)
-        flange = self.base.inverse() * pinch * self.pinch_in_flange.inverse()
-        sols = flange_ik(flange.homogeneous, q7, self.lower, self.upper)
-        sols.setflags(write=False)
-        self._ik_cache[key] = sols
+        return known
+
+    def _keep(self, key: tuple, value) -> None:
+        self._ik_cache[key] = value
         while len(self._ik_cache) > self.world.config.sim.motion.ik_cache_poses:
             self._ik_cache.popitem(last=False)
-        return sols
 
     def line_ik(self, q_start, positions: np.ndarray, orn, max_step: float) -> list[np.ndarray]:
         """Configurations reaching `positions` in turn with the tool at `orn` and q7 held at its
@@ -315,8 +362,13 @@ class PlanningWorld:
             self._flange_targets(positions, orn), np.full(len(positions), q_prev[6]), self.lower, self.upper
         )
         out: list[np.ndarray] = []
+        # each waypoint's solutions in the order the batch lists them (a stable sort by
+        # waypoint), split once: a mask over all of them per waypoint was most of the loop's cost
+        order = np.argsort(which, kind="stable")
+        bounds = np.searchsorted(which[order], np.arange(len(positions) + 1))
+        sols = sols[order]
         for k in range(len(positions)):
-            mine = sols[which == k]
+            mine = sols[bounds[k] : bounds[k + 1]]
             if len(mine) == 0:
                 break
             step = np.abs(mine - q_prev).max(axis=1)

@@ -24,6 +24,7 @@ from shelfpick.errors import FitError
 from shelfpick.frame import Frame
 from shelfpick.perception.appearance import hsv_image, look_of
 from shelfpick.perception.detector_input import filtered_depth, network_input, pixels_to_world, shelf_mask
+from shelfpick.perception.handle_join import join_handles
 from shelfpick.perception.perceive import Detection, ViewDetections, at_border, occlusion, to_object
 from shelfpick.perception.segment import Instance
 from shelfpick.perception.shape_fit import UNKNOWN_YAW_SIGMA, ShapeFit
@@ -223,7 +224,7 @@ def decode(frame: Frame, config: Config, inp, out: np.ndarray, depth: np.ndarray
     full_owner = grid.lookup(grid.owners(refined, dc.assign_radius), pts[:, :2] + off_up[fr, fc])
     order = np.argsort(full_owner, kind="stable")
     bounds = np.searchsorted(full_owner[order], np.arange(len(pooled) + 1))
-    objects = []
+    objects, points = [], []
     for j, (probs, centre, y2, y1, size, n_grid) in enumerate(pooled):
         sel = order[bounds[j] : bounds[j + 1]]
         if len(sel) < dc.min_pixels:
@@ -262,7 +263,8 @@ def decode(frame: Frame, config: Config, inp, out: np.ndarray, depth: np.ndarray
                 min(1.0, n_grid / expected),
             )
         )
-    return objects
+        points.append(pts[sel])
+    return join_handles(objects, points, dc)[0]
 
 
 def learned_objects(frame: Frame, config: Config) -> list[LearnedObject]:

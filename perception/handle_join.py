@@ -1,0 +1,76 @@
+"""A cup's handle that the network's centre votes split off as an instance of its own, joined
+back to its cup.
+
+Why: every pixel votes for its object's centre, and a handle's pixels stand 3-6 cm from the
+cup's axis; on printed cups their votes often fall short of it and pile up into a second peak.
+The handle then becomes an instance alone, which costs twice. The cup's instance has no handle
+left in it, so its fit finds none and its yaw is the network's guess (σ 60°); with two views
+both guessing, fusion keeps either guess, and on the printed benchmark (N = 8, scene seeds
+4278462566 and 366623957) it kept the one 19° and 12° off the true handle while the other view
+had seen the handle. And the handle's instance is fitted as a sliver of a box whose hidden
+part the prior completes 3 cm behind it: a detection matching nothing, or dropped by fusion.
+
+A smaller instance is taken for a cup's handle when its points are where a handle can be: the
+share `handle_share` of them within the handle's reach of the cup's axis (its radius plus
+`handle_margin`, the reach the decoding already keeps for round instances), no higher than the
+cup's top (by at most `handle_attach`: a handle hangs below the rim), touching the cup (its
+nearest point within `handle_attach` of the cup's: a handle is rooted in the wall, while an
+object seen past the cup stands at least the gap between the two behind it), and its pixels at
+most `handle_max_share` of the cup's (a handle is 2-3 cm of a 6-7 cm wide body, and the body
+hides the handle more often than the other way round). The geometric fit then finds the handle
+in the joined points and measures the yaw from them (round_fit.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from shelfpick.config import DetectorDecode
+
+__all__ = ["is_handle_of", "join_handles"]
+
+# the top of a point set: its highest points less the odd stray one
+_TOP_QUANTILE = 0.99
+
+
+def is_handle_of(
+    part: np.ndarray, cup: np.ndarray, centre: tuple[float, float], radius: float, dc: DetectorDecode
+) -> bool:
+    """Whether the points `part` (N×3, world) are the handle of the cup whose own points are
+    `cup`, its axis at `centre` with `radius` (see the module for the tests)."""
+    if not len(part) or not len(cup):
+        return False
+    rho = np.hypot(part[:, 0] - centre[0], part[:, 1] - centre[1])
+    if float(np.mean(rho <= radius + dc.handle_margin)) < dc.handle_share:
+        return False
+    if np.quantile(part[:, 2], _TOP_QUANTILE) > np.quantile(cup[:, 2], _TOP_QUANTILE) + dc.handle_attach:
+        return False
+    gap = cKDTree(cup).query(part, k=1, distance_upper_bound=dc.handle_attach)[0]
+    return bool(np.isfinite(gap).any())
+
+
+def join_handles(objects: list, points: list[np.ndarray], dc: DetectorDecode) -> tuple[list, list[np.ndarray]]:
+    """`objects` (LearnedObjects, with their pixels' world `points`) with every instance that
+    is a cup's handle (`is_handle_of`) joined to that cup: its pixels and points added to the
+    cup's, the instance itself gone. Cups are tried largest first; a joined cup keeps its
+    class, centre, yaw and size (the network's, which the handle's votes did not reach)."""
+    objects, points = list(objects), list(points)
+    cups = sorted((i for i, o in enumerate(objects) if o.shape == "cup"), key=lambda i: -len(objects[i].pixels))
+    gone: set[int] = set()
+    for c in cups:
+        if c in gone:
+            continue
+        cup = objects[c]
+        for k, part in enumerate(objects):
+            if k == c or k in gone or len(part.pixels) > dc.handle_max_share * len(cup.pixels):
+                continue
+            if not is_handle_of(points[k], points[c], (cup.x, cup.y), 0.5 * cup.size[0], dc):
+                continue
+            objects[c] = cup = dataclasses.replace(cup, pixels=np.concatenate([cup.pixels, part.pixels]))
+            points[c] = np.concatenate([points[c], points[k]])
+            gone.add(k)
+    keep = [i for i in range(len(objects)) if i not in gone]
+    return [objects[i] for i in keep], [points[i] for i in keep]

@@ -12,15 +12,21 @@ part the prior completes 3 cm behind it: a detection matching nothing, or droppe
 
 A smaller instance is taken for a cup's handle when its points are where a handle can be: the
 share `handle_share` of them within the handle's reach of the cup's axis (its radius plus
-`handle_margin`, the reach the decoding already keeps for round instances), reaching in to the
-wall (its nearest point within `handle_attach` of the radius: a handle is rooted in the wall;
-in the shelf plane, since seen side-on the wall beside the root is at the grazing limit and
-gives no depth), no higher than the cup's top (by at most `handle_attach`: a handle hangs below
-the rim) and its lowest points at least `handle_lift` above the cup's (the generator's handles
-hang from a quarter of the height up; a neighbour seen beside the cup shows down to the board),
-and its pixels at most `handle_max_share` of the cup's (a handle is 2-3 cm of a 6-7 cm wide
-body). The geometric fit then finds the handle in the joined points and measures the yaw from
-them (round_fit.py).
+`handle_margin`, the reach the decoding already keeps for round instances), touching the cup
+(its nearest point within `handle_attach` of the cup's: a handle is rooted in the wall, while a
+part 2 cm off the wall is something else), no higher than the cup's top (by at most
+`handle_attach`: a handle hangs below the rim, a taller neighbour seen past the cup shows above
+it), and its pixels at most `handle_max_share` of the cup's (a handle is 2-3 cm of a 6-7 cm
+wide body). The geometric fit then finds the handle in the joined points and measures the yaw
+from them (round_fit.py).
+
+Tried and left: asking the handle to reach in to the wall in the shelf plane and to hang a
+centimetre above the cup's lowest points (a neighbour seen beside a cup shows down to the
+board) instead of touching the cup's points. On the printed benchmark (N = 8) it lost the
+handle of 4278462566's cup again: that instance held a strip of the wall with the handle, so it
+spanned the cup's whole visible height. A handle seen past the silhouette, where the wall
+beside its root is at the sensor's grazing limit and gives no depth, is not joined; its cup's
+yaw stays the network's guess with the unseen-handle σ.
 """
 
 from __future__ import annotations
@@ -28,12 +34,13 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from shelfpick.config import DetectorDecode
 
 __all__ = ["is_handle_of", "join_handles"]
 
-# the ends of a point set (its top, bottom, nearest reach) less the odd stray point
+# the top of a point set: its highest points less the odd stray one
 _EDGE_QUANTILE = 0.01
 
 
@@ -47,11 +54,10 @@ def is_handle_of(
     rho = np.hypot(part[:, 0] - centre[0], part[:, 1] - centre[1])
     if float(np.mean(rho <= radius + dc.handle_margin)) < dc.handle_share:
         return False
-    if float(np.quantile(rho, _EDGE_QUANTILE)) > radius + dc.handle_attach:
+    if np.quantile(part[:, 2], 1.0 - _EDGE_QUANTILE) > np.quantile(cup[:, 2], 1.0 - _EDGE_QUANTILE) + dc.handle_attach:
         return False
-    lo, hi = np.quantile(part[:, 2], [_EDGE_QUANTILE, 1.0 - _EDGE_QUANTILE])
-    cup_lo, cup_hi = np.quantile(cup[:, 2], [_EDGE_QUANTILE, 1.0 - _EDGE_QUANTILE])
-    return bool(hi <= cup_hi + dc.handle_attach and lo >= cup_lo + dc.handle_lift)
+    gap = cKDTree(cup).query(part, k=1, distance_upper_bound=dc.handle_attach)[0]
+    return bool(np.isfinite(gap).any())
 
 
 def join_handles(objects: list, points: list[np.ndarray], dc: DetectorDecode) -> tuple[list, list[np.ndarray]]:

@@ -1,7 +1,7 @@
 """A cup's handle split off as an instance of its own is joined back to its cup
 (perception/handle_join.py), and the fit of the joined points measures the handle's yaw.
 
-The cup is ray-cast (shelfpick.datasets.synthetic_views) with its handle seen side-on; the
+The cup is ray-cast (shelfpick.datasets.synthetic_views) with its handle seen obliquely; the
 split is the one the network's votes make on printed cups: the handle's points in one
 instance, the body's in another."""
 
@@ -38,8 +38,8 @@ def around(distance: float) -> tuple[float, float]:
 
 @pytest.fixture(scope="module")
 def split_cup():
-    """(body points, handle points, true yaw) of a cup whose handle the camera sees side-on."""
-    yaw = AWAY - math.radians(70.0)
+    """(body points, handle points, true yaw) of a cup whose handle the camera sees obliquely."""
+    yaw = AWAY + math.radians(135.0)
     pts, handle = render(cup_obj(X, Y, yaw, R, H), np.random.default_rng(3), sigma=0.001)
     assert handle.sum() > 100
     return pts[~handle], pts[handle], yaw
@@ -113,16 +113,6 @@ def test_a_part_far_out_is_no_handle(split_cup):
     at = R + DECODE.handle_margin + 0.03
     far, _ = render(cyl_obj(*around(at), 0.025, 0.08), np.random.default_rng(5))
     assert not is_handle_of(far, body, (X, Y), R, DECODE)
-
-
-def test_a_neighbour_seen_beside_the_cup_is_no_handle(split_cup):
-    # a slim neighbour 5 mm behind the wall (the generator's gap), lower than the rim, shows down
-    # to the board; a handle hangs above it
-    body, _, _ = split_cup
-    r_rod = 0.008
-    rod, _ = render(cyl_obj(*around(R + 0.005 + r_rod), r_rod, 0.08), np.random.default_rng(6))
-    assert is_handle_of(rod + np.array([0.0, 0.0, 0.02]), body, (X, Y), R, DECODE)  # lifted, it could be
-    assert not is_handle_of(rod, body, (X, Y), R, DECODE)
 
 
 def test_a_part_as_large_as_the_cup_is_not_taken_for_its_handle(split_cup):

@@ -20,6 +20,7 @@ perception:             # shelfpick bench perception
   min_visible: 0.3      # recall counts objects the camera sees at least this much of (vs. seen alone)
   match_distance: 0.03  # m: a detection farther than this from its object's true centre is a miss
   height_off: 0.02      # m: a matched fit's height this far off fitted only part of the object (a stripe, a label)
+  cup_yaw_off: 10.0     # degrees: a cup perceived as a cup with its handle this far off its true direction
 retrieve:               # shelfpick bench retrieve: closed-loop episodes timed one at a time
   n: 8
   seeds: [1, 2, 3, 4, 5]  # scene seeds, as `shelfpick scene generate --seed`

@@ -280,6 +280,7 @@ class PerceptionBenchConfig(_Strict):
     min_visible: float = Field(ge=0, le=1)
     match_distance: float = Field(gt=0)
     height_off: float = Field(gt=0)
+    cup_yaw_off: float = Field(gt=0, le=180)
 
 
 class RetrieveBenchConfig(_Strict):

@@ -102,7 +102,7 @@ def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, f
     time_s = (time.perf_counter() - t0) / len(frames)
     body_to_id = {b: oid for oid, b in shot.bodies.items()}
     matches: dict[object, str] = {}  # detection (perceived id, or index without a scene) -> true id
-    tp, center, yaw_box, size, heights = 0, [], [], [], []
+    tp, center, yaw_box, yaw_cup, size, heights = 0, [], [], [], [], []
     shape_ok, cups, cups_as_cups, unmatched = 0, 0, 0, 0
     for k, det in enumerate(detections):
         seg = shot.segs[det.view]
@@ -129,6 +129,9 @@ def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, f
         if gap is not None:
             # a box's yaw is defined modulo 90° once the sides are allowed to swap
             yaw_box.append(min(gap, abs(90.0 - gap)))
+        if s.shape == "cup" and t.shape == "cup":
+            # the handle's direction: what a cup's grasp directions and its handle's corridor turn on
+            yaw_cup.append(yaw_error("cup", s.yaw, t.yaw))
         size += [e * 1e3 for e in _size_error(t, s, math.degrees((s.yaw - t.yaw) % math.pi))]
     found = len([o for o in matches.values() if o in seen_ids])
     row.update(
@@ -138,6 +141,7 @@ def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, f
             "found": found,
             "center_errors_mm": center,
             "box_yaw_errors_deg": yaw_box,
+            "cup_yaw_errors_deg": yaw_cup,
             "size_errors_mm": size,
             "height_errors_mm": heights,
             "shape_correct": shape_ok,
@@ -233,6 +237,7 @@ def run(
         det = sum(r["detections"] for r in sel)
         centers = [e for r in sel for e in r["center_errors_mm"]]
         yaws = [e for r in sel for e in r["box_yaw_errors_deg"]]
+        cup_yaws = [e for r in sel for e in r.get("cup_yaw_errors_deg", [])]
         sizes = [e for r in sel for e in r["size_errors_mm"]]
         tv = [r for r in sel if r["target_visible"]]
         tps = sum(r["true_positives"] for r in sel)
@@ -248,6 +253,9 @@ def run(
                 "center_median_mm": quantile(centers, 0.5),
                 "center_p95_mm": quantile(centers, 0.95),
                 "box_yaw_median_deg": quantile(yaws, 0.5),
+                "cup_yaw_median_deg": quantile(cup_yaws, 0.5),
+                "cup_yaw_p95_deg": quantile(cup_yaws, 0.95),
+                "cup_yaws_off": sum(e > config.bench.perception.cup_yaw_off for e in cup_yaws),
                 "size_median_mm": quantile(sizes, 0.5),
                 "shape_correct": sum(r["shape_correct"] for r in sel) / tps if tps else None,
                 "heights_off": sum(e > height_off_mm for r in sel for e in r["height_errors_mm"]),
@@ -289,6 +297,8 @@ def table(b: PerceptionBench) -> str:
         "target identified",
         "centre error median / p95",
         "box yaw median",
+        "cup yaw median / p95",
+        "cup yaws off",
         "size error median",
         "shape correct",
         "heights off",
@@ -307,6 +317,8 @@ def table(b: PerceptionBench) -> str:
             fmt(s["target_identified"], 0, 100, "%"),
             f"{fmt(s['center_median_mm'], 1, 1, ' mm')} / {fmt(s['center_p95_mm'], 1, 1, ' mm')}",
             fmt(s["box_yaw_median_deg"], 1, 1, "°"),
+            f"{fmt(s.get('cup_yaw_median_deg'), 1, 1, '°')} / {fmt(s.get('cup_yaw_p95_deg'), 1, 1, '°')}",
+            f"{s.get('cup_yaws_off', 0)} of {s.get('cups_as_cups', 0)}",
             fmt(s["size_median_mm"], 1, 1, " mm"),
             fmt(s.get("shape_correct"), 0, 100, "%"),
             f"{s.get('heights_off', 0)} of {s.get('matched', 0)}",

@@ -1,0 +1,41 @@
+"""`bench perception`'s table: the cup yaw columns, and older results without them."""
+
+from __future__ import annotations
+
+from shelfpick.bench.perception import PerceptionBench, table
+
+SUMMARY = {
+    "detector": "hybrid",
+    "n": 8,
+    "recall": 1.0,
+    "precision": 1.0,
+    "target_identified": 1.0,
+    "center_median_mm": 0.6,
+    "center_p95_mm": 7.0,
+    "box_yaw_median_deg": 0.1,
+    "size_median_mm": 0.7,
+    "plan_valid": 1.0,
+    "plan_valid_target_visible": 1.0,
+    "same_k": 1.0,
+    "time_median_s": 0.2,
+    "time_p95_s": 0.3,
+    "cups": 4,
+    "cups_as_cups": 3,
+}
+
+
+def cells(summary: dict) -> dict[str, str]:
+    header, _, row = table(PerceptionBench([], [summary], {})).splitlines()
+    return dict(zip((h.strip() for h in header.strip("|").split("|")), (c.strip() for c in row.strip("|").split("|"))))
+
+
+def test_the_cup_yaw_errors_and_the_count_off_are_shown():
+    row = cells(SUMMARY | {"cup_yaw_median_deg": 1.3, "cup_yaw_p95_deg": 19.0, "cup_yaws_off": 1})
+    assert row["cup yaw median / p95"] == "1.3° / 19.0°"
+    assert row["cup yaws off"] == "1 of 3"
+
+
+def test_a_summary_from_before_the_cup_yaw_columns_still_renders():
+    row = cells(SUMMARY)
+    assert row["cup yaw median / p95"] == "– / –"
+    assert row["cup yaws off"] == "0 of 3"

@@ -137,6 +137,9 @@ fuse:                             # perception/fuse.py: several views of one sti
   enclosed_tol: 0.01              # m: a surface point this close to the other's footprint lies on it (stereo noise
                                   # at the shelf's back; slivers' points lay within 5 mm, median, on 30 N = 8 scenes)
   enclosed_share: 0.8             # of the fit's surface points (fragments: 92-99 %; real objects beside: <= 29 %)
+  hidden_handle_max_gap_deg: 90.0 # a cup whose handle no view saw: two views' guessed yaws this close are averaged
+                                  # (the handle points where both views' hidden sectors overlap); farther apart, the
+                                  # fuller fit's guess stands
 calibration:                      # shelfpick cell show: the cloud over the declared shelf (docs/cell.md)
   tolerance: 0.01                 # m outside the shelf's inner faces a point still counts as inside (noise on the
                                   # board's top and the walls' faces)

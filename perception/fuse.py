@@ -21,7 +21,8 @@ with its centre coordinate: occlusion, a far end seen obliquely and the silhouet
 pixels all shorten a span and nothing lengthens one (on 60 stored two-tripod frames, no
 measured extent read more than 2 mm long, 45 % read more than 2 mm short). Of a cup and a cylinder fitted to one object, the cup is
 kept: a handle one view saw is there, the other view just had it behind the body; of two cups,
-the one whose view saw the handle gives the yaw (the other's is a guess).
+the one whose view saw the handle gives the yaw (the other's is a guess); when neither did, the
+yaw is halfway between the two guesses (`hidden_handle`).
 
 A fit that completed a part it did not see (an extent guessed from the prior) whose seen points
 lie on another object found is a fragment of that object, wherever the prior put its centre
@@ -164,6 +165,22 @@ def merged_box(a: SceneObject, b: SceneObject, max_axis_gap: float, guessed: flo
     return a.moved(x=float(centre[0]), y=float(centre[1]), yaw=yaw, size=(ext[0], ext[1], a.size[2]), pose_sigma=sigma)
 
 
+def hidden_handle(a: SceneObject, b: SceneObject, max_gap: float) -> SceneObject:
+    """The cup `a` with its yaw halfway between its and `b`'s, two guesses of a handle neither
+    view saw, when they differ by at most `max_gap` (rad); else `a` as it is.
+
+    A hidden handle stands behind the body as each camera sees it; each view guesses the middle
+    of its own hidden sector (the network learned to point it away from its camera), and the
+    handle is in both sectors, so the middle of their overlap, halfway between the two guesses,
+    is nearer. On the printed benchmark (N = 8) the true handles of such cups pointed straight
+    back, between the two front tripods' guesses, which were 15-35° to either side. The σ stays
+    the unseen handle's."""
+    gap = math.remainder(b.yaw - a.yaw, 2.0 * math.pi)
+    if abs(gap) > max_gap:
+        return a
+    return a.moved(yaw=math.remainder(a.yaw + 0.5 * gap, 2.0 * math.pi))
+
+
 def _one_object(
     new: tuple[Detection, SceneObject], old: tuple[Detection, SceneObject], fc: FuseConfig
 ) -> tuple[Detection, SceneObject]:
@@ -178,6 +195,8 @@ def _one_object(
         # the handle's direction is what a cup's grasp turns on, and only a view that saw the
         # handle measured it: the other's yaw is a guess with a 60° sigma
         best, other = other, best
+    if best[1].shape == other[1].shape == "cup" and not best[0].fit.handle_seen and not other[0].fit.handle_seen:
+        best = (best[0], hidden_handle(best[1], other[1], math.radians(fc.hidden_handle_max_gap_deg)))
     both = (
         merged_box(best[1], other[1], math.radians(fc.max_axis_gap_deg), fc.guessed_extent_sigma)
         if best[1].shape == other[1].shape == "box"

@@ -883,6 +883,7 @@ class FuseConfig(_Strict):
     same_look_gap: float = Field(ge=0)
     enclosed_tol: float = Field(ge=0)
     enclosed_share: float = Field(gt=0, le=1)
+    hidden_handle_max_gap_deg: float = Field(ge=0, le=180)
 
 
 class CalibrationViewConfig(_Strict):

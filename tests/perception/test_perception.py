@@ -442,6 +442,33 @@ def test_of_two_cup_fits_the_one_that_saw_the_handle_gives_the_yaw(config):
     assert fuse_views([view(guessed, 0.6, True), view(measured, 0.4, True)], FC).objects == [guessed]
 
 
+def test_a_cup_handle_neither_view_saw_points_halfway_between_the_two_guesses(config):
+    FC = config.perception.fuse
+    from types import SimpleNamespace
+
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.perception.perceive import Detection, ViewDetections
+
+    def view(obj, covered):
+        fit = SimpleNamespace(visible_fraction=covered, handle_seen=False)
+        return ViewDetections([Detection(None, fit, looks=_looks(obj))], [obj], [])
+
+    # the left tripod guesses the hidden handle 17° left of straight back, the right one 18° right
+    left = _sig(cup("?", 0.08, 0.09, math.radians(74.0), r=0.033), 0.001)
+    right = _sig(cup("?", 0.08, 0.09, math.radians(109.0), r=0.033), 0.001)
+    for views in ([view(left, 0.37), view(right, 0.36)], [view(right, 0.36), view(left, 0.37)]):
+        (fused,) = fuse_views(views, FC).objects
+        assert math.degrees(fused.yaw) == pytest.approx(91.5)
+        assert (fused.x, fused.y, fused.pose_sigma) == (left.x, left.y, left.pose_sigma)  # the fuller fit's
+    # across the wrap at ±180°
+    back = [_sig(cup("?", 0.08, 0.09, math.radians(a), r=0.033), 0.001) for a in (170.0, -160.0)]
+    (fused,) = fuse_views([view(back[0], 0.4), view(back[1], 0.3)], FC).objects
+    assert abs(math.degrees(fused.yaw)) == pytest.approx(175.0)
+    # guesses farther apart than hidden_handle_max_gap_deg say nothing together: the fuller one's stands
+    apart = _sig(cup("?", 0.08, 0.09, math.radians(74.0 + FC.hidden_handle_max_gap_deg + 5.0), r=0.033), 0.001)
+    assert fuse_views([view(left, 0.37), view(apart, 0.36)], FC).objects == [left]
+
+
 def test_an_object_whole_at_one_image_border_beats_a_sliver_of_it_from_the_other_view(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views

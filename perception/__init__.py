@@ -36,6 +36,7 @@ _HOME = {
     "default_weights_path": "detector_net",
     "detect_learned": "detector_infer",
     "learned_objects": "detector_infer",
+    "join_handles": "handle_join",
     "train_detector": "detector_train",
     "occlusion": "perceive",
     "perceive_views": "perceive",
@@ -43,6 +44,7 @@ _HOME = {
     "fuse_views": "fuse",
     "merged_box": "fuse",
     "same_object": "fuse",
+    "hidden_handle": "fuse",
     "LookTracker": "track",
     "noisy_scene": "noise",
     # the steps on the way

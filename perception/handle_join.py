@@ -2,7 +2,8 @@
 back to its cup.
 
 Why: every pixel votes for its object's centre, and a handle's pixels stand 3-6 cm from the
-cup's axis; on printed cups their votes often fall short of it and pile up into a second peak.
+cup's axis; their votes often fall short of it and pile up into a second peak (most often on
+printed cups, on flat-coloured ones too).
 The handle then becomes an instance alone, which costs twice. The cup's instance has no handle
 left in it, so its fit finds none and its yaw is the network's guess (σ 60°); with two views
 both guessing, fusion keeps either guess, and on the printed benchmark (N = 8, scene seeds
@@ -24,9 +25,10 @@ Tried and left: asking the handle to reach in to the wall in the shelf plane and
 centimetre above the cup's lowest points (a neighbour seen beside a cup shows down to the
 board) instead of touching the cup's points. On the printed benchmark (N = 8) it lost the
 handle of 4278462566's cup again: that instance held a strip of the wall with the handle, so it
-spanned the cup's whole visible height. A handle seen past the silhouette, where the wall
-beside its root is at the sensor's grazing limit and gives no depth, is not joined; its cup's
-yaw stays the network's guess with the unseen-handle σ.
+spanned the cup's whole visible height. A handle seen just past the silhouette, where the wall
+beside its root is at the sensor's grazing limit and gives no depth, may not be joined (on a
+ray-cast cup seen so, its nearest wall point was 14 mm from the handle); its cup's yaw then
+stays the network's guess with the unseen-handle σ.
 """
 
 from __future__ import annotations

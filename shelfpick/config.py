@@ -280,6 +280,7 @@ class PerceptionBenchConfig(_Strict):
     min_visible: float = Field(ge=0, le=1)
     match_distance: float = Field(gt=0)
     height_off: float = Field(gt=0)
+    cup_yaw_off: float = Field(gt=0, le=180)
 
 
 class RetrieveBenchConfig(_Strict):
@@ -883,6 +884,7 @@ class FuseConfig(_Strict):
     same_look_gap: float = Field(ge=0)
     enclosed_tol: float = Field(ge=0)
     enclosed_share: float = Field(gt=0, le=1)
+    hidden_handle_max_gap_deg: float = Field(ge=0, le=180)
 
 
 class CalibrationViewConfig(_Strict):
@@ -972,6 +974,9 @@ class DetectorDecode(_Strict):
     assign_radius: float = Field(gt=0)
     footprint_margin: float = Field(ge=0)
     handle_margin: float = Field(ge=0)
+    handle_share: float = Field(gt=0, le=1)
+    handle_attach: float = Field(ge=0)
+    handle_max_share: float = Field(ge=0)
     min_pixels: int = Field(ge=1)
     colour_bin: float = Field(gt=0, le=0.5)
     class_confidence: float = Field(ge=0.5, le=1)

@@ -90,10 +90,11 @@ def execute_removal(
     )
     with preserved(world):
         try:
-            lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)
-            retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, grasp.orn, sim.motion, stats)
+            lift, retreat = _pull_out_lines(world, checker, pinch, lifted, out, grasp.orn, config, stats)
         except MotionError as exc:
             planned = planned_way_out(grasp, checker)
+            if planned is None and sim.grasp.pullout_brush:
+                planned = _brushing_way_out(world, held, others, pinch, lifted, out, grasp.orn, config, stats)
             if planned is None:
                 raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
             lift, retreat = planned
@@ -109,6 +110,29 @@ def execute_removal(
         return
     _drop_in_tub(world, held, config, rng, stats)
     go_home(world, config, stats)
+
+
+def _pull_out_lines(world: SimWorld, checker: CollisionChecker, pinch, lifted, out, orn, config: Config, stats):
+    """The lift, then the straight retreat along the approach line, both checked by `checker`."""
+    motion = config.sim.motion
+    lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, orn, motion, stats)
+    return lift, cartesian_line(world, checker, lift.waypoints[-1], lifted, out, orn, motion, stats)
+
+
+def _brushing_way_out(world: SimWorld, held: Held, others: set[int], pinch, lifted, out, orn, config: Config, stats):
+    """The pull-out checked as the grasp was planned (`plan_grasp` checks the carried object
+    against the shelf, not against the other objects), or None.
+
+    Why: the plan cleared the neighbours with the object where the plan put it; the pads
+    closing can shift it a millimetre or two towards one, and a robot that knows no better
+    pulls out all the same. The arm is still kept off everything; whether the brush moves the
+    neighbour is physics', and the judge's (an object moved more than its limit fails the
+    episode)."""
+    loose = make_checker(world, config.sim.motion.collision_margin, held=held, passable=others, held_vs_others=False)
+    try:
+        return _pull_out_lines(world, loose, pinch, lifted, out, orn, config, stats)
+    except MotionError:
+        return None
 
 
 def _carry_out_of_shelf(world: SimWorld, held: Held, orn, config: Config, rng, stats: PlanStats) -> None:

@@ -420,6 +420,7 @@ class GraspConfig(_Strict):
     min_approach: float = Field(gt=0)
     lift: float = Field(ge=0)
     pullout_margin: float = Field(ge=-0.002, le=0.01)  # below -2 mm would let the held object pass through others
+    pullout_brush: bool
     pinch_to_palm: float = Field(gt=0)
     palm_clearance: float = Field(ge=0)
     pad_half_length: float = Field(gt=0)

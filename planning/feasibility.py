@@ -147,6 +147,7 @@ def find_order(
     feasible: Feasibility,
     max_states: int,
     memo: RefusalMemo | None = None,
+    met: list[tuple[int, str]] | None = None,
 ) -> tuple[list[int] | None, str | None]:
     """An order removing the set `chosen`, then the target, that the hook accepts at every step.
 
@@ -154,7 +155,8 @@ def find_order(
     gripper, runs into a neighbour) another member of the set may come out first and make
     room, so the orders are searched depth first, over at most `max_states` states. Returns
     (order, None) or (None, the last refusal). With `memo`, refusals it has learnt are not
-    asked again.
+    asked again; `met`, when given, collects every (object, refusal) met on the way, so a
+    caller can see all the objects the arm would hit, not only the last refusal's.
     """
     memo = memo or RefusalMemo(model)
     rank = {q: i for i, q in enumerate(preferred)}
@@ -172,6 +174,8 @@ def find_order(
             if why is None:
                 return [model.target]
             last = why
+            if met is not None:
+                met.append((model.target, why))
         else:
             members = sorted((q for q in range(model.n) if todo >> q & 1), key=lambda q: rank.get(q, model.n + q))
             for q in members:
@@ -180,6 +184,8 @@ def find_order(
                 why = memo.ask(feasible, remaining, q)
                 if why is not None:
                     last = why
+                    if met is not None:
+                        met.append((q, why))
                     continue
                 rest = dfs(remaining & ~(1 << q), todo & ~(1 << q))
                 if rest is not None:

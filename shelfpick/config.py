@@ -177,6 +177,11 @@ class SearchBudget(_Strict):
     time_limit_s: float = Field(gt=0)
 
 
+class GlobalBudget(SearchBudget):
+    max_orders: int = Field(ge=1)
+    max_refusals: int = Field(ge=0)
+
+
 class LocalBudget(_Strict):
     max_checks: int = Field(gt=0)
 
@@ -190,7 +195,7 @@ class PlannerConfig(_Strict):
     default_algo: AlgorithmName
     optimal: OptimalBudget
     # `global` is a Python keyword, hence the alias.
-    global_: SearchBudget = Field(alias="global")
+    global_: GlobalBudget = Field(alias="global")
     local: LocalBudget
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, populate_by_name=True)
 

@@ -10,6 +10,5 @@ global:
   max_nodes: 200000
   time_limit_s: 60.0
   max_orders: 24        # states searched for a removal order of a goal's set that the hook accepts
-  max_refusals: 40      # goal sets the hook may refuse in the widened round before giving up
 local:
   max_checks: 200000    # chain queries per decision before LocalSearch gives up

@@ -173,8 +173,19 @@ class CollisionChecker:
         r = self.world.robot
         if np.any(q < r.lower) or np.any(q > r.upper):
             return "the joint limits"
-        names = sorted({self.world.name_of(b) for b, _, _ in self.collisions(q)})
+        names = sorted({self._name(b, link) for b, link, _ in self.collisions(q)})
         return ", ".join(names) or "nothing"
+
+    def _name(self, body: int, link: int) -> str:
+        """A body's name; the object in the hand is named as held and by what it meets: "the
+        target collides with target" read as the object counted against itself (it was the
+        held target against the elbow)."""
+        name = self.world.name_of(body)
+        if self.held is None or body != self.held.body:
+            return name
+        if link == -1:
+            return f"{name} (held)"
+        return f"{name} (held, against {self.world.link_name(link)})"
 
 
 def compiled(world: SimWorld) -> bool:

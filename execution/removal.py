@@ -21,6 +21,7 @@ from shelfpick.execution.grasping import exit_position
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
 from shelfpick.execution.world import SimWorld
+from shelfpick.geometry import circumradius
 
 
 class EpisodeFailure(Exception):
@@ -90,7 +91,15 @@ def execute_removal(
     with preserved(world):
         try:
             lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)
-            retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, grasp.orn, sim.motion, stats)
+            try:
+                retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, grasp.orn, sim.motion, stats)
+            except MotionError:
+                short = clear_of_shelf(world, oid, lifted, out) if is_target else None
+                if short is None:
+                    raise
+                retreat = cartesian_line(
+                    world, checker, lift.waypoints[-1], lifted, short, grasp.orn, sim.motion, stats
+                )
         except MotionError as exc:
             planned = planned_way_out(grasp, checker)
             if planned is None:
@@ -108,6 +117,23 @@ def execute_removal(
         return
     _drop_in_tub(world, held, config, rng, stats)
     go_home(world, config, stats)
+
+
+def clear_of_shelf(world: SimWorld, oid: str, start: np.ndarray, end: np.ndarray) -> np.ndarray | None:
+    """The point of the retreat line start-end where the held object's footprint has just
+    left the shelf (the pinch its circumradius in front of the shelf's front line), when the
+    line goes beyond that point and does not start there, else None.
+
+    Why: the target only has to leave the shelf, but its retreat runs on to the pre-grasp
+    position; for a target deep in the shelf and tall, the elbow there folds onto the object in
+    the hand (N = 7 scene 3814087392: the held target 1 mm into panda_link4 at the line's last
+    waypoint). Stopping once the object is out avoids that pose; the line is shortened only
+    when the whole one collides, so retrievals that worked are driven as before."""
+    stop = world.shelf_front_y - circumradius(world.scene.get(oid))
+    if not end[1] < stop < start[1]:
+        return None
+    s = (start[1] - stop) / (start[1] - end[1])
+    return start + (end - start) * s
 
 
 def _carry_out_of_shelf(world: SimWorld, held: Held, orn, config: Config, rng, stats: PlanStats) -> None:

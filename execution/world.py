@@ -250,6 +250,12 @@ class SimWorld:
         self.set_fingers(0.0)
         return robot
 
+    def link_name(self, link: int) -> str:
+        """The robot's link with this PyBullet index, by its URDF name (-1: its base)."""
+        if link < 0:
+            return "the robot's base"
+        return pb.getJointInfo(self.robot.body, link, physicsClientId=self.client)[12].decode()
+
     def name_of(self, body: int) -> str:
         """A readable name for a body id: an object id, a shelf part, or 'the robot'."""
         if body == self.robot.body:

@@ -179,7 +179,6 @@ class SearchBudget(_Strict):
 
 class GlobalBudget(SearchBudget):
     max_orders: int = Field(ge=1)
-    max_refusals: int = Field(ge=0)
 
 
 class LocalBudget(_Strict):

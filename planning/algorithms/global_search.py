@@ -1,23 +1,21 @@
 """`global` (GlobalSearch, the paper's Alg. 2) and `global-heuristic` (Alg. 2 with Sec. III-D's cost).
 
-A tree search for the fewest removals over the set of objects still on the shelf, in two
-rounds (docs/model.md, "global"):
+A tree search for the fewest removals over the set of objects still on the shelf. A node's
+children are the objects that look free (H_G = 0) within the node's focus radius
+d_max = |p_last removed - p_target|, and duplicate states are pruned.
 
-1. Alg. 2 as the paper has it: a node's children are the objects that look free (H_G = 0)
-   within the node's focus radius d_max = |p_last removed - p_target|, and duplicate states
-   are pruned.
-2. Only when that tree is exhausted, the same search again with the focus lifted: children
-   are the objects graspable under the full model among those that can matter (what blocks
-   the target's graspable bins, transitively, and what the arm would hit), so every path is
-   valid under the model. The hook may refuse at most `max_refusals` goal sets here.
+A node is a state, so a goal (the target graspable there) is judged as a set of removals, not
+as the one path that reached it first: the target is asked first in the state the set leaves
+(every order of the set leaves that state), then the orders of the set are searched for one
+the hook accepts at every step (`find_order`, at most `max_orders` states). Judging the path
+alone lost plans: the state was reached first by an order the arm could not carry out, and
+pruning dropped the order it could. When the hook refuses, the objects it names as in the
+arm's way become children of the goal node, marked as added for the arm.
 
-In both, a node is a state, so a goal is judged as a set: the target is asked first in the
-state the set leaves (no order of the set changes that state), then the orders of the set are
-searched for one the hook accepts at every step (`find_order`), so pruning a state reached
-first by an order the arm cannot carry out no longer loses the plan. When the hook refuses,
-the objects it names as in the arm's way become children of the goal node, marked as added
-for the arm. The focus still makes round 1 miss plans that exist, and round 2 is bounded:
-neither variant is exact.
+An object free under the full model is free within any focus, so the tree reaches every state
+that valid removals reach; the focus only adds children that are not truly free, whose paths
+a goal's set judgement then orders or rejects. What is not exact: the node budget, the orders
+searched per goal, and BFS's first plan found among equally short ones.
 """
 
 from __future__ import annotations
@@ -29,7 +27,7 @@ from dataclasses import dataclass
 from shelfpick.config import PlannerConfig
 from shelfpick.planning.algorithms.budget import Budget, BudgetExceeded
 from shelfpick.planning.feasibility import Feasibility, RefusalMemo, arm_blockers, find_order
-from shelfpick.planning.model import INF, GraspModel, bits
+from shelfpick.planning.model import GraspModel, bits
 from shelfpick.planning.plan import SearchOutcome
 
 
@@ -39,144 +37,99 @@ def _target_blocking(model: GraspModel) -> list[int]:
     return [sum(1 for m in model.grasp_masks[t] if m >> o & 1) for o in range(model.n)]
 
 
-def _closure(model: GraspModel, start: int) -> int:
-    """`start` and every object blocking a graspable bin of one of them, transitively (the
-    target left out: it comes out last). Nothing outside the closure of the target can
-    change whether any object of the closure is graspable."""
-    tbit = 1 << model.target
-    found, todo = start & ~tbit, list(bits(start))
-    while todo:
-        q = todo.pop()
-        for m in model.grasp_masks[q]:
-            new = m & ~found & ~tbit
-            found |= new
-            todo.extend(bits(new))
-    return found
-
-
 Node = tuple[int, tuple[int, ...], float, int]  # still on the shelf, removed so far, focus radius, added for the arm
 
 
-class _Refused(Exception):
-    """Round 2's hook refused more goal sets than `max_refusals` allows."""
-
-
 @dataclass
-class _Goal:
-    """What judging a goal state gave: a plan the hook accepts, or the objects still on the
-    shelf that its refusals named (nearest to the refused object first)."""
+class Goal:
+    """A goal state judged: a plan the hook accepts (the removals in an order it took, then
+    the target), or the objects still on the shelf that its refusals named (those of the
+    target's refusal nearest it first, then those of the members' refusals) and the last
+    refusal."""
 
     plan: list[int] | None
     named: list[int]
     why: str | None
 
 
-class _Search:
-    def __init__(self, model: GraspModel, feasible: Feasibility, planner: PlannerConfig, heuristic: bool):
-        self.model, self.feasible, self.heuristic = model, feasible, heuristic
-        self.budget = Budget(planner.global_.max_nodes, planner.global_.time_limit_s)
-        self.max_orders = planner.global_.max_orders
-        self.max_refusals = planner.global_.max_refusals
-        self.memo = RefusalMemo(model)  # shared by both rounds: a refusal holds in either
-        self.weight = _target_blocking(model)
-        self.last_refusal: str | None = None
+def judge_goal(
+    model: GraspModel, remaining: int, path: tuple[int, ...], feasible: Feasibility, max_orders: int, memo: RefusalMemo
+) -> Goal:
+    """Whether some order of the objects removed to leave `remaining` (the path's first),
+    then the target, passes the hook at every step."""
+    t = model.target
+    why = memo.ask(feasible, remaining, t)
+    if why is not None:
+        return Goal(None, arm_blockers(model, why, remaining, t), why)
+    met: list[tuple[int, str]] = []
+    order, why = find_order(model, model.all & ~remaining, list(path), feasible, max_orders, memo, met)
+    if order is not None:
+        return Goal(order, [], None)
+    named: list[int] = []
+    for q, refusal in met:
+        named += [b for b in arm_blockers(model, refusal, remaining, q) if b not in named]
+    return Goal(None, named, why)
 
-    def judge(self, remaining: int, seq: tuple[int, ...]) -> _Goal:
-        """Whether some order of the objects `seq` removed, then the target, passes the hook."""
-        model, t = self.model, self.model.target
-        why = self.memo.ask(self.feasible, remaining, t)
-        if why is not None:
-            return _Goal(None, arm_blockers(model, why, remaining, t), why)
-        met: list[tuple[int, str]] = []
-        chosen = model.all & ~remaining
-        order, why = find_order(model, chosen, list(seq), self.feasible, self.max_orders, self.memo, met)
-        if order is not None:
-            return _Goal(order, [], None)
-        named: list[int] = []
-        for q, refusal in met:
-            named += [b for b in arm_blockers(model, refusal, remaining, q) if b not in named]
-        return _Goal(None, named, why)
 
-    def round(self, widened: bool) -> SearchOutcome | None:
-        """One tree search from the full shelf; None when its tree is exhausted."""
-        model, t = self.model, self.model.target
-        tbit = 1 << t
-        relevant = _closure(model, tbit)
-        arm_only = 0  # objects relevant only because a refusal named them
-        seen = {model.all}
-        heap: list[tuple[float, int, Node]] = []
-        fifo: deque[Node] = deque()
-        counter = 0
-        refusals = 0
+def _search(model: GraspModel, feasible: Feasibility, planner: PlannerConfig, heuristic: bool) -> SearchOutcome:
+    t = model.target
+    tbit = 1 << t
+    budget = Budget(planner.global_.max_nodes, planner.global_.time_limit_s)
+    memo = RefusalMemo(model)
+    weight = _target_blocking(model)
+    seen = {model.all}
+    counter = 0
+    last_refusal: str | None = None
+    root: Node = (model.all, (), model.farthest(t), 0)
+    # global-heuristic pops the node of least cost first, global the oldest one
+    heap: list[tuple[float, int, Node]] = []
+    fifo: deque[Node] = deque()
 
-        def add(node: Node, parent_hg: float) -> None:
-            nonlocal counter
-            if node[0] in seen:
-                return
-            seen.add(node[0])
-            if self.heuristic:
-                counter += 1
-                heapq.heappush(heap, (model.lower_bound(node[0]) + parent_hg, counter, node))
-            else:
-                fifo.append(node)
-
-        hg_root = model.lower_bound()
-        root: Node = (model.all, (), INF if widened else model.farthest(t), 0)
-        if self.heuristic:
-            heap.append((hg_root + hg_root, 0, root))
+    def add(node: Node, parent_hg: float) -> None:
+        nonlocal counter
+        if node[0] in seen:
+            return
+        seen.add(node[0])
+        if heuristic:
+            counter += 1
+            heapq.heappush(heap, (model.lower_bound(node[0]) + parent_hg, counter, node))
         else:
-            fifo.append(root)
-        while heap or fifo:
-            self.budget.spend()
-            remaining, seq, d_max, arm = heapq.heappop(heap)[2] if self.heuristic else fifo.popleft()
-            hg_here = model.lower_bound(remaining)
-            if model.h_g(t, remaining & model.near(t, d_max)) == 0 and model.graspable(t, remaining):
-                goal = self.judge(remaining, seq)
-                if goal.plan is not None:
-                    for_arm = arm | sum(1 << i for i in goal.plan if arm_only >> i & 1)
-                    return SearchOutcome(
-                        goal.plan, self.budget.used, for_arm=[i for i in goal.plan if for_arm >> i & 1]
-                    )
-                self.last_refusal = goal.why
-                if widened:
-                    refusals += 1
-                    if refusals > self.max_refusals:
-                        raise _Refused(f"the feasibility check refused {refusals} goal sets (last: {goal.why})")
-                    named = sum(1 << b for b in goal.named)
-                    grown = _closure(model, named) & ~relevant
-                    arm_only |= grown
-                    relevant |= grown
-                # What the arm would hit comes out next, as a child of this goal node.
-                for b in goal.named:
-                    if model.graspable(b, remaining) and not self.memo.never >> b & 1:
-                        add((remaining & ~(1 << b), seq + (b,), float(model.dist[b, t]), arm | (1 << b)), hg_here)
-            if widened:
-                pool = remaining & relevant & ~tbit & ~self.memo.never
-                children = [o for o in bits(pool) if model.graspable(o, remaining)]
-            else:
-                children = [o for o in bits(remaining & ~tbit) if model.h_g(o, remaining & model.near(o, d_max)) == 0]
-            children.sort(key=lambda o: (-self.weight[o], model.id_order[o]))
-            for o in children:
-                add((remaining & ~(1 << o), seq + (o,), float(model.dist[o, t]), arm | (arm_only & 1 << o)), hg_here)
-        return None
+            fifo.append(node)
 
-    def run(self) -> SearchOutcome:
-        try:
-            for widened in (False, True):
-                found = self.round(widened)
-                if found is not None:
-                    return found
-        except (BudgetExceeded, _Refused) as exc:
-            return SearchOutcome(None, self.budget.used, str(exc))
-        last = f" (last refusal: {self.last_refusal})" if self.last_refusal else ""
-        return SearchOutcome(
-            None, self.budget.used, f"search exhausted after {self.budget.used} nodes without a valid plan{last}"
-        )
+    if heuristic:
+        hg_root = model.lower_bound()
+        heap.append((hg_root + hg_root, 0, root))
+    else:
+        fifo.append(root)
+    try:
+        while heap or fifo:
+            budget.spend()
+            remaining, seq, d_max, arm = heapq.heappop(heap)[2] if heuristic else fifo.popleft()
+            hg_here = model.lower_bound(remaining)
+            if model.graspable(t, remaining):
+                goal = judge_goal(model, remaining, seq, feasible, planner.global_.max_orders, memo)
+                if goal.plan is not None:
+                    return SearchOutcome(goal.plan, budget.used, for_arm=[i for i in goal.plan if arm >> i & 1])
+                last_refusal = goal.why
+                # what the arm would hit comes out next, as a child of this goal node
+                for b in goal.named:
+                    if model.graspable(b, remaining) and not memo.never >> b & 1:
+                        add((remaining & ~(1 << b), seq + (b,), float(model.dist[b, t]), arm | (1 << b)), hg_here)
+            children = [
+                o for o in bits(remaining & ~tbit & ~memo.never) if model.h_g(o, remaining & model.near(o, d_max)) == 0
+            ]
+            children.sort(key=lambda o: (-weight[o], model.id_order[o]))
+            for o in children:
+                add((remaining & ~(1 << o), seq + (o,), float(model.dist[o, t]), arm), hg_here)
+    except BudgetExceeded as exc:
+        return SearchOutcome(None, budget.used, str(exc))
+    last = f" (last refusal: {last_refusal})" if last_refusal else ""
+    return SearchOutcome(None, budget.used, f"search exhausted after {budget.used} nodes without a valid plan{last}")
 
 
 def plan_global(model: GraspModel, feasible: Feasibility, planner: PlannerConfig) -> SearchOutcome:
-    return _Search(model, feasible, planner, heuristic=False).run()
+    return _search(model, feasible, planner, heuristic=False)
 
 
 def plan_global_heuristic(model: GraspModel, feasible: Feasibility, planner: PlannerConfig) -> SearchOutcome:
-    return _Search(model, feasible, planner, heuristic=True).run()
+    return _search(model, feasible, planner, heuristic=True)

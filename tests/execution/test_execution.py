@@ -648,3 +648,44 @@ def test_the_world_stands_between_the_scenes_walls_or_the_cells(config):
         assert w.wall_x == (-math.inf, math.inf)
         x0, x1 = w.tub_inner[:2]
         assert (x0 + x1) / 2 == pytest.approx(config.cell.drop_off.x)
+
+
+def test_clear_of_shelf_stops_the_retreat_once_the_footprint_is_out():
+    from types import SimpleNamespace
+
+    from shelfpick.execution.removal import clear_of_shelf
+
+    scene = make_scene([cyl("t", 0.0, 0.3, r=0.03)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    world = SimpleNamespace(shelf_front_y=0.0, scene=scene)
+    start, end = np.array([0.1, 0.3, 0.1]), np.array([-0.28, -0.08, 0.1])  # at 45° to the front
+    # the pinch one radius (3 cm) in front of the shelf's front line, on the line: 33 cm on in y, so in x
+    assert np.allclose(clear_of_shelf(world, "t", start, end), [-0.23, -0.03, 0.1])
+    # a line that ends before that point, or starts beyond it, is not shortened
+    assert clear_of_shelf(world, "t", start, np.array([0.0, -0.02, 0.1])) is None
+    assert clear_of_shelf(world, "t", np.array([0.0, -0.04, 0.1]), end) is None
+
+
+def test_a_target_whose_retreat_is_blocked_near_its_end_is_pulled_out_as_far_as_needed(config, monkeypatch):
+    """N = 7 scene 3814087392 (bench sim, global): the held target ran into the arm's elbow at
+    the last waypoint of its retreat to the pre-grasp position, and the episode failed with
+    "cannot pull it out". Here the whole retreat is refused the same way (and the grasp's
+    planned way out with it); the target comes out along the line as far as leaving the shelf
+    asks, and is retrieved."""
+    from shelfpick.execution import removal
+    from shelfpick.execution.motion import MotionError
+
+    scene = make_scene([box("t", 0.0, 0.3, 0.05, 0.05, h=0.15)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    reach = -math.hypot(0.05, 0.05) / 2  # the pinch's y where the footprint has left the shelf
+    ends: list[float] = []
+
+    def line(world, checker, q, p_from, p_to, *args):
+        if p_to[1] < reach - 1e-6:
+            raise MotionError("straight segment collides with t (held, against the arm)")
+        ends.append(float(p_to[1]))
+        return cartesian_line(world, checker, q, p_from, p_to, *args)
+
+    monkeypatch.setattr(removal, "cartesian_line", line)
+    monkeypatch.setattr(removal, "planned_way_out", lambda grasp, checker: None)
+    r = run_episode(scene, "optimal", config, seed=0)
+    assert r.success, r.cause
+    assert ends[-1] == pytest.approx(reach) and r.final_positions["t"][1] < 0.0

@@ -179,7 +179,10 @@ def brute_force_k(model: GraspModel, rule: ArmRule) -> int | None:
 EXACT = BASE.model_copy(
     update={
         "planner": BASE.planner.model_copy(
-            update={"optimal": BASE.planner.optimal.model_copy(update={"max_refusals": 10**6, "max_orders": 10**6})}
+            update={
+                "optimal": BASE.planner.optimal.model_copy(update={"max_refusals": 10**6, "max_orders": 10**6}),
+                "global_": BASE.planner.global_.model_copy(update={"max_orders": 10**6}),
+            }
         )
     }
 )
@@ -282,3 +285,54 @@ def test_local_solves_whatever_has_a_plan_under_the_model_and_the_arm(n, seed, s
         return
     r = plan_scene(scene, "local", EXACT, feasible=random_arm(model, salt), reference=False)
     assert r.valid, r.reason
+
+
+# -- global judges a goal as a set of removals ---------------------------------------------------
+
+
+def order_scene():
+    # t's only corridor runs straight down through a; n stands beside a, clear of every
+    # corridor, and the arm on its way to a would hit it (the fake arm's rule); far is free
+    return make_scene([cyl("t", 0.0, 0.3), cyl("a", 0.0, 0.2), cyl("n", 0.1, 0.15), cyl("far", -0.3, 0.1)])
+
+
+@pytest.mark.parametrize("algo", ["global", "global-heuristic"])
+def test_global_finds_the_order_the_arm_can_carry_out(straight, algo):
+    """The shape of the bench's "search exhausted without a valid plan": the state without a
+    and n was reached first by removing a, then n, which the arm refuses (a while n stands),
+    and duplicate pruning dropped the path n, a. Judged as a set, the state's other order is
+    found."""
+    m = GraspModel(order_scene(), straight)
+    t, a, n = (m.scene.index(i) for i in ("t", "a", "n"))
+    assert m.min_masks[t] == [1 << a] and m.graspable(a, m.all) and m.graspable(n, m.all)
+    r = plan_scene(order_scene(), algo, straight, feasible=ArmRule({"a": {"n"}}))
+    assert r.valid, r.reason
+    assert r.sequence == ["n", "a", "t"] and r.for_arm == ["n"]
+    # the arm's rule costs one removal more than the model's optimum, as optimal says too
+    assert plan_scene(order_scene(), "optimal", straight, feasible=ArmRule({"a": {"n"}})).removed == r.removed == 2
+
+
+def test_global_reports_the_last_refusal_when_no_order_passes(straight):
+    # the arm can never take a: no set helps, and the search says what the hook last said
+    r = plan_scene(order_scene(), "global", straight, feasible=ArmRule({}, never={"a"}))
+    assert not r.valid and "search exhausted" in r.reason and "'a' cannot be taken by the arm" in r.reason
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(3, 9), st.integers(0, 10**6), st.integers(0, 10**6))
+def test_global_removes_the_fewest_under_the_model_and_the_arm(n, seed, salt):
+    """Breadth first over states, every state valid removals reach is in the tree (an object
+    free under the full model is free within any focus), and a goal is judged over every order
+    of its set: with the orders unbounded, `global` finds a plan whenever one exists and
+    removes K* (so never more than `local`); `global-heuristic` finds one too. Judging only the
+    path that reached a state first, global missed the plan in 27 of 112 such draws."""
+    scene = scene_for(n, seed, EXACT)
+    model = GraspModel(scene, EXACT)
+    k_star = brute_force_k(model, random_arm(model, salt))
+    for algo in ("global", "global-heuristic"):
+        r = plan_scene(scene, algo, EXACT, feasible=random_arm(model, salt), reference=False)
+        assert r.valid == (k_star is not None), (algo, r.reason, k_star)
+        if r.valid and algo == "global":
+            assert r.removed == k_star
+            local = plan_scene(scene, "local", EXACT, feasible=random_arm(model, salt), reference=False)
+            assert not local.valid or r.removed <= local.removed

@@ -9,5 +9,6 @@ optimal:
 global:
   max_nodes: 200000
   time_limit_s: 60.0
+  max_orders: 24        # states searched for a removal order of a goal's set that the hook accepts
 local:
   max_checks: 200000    # chain queries per decision before LocalSearch gives up

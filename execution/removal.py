@@ -22,6 +22,7 @@ from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
 from shelfpick.execution.tub_spots import release_spots
 from shelfpick.execution.world import SimWorld
+from shelfpick.geometry import circumradius
 
 
 class EpisodeFailure(Exception):
@@ -90,11 +91,15 @@ def execute_removal(
     )
     with preserved(world):
         try:
-            lift, retreat = _pull_out_lines(world, checker, pinch, lifted, out, grasp.orn, config, stats)
+            lift, retreat = _pull_out_lines(
+                world, checker, oid, is_target, pinch, lifted, out, grasp.orn, config, stats
+            )
         except MotionError as exc:
             planned = planned_way_out(grasp, checker)
             if planned is None and sim.grasp.pullout_brush:
-                planned = _brushing_way_out(world, held, others, pinch, lifted, out, grasp.orn, config, stats)
+                planned = _brushing_way_out(
+                    world, held, others, oid, is_target, pinch, lifted, out, grasp.orn, config, stats
+                )
             if planned is None:
                 raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
             lift, retreat = planned
@@ -112,14 +117,46 @@ def execute_removal(
     go_home(world, config, stats)
 
 
-def _pull_out_lines(world: SimWorld, checker: CollisionChecker, pinch, lifted, out, orn, config: Config, stats):
-    """The lift, then the straight retreat along the approach line, both checked by `checker`."""
+def _pull_out_lines(
+    world: SimWorld,
+    checker: CollisionChecker,
+    oid: str,
+    is_target: bool,
+    pinch,
+    lifted,
+    out,
+    orn,
+    config: Config,
+    stats,
+):
+    """The lift, then the straight retreat along the approach line, both checked by `checker`;
+    for the target, when the whole retreat collides, the retreat until it is out of the shelf
+    (`clear_of_shelf`)."""
     motion = config.sim.motion
     lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, orn, motion, stats)
-    return lift, cartesian_line(world, checker, lift.waypoints[-1], lifted, out, orn, motion, stats)
+    try:
+        retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, orn, motion, stats)
+    except MotionError:
+        short = clear_of_shelf(world, oid, lifted, out) if is_target else None
+        if short is None:
+            raise
+        retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, short, orn, motion, stats)
+    return lift, retreat
 
 
-def _brushing_way_out(world: SimWorld, held: Held, others: set[int], pinch, lifted, out, orn, config: Config, stats):
+def _brushing_way_out(
+    world: SimWorld,
+    held: Held,
+    others: set[int],
+    oid: str,
+    is_target: bool,
+    pinch,
+    lifted,
+    out,
+    orn,
+    config: Config,
+    stats,
+):
     """The pull-out checked as the grasp was planned (`plan_grasp` checks the carried object
     against the shelf, not against the other objects), or None.
 
@@ -130,9 +167,26 @@ def _brushing_way_out(world: SimWorld, held: Held, others: set[int], pinch, lift
     episode)."""
     loose = make_checker(world, config.sim.motion.collision_margin, held=held, passable=others, held_vs_others=False)
     try:
-        return _pull_out_lines(world, loose, pinch, lifted, out, orn, config, stats)
+        return _pull_out_lines(world, loose, oid, is_target, pinch, lifted, out, orn, config, stats)
     except MotionError:
         return None
+
+
+def clear_of_shelf(world: SimWorld, oid: str, start: np.ndarray, end: np.ndarray) -> np.ndarray | None:
+    """The point of the retreat line start-end where the held object's footprint has just
+    left the shelf (the pinch its circumradius in front of the shelf's front line), when the
+    line goes beyond that point and does not start there, else None.
+
+    Why: the target only has to leave the shelf, but its retreat runs on to the pre-grasp
+    position; for a target deep in the shelf and tall, the elbow there folds onto the object in
+    the hand (N = 7 scene 3814087392: the held target 1 mm into panda_link4 at the line's last
+    waypoint). Stopping once the object is out avoids that pose; the line is shortened only
+    when the whole one collides, so retrievals that worked are driven as before."""
+    stop = world.shelf_front_y - circumradius(world.scene.get(oid))
+    if not end[1] < stop < start[1]:
+        return None
+    s = (start[1] - stop) / (start[1] - end[1])
+    return start + (end - start) * s
 
 
 def _carry_out_of_shelf(world: SimWorld, held: Held, orn, config: Config, rng, stats: PlanStats) -> None:

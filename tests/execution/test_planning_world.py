@@ -225,13 +225,19 @@ def test_the_world_follows_a_parked_object(world, compiled_config):
     obj = world.scene.get("a")
     q = solve_ik(world, (obj.x, obj.y, 0.07), horizontal_grasp(-math.pi / 2), compiled_config.sim.motion, rng)
     assert q is not None
-    before = planning_world(world)
-    assert "a" in CompiledChecker(world, margin).describe(q)
     with preserved(world):
-        pb.resetBasePositionAndOrientation(world.bodies["a"], (0, 0, -5), (0, 0, 0, 1), physicsClientId=world.client)
-        assert "a" not in CompiledChecker(world, margin).describe(q)
-    assert "a" in CompiledChecker(world, margin).describe(q)
-    assert planning_world(world) is before
+        # the fingers closed, the pinch point at the object's middle: they are inside it, whatever
+        # the tests before left them as (open wide, they straddle it untouched)
+        world.set_fingers(compiled_config.gripper.stroke / 2)
+        before = planning_world(world)
+        assert "a" in CompiledChecker(world, margin).describe(q)
+        with preserved(world):
+            pb.resetBasePositionAndOrientation(
+                world.bodies["a"], (0, 0, -5), (0, 0, 0, 1), physicsClientId=world.client
+            )
+            assert "a" not in CompiledChecker(world, margin).describe(q)
+        assert "a" in CompiledChecker(world, margin).describe(q)
+        assert planning_world(world) is before
 
 
 def _state(world):

@@ -2,6 +2,9 @@
 cameras: [fixed]                  # the views sim-camera perception renders and fuses (fixed, wrist)
 grasp_sigma_k: 2.0                # the fingers open this many pose_sigma wider on each side of a perceived object ...
 grasp_sigma_fallback: [0.5, 0.0]  # ... or, where no grasp has room for that, these shares of it (widest first)
+replans: 2                        # a plan-once algorithm whose next removal finds no grasp where the objects now
+                                  # stand (earlier removals nudged them) plans again from there, at most this often;
+                                  # 0: the paper's plan once (the online ones decide on every look anyway)
 noise:                            # the noise perception mode: Gaussian errors on the true scene
   xy: 0.005                       # m, on x and on y
   yaw: 0.05                       # rad (about 3°)

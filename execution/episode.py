@@ -225,17 +225,22 @@ class _Loop:
                 raise EpisodeFailure(f"perception: {exc}") from None
         if not self.policy.online:
             assert belief is not None
-            with self.world.planning(belief, follow_arm=False) as hooks:
-                t0 = time.perf_counter()
-                plan = self.policy.begin(belief, hooks)
-                assert plan is not None
-                self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
-                self.result.motion_time_s += plan.motion_time_s
-            if not plan.valid:
-                raise EpisodeFailure(f"no plan: {plan.reason}", no_plan=True)
+            self.begin(belief)
+        replans = 0 if self.policy.online else self.config.pipeline.replans
         target_start = self.truth.start_poses[self.scene.target][0][:2]
         while True:
-            belief, bid, oid = self.step(belief)
+            try:
+                belief, bid, oid = self.step(belief)
+            except EpisodeFailure as exc:
+                if not (exc.before_acting and replans):
+                    raise
+                replans -= 1
+                try:
+                    belief = self.sense()
+                except PerceptionError as again:
+                    raise EpisodeFailure(f"perception: {again} (looking again after {exc})") from None
+                self.begin(belief, after=str(exc))
+                continue
             self.present.remove(oid)
             if bid == belief.target:
                 return
@@ -245,6 +250,19 @@ class _Loop:
             else:
                 # planned once: the rest of the plan acts on the first perception's poses
                 belief = belief.without([bid])
+
+    def begin(self, belief: Scene, after: str | None = None) -> None:
+        """A plan-once policy's plan, on `belief`: at the start, or again `after` a step found
+        no grasp for the plan's next object where it now stands."""
+        with self.world.planning(belief, follow_arm=False) as hooks:
+            t0 = time.perf_counter()
+            plan = self.policy.begin(belief, hooks)
+            assert plan is not None
+            self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
+            self.result.motion_time_s += plan.motion_time_s
+        if not plan.valid:
+            again = f" (planned again after {after})" if after else ""
+            raise EpisodeFailure(f"no plan: {plan.reason}{again}", no_plan=True)
 
     def step(self, belief: Scene | None) -> tuple[Scene, str, str]:
         """Decide one removal (looking again where the policy may), plan its grasp, carry it
@@ -285,7 +303,8 @@ class _Loop:
                     try:
                         grasp, rng = self.world.plan_grasp(hooks, decision, self.policy, belief, self.present, stats)
                     except MotionError as exc:
-                        raise EpisodeFailure(f"{bid}: {exc}") from None
+                        self.chosen.discard(oid)  # not taken: the judge holds it to standing still again
+                        raise EpisodeFailure(f"{bid}: {exc}", before_acting=True) from None
                     finally:
                         stats.grasp_s = time.perf_counter() - t0
                 break

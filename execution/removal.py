@@ -27,11 +27,14 @@ from shelfpick.geometry import circumradius
 
 class EpisodeFailure(Exception):
     """The episode cannot go on; the message is the cause reported to the user. `no_plan`:
-    the failure is that no plan (or no next removal) was found, not that an action failed."""
+    the failure is that no plan (or no next removal) was found, not that an action failed;
+    `before_acting`: it came before the robot moved in this step (no grasp motion found), so
+    the world is as it was and a plan made afresh may go on."""
 
-    def __init__(self, cause: str, no_plan: bool = False):
+    def __init__(self, cause: str, no_plan: bool = False, before_acting: bool = False):
         super().__init__(cause)
         self.no_plan = no_plan
+        self.before_acting = before_acting
 
 
 def drive_checked(world: SimWorld, path, config: Config, what: str) -> None:

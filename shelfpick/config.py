@@ -941,6 +941,7 @@ class PipelineConfig(_Strict):
     cameras: list[Mount] = Field(min_length=1)
     grasp_sigma_k: float = Field(ge=0)
     grasp_sigma_fallback: list[Annotated[float, Field(ge=0, lt=1)]]
+    replans: int = Field(ge=0)
     noise: NoiseConfig
     robust: RobustConfig
 

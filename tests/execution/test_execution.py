@@ -689,3 +689,41 @@ def test_a_target_whose_retreat_is_blocked_near_its_end_is_pulled_out_as_far_as_
     r = run_episode(scene, "optimal", config, seed=0)
     assert r.success, r.cause
     assert ends[-1] == pytest.approx(reach) and r.final_positions["t"][1] < 0.0
+
+
+@pytest.mark.parametrize("replans", [0, 2])
+def test_a_plan_once_step_without_a_grasp_plans_again_from_where_things_stand(tmp_path, monkeypatch, replans):
+    """An earlier removal can nudge the plan's next object until no grasp is left where it now
+    stands (bench sim, N = 16 scene 2981623095: "'o2' has no free graspable direction"). With
+    `pipeline.replans` the plan is made again from the world as it is then, and goes on; with 0,
+    the paper's plan once, the episode ends there. Here the first grasp asked for is refused."""
+    from shelfpick.execution import worlds
+    from shelfpick.execution.motion import MotionError
+    from shelfpick.planning.policies import PlanOnce
+
+    refused: list[str] = []
+    plan_grasp, begin = worlds.SharedWorld.plan_grasp, PlanOnce.begin
+    begun: list[int] = []
+
+    def first_refused(self, hooks, decision, *args):
+        if not refused:
+            refused.append(decision.object)
+            raise MotionError(f"{decision.object!r} has no free graspable direction")
+        return plan_grasp(self, hooks, decision, *args)
+
+    def counted(self, belief, hooks):
+        begun.append(len(belief.objects))
+        return begin(self, belief, hooks)
+
+    monkeypatch.setattr(worlds.SharedWorld, "plan_grasp", first_refused)
+    monkeypatch.setattr(PlanOnce, "begin", counted)
+    cfg = cfg_with(tmp_path, pipeline={"replans": replans})
+    r = run_episode(small_scene(), "optimal", cfg, seed=0)
+    assert r.steps[0].object == refused[0] and "no free graspable direction" in r.steps[0].outcome
+    if replans:
+        assert r.success, r.cause
+        assert begun == [3, 3]  # planned again on the same three objects, nothing taken yet
+        assert r.steps[-1].outcome == "retrieved"
+    else:
+        assert not r.success and "no free graspable direction" in r.cause
+        assert begun == [3]

@@ -39,7 +39,7 @@ def read_bounded(path: str | Path, max_bytes: int, setting: str, what: str = "fi
         raise Refused("not a regular file (a device, pipe or socket is never read)")
     try:
         with open(path, "rb") as f:
-            data = f.read(max_bytes + 1)
+            data = _read_at_most(f, max_bytes + 1)
     except OSError as exc:
         raise Refused(f"cannot read {what}: {exc.strerror}") from None
     if len(data) > max_bytes:
@@ -48,6 +48,24 @@ def read_bounded(path: str | Path, max_bytes: int, setting: str, what: str = "fi
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise Refused(f"not UTF-8 text (byte {exc.start})") from None
+
+
+# bytes read at a time: `read(n)` sets aside n bytes before it reads, so a limit of terabytes
+# (any positive size is a valid setting) would fail for want of memory, not for the file's size
+READ_CHUNK = 1 << 20
+
+
+def _read_at_most(f, limit: int) -> bytes:
+    """Up to `limit` bytes of an open binary file, in chunks."""
+    parts: list[bytes] = []
+    left = limit
+    while left > 0:
+        part = f.read(min(left, READ_CHUNK))
+        if not part:
+            break
+        parts.append(part)
+        left -= len(part)
+    return b"".join(parts)
 
 
 _JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)

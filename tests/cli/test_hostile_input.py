@@ -83,6 +83,15 @@ def test_plan_oversized_scene_names_the_limit(tmp_path, good):
     assert res.exit_code == 2 and "larger than the limit of 100 bytes (io.max_scene_bytes)" in res.stderr
 
 
+def test_a_limit_of_terabytes_reads_a_small_scene_as_any_other(tmp_path, good):
+    # the file was read with read(limit + 1), which sets aside the whole limit first: a
+    # MemoryError, exit 1, where any positive limit is a valid setting
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("io:\n  max_scene_bytes: 10000000000000\n")
+    res = run("plan", good, "--config", cfg)
+    assert res.exit_code == 0, (res.output, res.exception)
+
+
 # item 9: `plan --json` printed no line for a rejected scene
 def test_plan_json_prints_an_error_line_per_rejected_scene(tmp_path, good):
     bad = tmp_path / "bad.json"

@@ -61,6 +61,8 @@ def test_a_ctrl_c_inside_the_held_block_lands_after_it():
     wake_r, wake_w = socket.socketpair()
     wake_w.setblocking(False)
     old_fd = signal.set_wakeup_fd(wake_w.fileno())
+    # Python's own Ctrl-C handler, whatever the test runner set (xdist's workers ignore SIGINT)
+    old_handler = signal.signal(signal.SIGINT, signal.default_int_handler)
     reached = []
     try:
         with pytest.raises(KeyboardInterrupt), sigint_held():
@@ -70,6 +72,7 @@ def test_a_ctrl_c_inside_the_held_block_lands_after_it():
             reached.append("the rest of the block")
         assert reached == ["the rest of the block"]
     finally:
+        signal.signal(signal.SIGINT, old_handler)
         signal.set_wakeup_fd(old_fd)
         wake_r.close()
         wake_w.close()

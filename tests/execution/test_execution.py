@@ -462,20 +462,31 @@ def test_rrt_paths_repeat_for_a_seed_whatever_ran_before(world, config):
         assert checker.free_segment(a, b, motion.segment_check_step)
 
 
-@pytest.mark.parametrize("gap, margin", [(0.0005, -0.0005), (0.0005, 0.0), (0.0, -0.0005), (0.0005, 0.001)])
-def test_pullout_slides_past_a_neighbour_a_hair_away(tmp_path, gap, margin):
+@pytest.mark.parametrize(
+    "gap, margin, brush",
+    [
+        (0.0005, -0.0005, False),
+        (0.0005, 0.0, False),
+        (0.0, -0.0005, False),
+        (0.0005, 0.001, False),
+        (0.0005, 0.001, True),
+    ],
+)
+def test_pullout_slides_past_a_neighbour_a_hair_away(tmp_path, gap, margin, brush):
     """A cylinder stands `gap` behind the target: outside every approach corridor (those start
     at the target's centre), but closer than the arm's 1 mm collision margin. Lifting the target
     out keeps that gap (or, touching, Bullet's resting overlap); the default pull-out margin
-    (-0.5 mm) and 0 let it go, a 1 mm one refuses."""
+    (-0.5 mm) and 0 let it go, a 1 mm one refuses, unless the pull-out may brush
+    (`pullout_brush`, the default): then the held object's contacts are physics' to judge, and
+    the cylinder stays where it stood."""
     scene = make_scene(
         [box("t", 0.0, 0.25, 0.05, 0.05, h=0.15), cyl("b", 0.0, 0.25 + 0.025 + 0.03 + gap, r=0.03, h=0.12)],
         x=(-0.3, 0.3),
         y=(0.0, 0.4),
     )
-    config = cfg_with(tmp_path, sim={"grasp": {"pullout_margin": margin}})
+    config = cfg_with(tmp_path, sim={"grasp": {"pullout_margin": margin, "pullout_brush": brush}})
     r = run_episode(scene, "optimal", config, seed=0)
-    if margin <= 0.0:
+    if margin <= 0.0 or brush:
         assert r.success, r.cause
         assert (
             r.removed == [] and np.hypot(*(np.array(r.final_positions["b"][:2]) - (0.0, 0.3055 + gap - 0.0005))) < 0.002

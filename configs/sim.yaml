@@ -63,6 +63,11 @@ grasp:
                                     # this far from the wall inside the shelf
   tool_length: 0.26                 # pinch point to the Panda's wrist along the tool axis (0.156 + 0.107)
   min_approach: 0.06                # but never a straight approach shorter than this
+  short_approach: true              # a full approach line whose IK gives out part of the way (a deep object, the
+                                    # arm at full stretch near the front) falls back, once every direction's full line
+                                    # has failed, on the part it reached: the pre-grasp inside the shelf, reached by
+                                    # free-space motion as for a side wall (docs/design.md, "Shortened approach")
+  short_approach_margin: 0.02       # ... ending this far short of where IK gave out (and inside the shelf front)
   lift: 0.015                       # lift before retreating, below the top board
   pullout_margin: -0.0005           # m kept between the held object and its neighbours while lifting and pulling it
                                     # out: closing pads can leave it touching one, and sliding past is no collision;

@@ -19,7 +19,7 @@ from shelfpick.config import Config
 from shelfpick.execution.appearance import plain
 from shelfpick.execution.arm_hits import motion_hits
 from shelfpick.execution.collision import park, planning, pose_arm
-from shelfpick.execution.grasping import GraspMotion, plan_grasp
+from shelfpick.execution.grasping import GraspError, GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
 from shelfpick.execution.reach_map import arm_reach
 from shelfpick.execution.squaring import bin_swept_masks
@@ -118,6 +118,7 @@ def plan_any_direction(
         raise MotionError(f"{obj.id!r} has no free graspable direction")
     known = {} if known is None else known
     last: MotionError | None = None
+    shortenable = []
     for phi in directions:
         if phi in known and known[phi] is not None:
             last = MotionError(known[phi])
@@ -129,6 +130,29 @@ def plan_any_direction(
         except MotionError as exc:
             known[phi] = str(exc)
             last = exc
+            if isinstance(exc, GraspError) and exc.shortenable:
+                shortenable.append(phi)
+            continue
+        known[phi] = None
+        return grasp
+    # only where every full approach failed: a direction whose full line ran out of IK takes
+    # the part it reached (a plan that was found before is found unchanged)
+    for phi in shortenable if config.sim.grasp.short_approach else []:
+        try:
+            grasp = plan_grasp(
+                world,
+                obj,
+                phi,
+                q_start,
+                config,
+                query_rng(seed, obj.id, gone, phi),
+                stats,
+                must_exit=q == model.target,
+                shorten=True,
+            )
+        except MotionError as exc:
+            known[phi] = f"{known[phi]}; {exc}"
+            last = MotionError(known[phi])
             continue
         known[phi] = None
         return grasp

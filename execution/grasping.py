@@ -4,6 +4,8 @@ For an object and one of its graspable directions φ the pads close at the objec
 height, the tool horizontal and square to φ; the pre-grasp pose lies on the same line, just
 outside the shelf. Planning a grasp means: checked IK at the grasp pose, the straight
 approach back out to the pre-grasp pose, and an RRTConnect path from where the arm is now.
+A line whose IK gives out part of the way may instead be shortened to the part it reached
+(`shorten`), its pre-grasp then inside the shelf.
 """
 
 from __future__ import annotations
@@ -16,7 +18,15 @@ import numpy as np
 from shelfpick.config import Config
 from shelfpick.execution.collision import CollisionChecker, Held, hold_offset_at, make_checker, planning, pose_fingers
 from shelfpick.execution.ik import solve_ik
-from shelfpick.execution.motion import JointPath, MotionError, PlanStats, cartesian_line, horizontal_grasp, rrt_connect
+from shelfpick.execution.motion import (
+    JointPath,
+    LineIKError,
+    MotionError,
+    PlanStats,
+    cartesian_line,
+    horizontal_grasp,
+    rrt_connect,
+)
 from shelfpick.execution.world import SimWorld
 from shelfpick.planning.reachability import grip_widths
 from shelfpick.scene import SceneObject
@@ -84,6 +94,26 @@ def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config
     return grasp_pos + max(d_wall, g.min_approach) * u
 
 
+def shortened_approach(
+    world: SimWorld, grasp_pos: np.ndarray, pre_pos: np.ndarray, failed: LineIKError, config: Config
+) -> int | None:
+    """How many steps of a line from the grasp to `pre_pos` that ran out of IK (`failed`) the
+    shortened approach keeps, or None when that leaves less than `min_approach`.
+
+    It ends `short_approach_margin` short of the farthest waypoint reached (the arm there is at
+    the edge of what it can do, and the lifted way back out runs beside it), and inside the
+    shelf front (by half a step at least): a held target is then checked on its straight way
+    out, as after a side wall's short approach."""
+    g = config.sim.grasp
+    step = float(np.linalg.norm(pre_pos - grasp_pos)) / failed.steps
+    u = (pre_pos - grasp_pos) / (step * failed.steps)
+    reach = (len(failed.reached) - 1) * step - g.short_approach_margin
+    if u[1] < 0:
+        reach = min(reach, (grasp_pos[1] - world.shelf_front_y) / -u[1] - step / 2)
+    keep = int(math.floor(reach / step))
+    return keep if keep * step >= g.min_approach else None
+
+
 def exit_position(world: SimWorld, pos: np.ndarray, config: Config) -> np.ndarray:
     """A point straight in front of the shelf opening, for a held object whose approach began inside."""
     g = config.sim.grasp
@@ -139,16 +169,19 @@ def _way_out(
         back = cartesian_line(world, carry, lift.waypoints[-1], grasp_pos + up, pre_pos + up, orn, motion, stats)
         if must_exit and pre_pos[1] > world.shelf_front_y:
             # the target must come out of the shelf, and this line began inside it
-            cartesian_line(
-                world,
-                carry,
-                back.waypoints[-1],
-                pre_pos + up,
-                exit_position(world, pre_pos + up, config),
-                orn,
-                motion,
-                stats,
-            )
+            try:
+                cartesian_line(
+                    world,
+                    carry,
+                    back.waypoints[-1],
+                    pre_pos + up,
+                    exit_position(world, pre_pos + up, config),
+                    orn,
+                    motion,
+                    stats,
+                )
+            except MotionError as exc:
+                raise MotionError(f"the held target cannot leave the shelf in a straight line: {exc}") from None
     return lift, back
 
 
@@ -161,6 +194,15 @@ def _free_space(world: SimWorld, approach: CollisionChecker, q_pre) -> Collision
     return strict if strict.free(q_pre) else approach
 
 
+class GraspError(MotionError):
+    """No grasp motion along one direction; `shortenable`: some full approach line ran out of
+    IK far enough out that a shortened approach (`plan_grasp(shorten=True)`) is worth trying."""
+
+    def __init__(self, message: str, shortenable: bool):
+        super().__init__(message)
+        self.shortenable = shortenable
+
+
 def plan_grasp(
     world: SimWorld,
     obj: SceneObject,
@@ -170,15 +212,20 @@ def plan_grasp(
     rng: np.random.Generator,
     stats: PlanStats,
     must_exit: bool = False,
+    shorten: bool = False,
 ) -> GraspMotion:
     """Plan with the fingers pre-shaped, inside the caller's `planning` block (which puts them back).
 
     `must_exit` (the target) also checks the straight way out of the shelf when the approach
-    began inside it; obstacles are carried to the tub in free space instead."""
+    began inside it; obstacles are carried to the tub in free space instead. With `shorten`
+    only the IK solutions whose full approach line ran out of IK are tried again, each with the
+    part of the line it reached (`shortened_approach`): the same generator draws the same IK
+    solutions, so this is the same search, second time round, where the first found nothing."""
     motion = config.sim.motion
     grasp_pos = grasp_position(obj, phi, config)
-    pre_pos = pregrasp_position(world, grasp_pos, phi, config)
+    full_pre = pregrasp_position(world, grasp_pos, phi, config)
     last: MotionError | None = None
+    shortenable = False
     # levels whose opening the stroke caps alike are one opening, tried once
     for travel in dict.fromkeys(preshape_travel(obj, phi, config, k) for k in preshape_levels(obj, config)):
         pose_fingers(world, travel)
@@ -194,8 +241,22 @@ def plan_grasp(
                 if q_grasp is None:
                     last = MotionError(f"no collision-free IK for the grasp pose of {obj.id!r}")
                     break
+                pre_pos = full_pre
                 try:
-                    out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
+                    try:
+                        out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
+                    except LineIKError as exc:
+                        keep = shortened_approach(world, grasp_pos, pre_pos, exc, config)
+                        if keep is None:
+                            raise
+                        shortenable = True
+                        if not shorten:
+                            raise
+                        out = JointPath(exc.reached[: keep + 1], "line")
+                        pre_pos = grasp_pos + (full_pre - grasp_pos) * (keep / exc.steps)
+                    else:
+                        if shorten:
+                            continue  # this solution's whole line was tried the first time round
                     lift, back = _way_out(world, obj, q_grasp, grasp_pos, pre_pos, orn, config, stats, must_exit)
                     to_pre = rrt_connect(
                         world, _free_space(world, checker, out.waypoints[-1]), q_start, out.waypoints[-1], motion, stats
@@ -205,4 +266,8 @@ def plan_grasp(
                     continue
                 approach = JointPath(out.waypoints[::-1], "line", out.planning_time_s)
                 return GraspMotion(obj.id, phi, orn, grasp_pos, pre_pos, to_pre, approach, travel, lift, back)
-    raise last or MotionError(f"no grasp of {obj.id!r} tried (grasp_ik_solutions is 0)")
+    if last is None:
+        raise MotionError(f"no grasp of {obj.id!r} tried (grasp_ik_solutions is 0)")
+    if shorten:
+        raise MotionError(f"a shortened approach: {last}")
+    raise GraspError(str(last), shortenable)

@@ -55,6 +55,16 @@ class MotionError(Exception):
     """A motion that cannot be planned; the message names the cause (no IK, no plan in budget...)."""
 
 
+class LineIKError(MotionError):
+    """A straight line that ran out of IK part of the way: `reached` are its waypoints up to
+    there (the start first), of `steps` in all, each solved and collision-checked as on a whole
+    line, so a caller can use the part that exists (a shorter grasp approach)."""
+
+    def __init__(self, message: str, reached: list[np.ndarray], steps: int):
+        super().__init__(message)
+        self.reached, self.steps = reached, steps
+
+
 def horizontal_grasp(phi: float, flip: bool = False) -> np.ndarray:
     """Quaternion (x, y, z, w) of a tool coming horizontally from direction φ (object → gripper).
 
@@ -246,7 +256,7 @@ def cartesian_line(
         # only the seeded answer is continuous with the line so far; a re-seeded one would jump
         if q is None or np.max(np.abs(q - q_prev)) > motion.max_joint_step:
             stats.time_s += time.perf_counter() - t0
-            raise MotionError(f"no IK along the straight segment ({k}/{steps})")
+            raise LineIKError(f"no IK along the straight segment ({k}/{steps})", out, steps)
         if not checker.free(q):
             stats.time_s += time.perf_counter() - t0
             raise MotionError(f"straight segment collides with {checker.describe(q)}")

@@ -417,6 +417,8 @@ class GraspConfig(_Strict):
     wall_clearance: float = Field(ge=0)
     tool_length: float = Field(ge=0)
     min_approach: float = Field(gt=0)
+    short_approach: bool  # a line without IK out to the pre-grasp falls back on its reached part
+    short_approach_margin: float = Field(ge=0)  # ... ending this far short of where IK gave out
     lift: float = Field(ge=0)
     pullout_margin: float = Field(ge=-0.002, le=0.01)  # below -2 mm would let the held object pass through others
     pinch_to_palm: float = Field(gt=0)

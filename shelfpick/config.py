@@ -177,6 +177,10 @@ class SearchBudget(_Strict):
     time_limit_s: float = Field(gt=0)
 
 
+class GlobalBudget(SearchBudget):
+    max_orders: int = Field(ge=1)
+
+
 class LocalBudget(_Strict):
     max_checks: int = Field(gt=0)
 
@@ -190,7 +194,7 @@ class PlannerConfig(_Strict):
     default_algo: AlgorithmName
     optimal: OptimalBudget
     # `global` is a Python keyword, hence the alias.
-    global_: SearchBudget = Field(alias="global")
+    global_: GlobalBudget = Field(alias="global")
     local: LocalBudget
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, populate_by_name=True)
 
@@ -280,6 +284,7 @@ class PerceptionBenchConfig(_Strict):
     min_visible: float = Field(ge=0, le=1)
     match_distance: float = Field(gt=0)
     height_off: float = Field(gt=0)
+    cup_yaw_off: float = Field(gt=0, le=180)
 
 
 class RetrieveBenchConfig(_Strict):
@@ -421,6 +426,7 @@ class GraspConfig(_Strict):
     short_approach_margin: float = Field(ge=0)  # ... ending this far short of where IK gave out
     lift: float = Field(ge=0)
     pullout_margin: float = Field(ge=-0.002, le=0.01)  # below -2 mm would let the held object pass through others
+    pullout_brush: bool
     pinch_to_palm: float = Field(gt=0)
     palm_clearance: float = Field(ge=0)
     pad_half_length: float = Field(gt=0)
@@ -885,6 +891,7 @@ class FuseConfig(_Strict):
     same_look_gap: float = Field(ge=0)
     enclosed_tol: float = Field(ge=0)
     enclosed_share: float = Field(gt=0, le=1)
+    hidden_handle_max_gap_deg: float = Field(ge=0, le=180)
 
 
 class CalibrationViewConfig(_Strict):
@@ -936,6 +943,7 @@ class PipelineConfig(_Strict):
     cameras: list[Mount] = Field(min_length=1)
     grasp_sigma_k: float = Field(ge=0)
     grasp_sigma_fallback: list[Annotated[float, Field(ge=0, lt=1)]]
+    replans: int = Field(ge=0)
     noise: NoiseConfig
     robust: RobustConfig
 
@@ -974,6 +982,9 @@ class DetectorDecode(_Strict):
     assign_radius: float = Field(gt=0)
     footprint_margin: float = Field(ge=0)
     handle_margin: float = Field(ge=0)
+    handle_share: float = Field(gt=0, le=1)
+    handle_attach: float = Field(ge=0)
+    handle_max_share: float = Field(ge=0)
     min_pixels: int = Field(ge=1)
     colour_bin: float = Field(gt=0, le=0.5)
     class_confidence: float = Field(ge=0.5, le=1)

@@ -12,6 +12,7 @@ import json
 import os
 import re
 import stat
+import typing
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +56,7 @@ def read_bounded(path: str | Path, max_bytes: int, setting: str, what: str = "fi
 READ_CHUNK = 1 << 20
 
 
-def _read_at_most(f, limit: int) -> bytes:
+def _read_at_most(f: typing.BinaryIO, limit: int) -> bytes:
     """Up to `limit` bytes of an open binary file, in chunks."""
     parts: list[bytes] = []
     left = limit

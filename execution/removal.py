@@ -92,17 +92,17 @@ def execute_removal(
     checker = make_checker(
         world, sim.motion.collision_margin, held=held, passable=others, held_margin=sim.grasp.pullout_margin
     )
+
+    def pull_out(checker: CollisionChecker):
+        return _pull_out_lines(world, checker, oid, is_target, pinch, lifted, out, grasp.orn, config, stats)
+
     with preserved(world):
         try:
-            lift, retreat = _pull_out_lines(
-                world, checker, oid, is_target, pinch, lifted, out, grasp.orn, config, stats
-            )
+            lift, retreat = pull_out(checker)
         except MotionError as exc:
             planned = planned_way_out(grasp, checker)
             if planned is None and sim.grasp.pullout_brush:
-                planned = _brushing_way_out(
-                    world, held, others, oid, is_target, pinch, lifted, out, grasp.orn, config, stats
-                )
+                planned = _brushing_way_out(pull_out, world, held, others, config)
             if planned is None:
                 raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
             lift, retreat = planned
@@ -147,19 +147,7 @@ def _pull_out_lines(
     return lift, retreat
 
 
-def _brushing_way_out(
-    world: SimWorld,
-    held: Held,
-    others: set[int],
-    oid: str,
-    is_target: bool,
-    pinch,
-    lifted,
-    out,
-    orn,
-    config: Config,
-    stats,
-):
+def _brushing_way_out(pull_out, world: SimWorld, held: Held, others: set[int], config: Config):
     """The pull-out checked as the grasp was planned (`plan_grasp` checks the carried object
     against the shelf, not against the other objects), or None.
 
@@ -170,7 +158,7 @@ def _brushing_way_out(
     episode)."""
     loose = make_checker(world, config.sim.motion.collision_margin, held=held, passable=others, held_vs_others=False)
     try:
-        return _pull_out_lines(world, loose, oid, is_target, pinch, lifted, out, orn, config, stats)
+        return pull_out(loose)
     except MotionError:
         return None
 

@@ -140,3 +140,19 @@ def printed_shot(shot, prints: dict):
                 rgb = paint_print(rgb, pix, palette, kind)
         frames.append(dataclasses.replace(frame, rgb=rgb))
     return frames
+
+
+# a perception benchmark's quality figures for one row of its summary, all perfect but the
+# errors (hand-made result files for the tables' tests)
+PERCEPTION_FIGURES = {
+    "recall": 1.0,
+    "precision": 1.0,
+    "target_identified": 1.0,
+    "center_median_mm": 0.6,
+    "center_p95_mm": 7.0,
+    "box_yaw_median_deg": 0.1,
+    "size_median_mm": 0.7,
+    "plan_valid": 1.0,
+    "plan_valid_target_visible": 1.0,
+    "same_k": 1.0,
+}

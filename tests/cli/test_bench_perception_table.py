@@ -3,20 +3,11 @@
 from __future__ import annotations
 
 from shelfpick.bench.perception import PerceptionBench, table
+from tests.helpers import PERCEPTION_FIGURES
 
-SUMMARY = {
+SUMMARY = PERCEPTION_FIGURES | {
     "detector": "hybrid",
     "n": 8,
-    "recall": 1.0,
-    "precision": 1.0,
-    "target_identified": 1.0,
-    "center_median_mm": 0.6,
-    "center_p95_mm": 7.0,
-    "box_yaw_median_deg": 0.1,
-    "size_median_mm": 0.7,
-    "plan_valid": 1.0,
-    "plan_valid_target_visible": 1.0,
-    "same_k": 1.0,
     "time_median_s": 0.2,
     "time_p95_s": 0.3,
     "cups": 4,

@@ -9,6 +9,7 @@ from click.testing import CliRunner
 
 from shelfpick.bench.results_page import NOT_FOUND_NOTE, build_page
 from shelfpick.cli.main import cli
+from tests.helpers import PERCEPTION_FIGURES
 
 
 def _planner_row(algo: str, n: int, success: float, k: float, time_s: float) -> dict:
@@ -203,19 +204,9 @@ def test_every_section_renders_from_files_the_benchmarks_write(tmp_path):
         runs / "bench-sim",
     )
 
-    seen = {
+    seen = PERCEPTION_FIGURES | {
         "n": 5,
         "scenes": 1,
-        "recall": 1.0,
-        "precision": 1.0,
-        "target_identified": 1.0,
-        "center_median_mm": 0.6,
-        "center_p95_mm": 7.0,
-        "box_yaw_median_deg": 0.1,
-        "size_median_mm": 0.7,
-        "plan_valid": 1.0,
-        "plan_valid_target_visible": 1.0,
-        "same_k": 1.0,
         "time_median_s": 0.179,
         "time_p95_s": 0.234,
         "errors": [],

@@ -94,7 +94,18 @@ def execute_removal(
     )
 
     def pull_out(checker: CollisionChecker):
-        return _pull_out_lines(world, checker, oid, is_target, pinch, lifted, out, grasp.orn, config, stats)
+        """The lift, then the straight retreat along the approach line, both checked by
+        `checker`; for the target, when the whole retreat collides, the retreat until it is out
+        of the shelf (`clear_of_shelf`)."""
+        lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats)
+        try:
+            retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, grasp.orn, sim.motion, stats)
+        except MotionError:
+            short = clear_of_shelf(world, oid, lifted, out) if is_target else None
+            if short is None:
+                raise
+            retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, short, grasp.orn, sim.motion, stats)
+        return lift, retreat
 
     with preserved(world):
         try:
@@ -118,33 +129,6 @@ def execute_removal(
         return
     _drop_in_tub(world, held, config, rng, stats)
     go_home(world, config, stats)
-
-
-def _pull_out_lines(
-    world: SimWorld,
-    checker: CollisionChecker,
-    oid: str,
-    is_target: bool,
-    pinch,
-    lifted,
-    out,
-    orn,
-    config: Config,
-    stats,
-):
-    """The lift, then the straight retreat along the approach line, both checked by `checker`;
-    for the target, when the whole retreat collides, the retreat until it is out of the shelf
-    (`clear_of_shelf`)."""
-    motion = config.sim.motion
-    lift = cartesian_line(world, checker, world.arm_q(), pinch, lifted, orn, motion, stats)
-    try:
-        retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, out, orn, motion, stats)
-    except MotionError:
-        short = clear_of_shelf(world, oid, lifted, out) if is_target else None
-        if short is None:
-            raise
-        retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, short, orn, motion, stats)
-    return lift, retreat
 
 
 def _brushing_way_out(pull_out, world: SimWorld, held: Held, others: set[int], config: Config):

@@ -15,9 +15,8 @@ def release_spots(tub: TubConfig, occupied: Sequence, base) -> list[tuple[float,
     given the set-down objects' centres and the robot base's place (both in tub coordinates).
 
     far_first: spots beside no set-down object (none a grid step away or nearer; a diagonal
-    neighbour does not count) before the others,
-    then the farthest from the robot, then the nearest the line from the robot through the
-    middle. Filled this way the tub keeps its free part on the robot's side, where the hand
+    neighbour does not count) before the others, then the farthest from the robot, then the
+    nearest the line from the robot through the middle. Filled this way the tub keeps its free part on the robot's side, where the hand
     comes down without passing over what it set down before; spread out, eight objects left no
     spot the wrist could reach down to. emptiest: the spot farthest from every set-down object,
     the middle before the rim."""
@@ -30,9 +29,8 @@ def release_spots(tub: TubConfig, occupied: Sequence, base) -> list[tuple[float,
 
     def rank(spot: tuple[float, float]) -> tuple[float, ...]:
         gap = min((float(np.hypot(spot[0] - o[0], spot[1] - o[1])) for o in occupied), default=math.inf)
-        middle = float(np.hypot(*spot))
         if tub.spot_order == "emptiest":
-            return (-gap if occupied else 0.0, middle)
+            return (-gap if occupied else 0.0, float(np.hypot(*spot)))
         reach = float(np.hypot(spot[0] - base[0], spot[1] - base[1]))
         lateral = abs(float(ux * spot[1] - uy * spot[0]))
         return (float(gap < beside), -reach, lateral)

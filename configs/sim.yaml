@@ -79,6 +79,9 @@ grasp:
   palm_clearance: 0.005             # kept between a deep object and the housing
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)
   fingertip_overhang: 0.0           # how far the fingertips may pass the object's centre line
+  shallow_backoff: 0.005            # a box whose grasp pose meets a neighbour at every IK solution is tried again
+                                    # with the pads this much shallower, both still wholly on it: the 2F-85's outer
+                                    # finger links stand ~2 cm beside the pads at the tip (0: off)
   slip_distance: 0.1                # a held object farther than this from the pinch point has slipped
   direction_margin: 0.01            # m: approach lines that stay free with every other footprint grown
                                     # this much (or pipeline.grasp_sigma_k pose_sigma) are tried first

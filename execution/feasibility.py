@@ -19,7 +19,7 @@ from shelfpick.config import Config
 from shelfpick.execution.appearance import plain
 from shelfpick.execution.arm_hits import motion_hits
 from shelfpick.execution.collision import park, planning, pose_arm
-from shelfpick.execution.grasping import GraspError, GraspMotion, plan_grasp
+from shelfpick.execution.grasping import GraspError, GraspMotion, plan_grasp, shallow_fits
 from shelfpick.execution.motion import MotionError, PlanStats
 from shelfpick.execution.reach_map import arm_reach
 from shelfpick.execution.squaring import bin_swept_masks
@@ -118,7 +118,7 @@ def plan_any_direction(
         raise MotionError(f"{obj.id!r} has no free graspable direction")
     known = {} if known is None else known
     last: MotionError | None = None
-    shortenable = []
+    shortenable, blocked = [], []
     for phi in directions:
         if phi in known and known[phi] is not None:
             last = MotionError(known[phi])
@@ -132,6 +132,8 @@ def plan_any_direction(
             last = exc
             if isinstance(exc, GraspError) and exc.shortenable:
                 shortenable.append(phi)
+            if isinstance(exc, GraspError) and exc.pose_blocked and shallow_fits(obj, phi, config):
+                blocked.append(phi)
             continue
         known[phi] = None
         return grasp
@@ -152,6 +154,26 @@ def plan_any_direction(
             )
         except MotionError as exc:
             known[phi] = f"{known[phi]}; {exc}"
+            last = MotionError(known[phi])
+            continue
+        known[phi] = None
+        return grasp
+    # then, where a fingertip met a neighbour at the grasp pose, the pads a little shallower
+    for phi in blocked:
+        try:
+            grasp = plan_grasp(
+                world,
+                obj,
+                phi,
+                q_start,
+                config,
+                query_rng(seed, obj.id, gone, phi),
+                stats,
+                must_exit=q == model.target,
+                shallow=config.sim.grasp.shallow_backoff,
+            )
+        except MotionError as exc:
+            known[phi] = f"{known[phi]}; shallower: {exc}"
             last = MotionError(known[phi])
             continue
         known[phi] = None

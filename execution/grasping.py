@@ -20,6 +20,7 @@ from shelfpick.execution.collision import CollisionChecker, Held, hold_offset_at
 from shelfpick.execution.ik import solve_ik
 from shelfpick.execution.motion import (
     JointPath,
+    LineBlockedError,
     LineIKError,
     MotionError,
     PlanStats,
@@ -59,17 +60,37 @@ def half_depth(obj: SceneObject, phi: float) -> float:
     return float(grip_widths([obj], np.array([[phi + math.pi / 2]]))[0, 0]) / 2
 
 
-def grasp_position(obj: SceneObject, phi: float, config: Config) -> np.ndarray:
+def grasp_position(obj: SceneObject, phi: float, config: Config, shallow: float = 0.0) -> np.ndarray:
     """Pads just across the object's centre line, pulled back when a deep object would reach the palm.
 
     The graspability model's corridor starts at the object's centre; fingertips reaching
     further would touch neighbours the model does not count, so the pads stop
     `fingertip_overhang` past the centre (they still cover the object's widest line).
+    `shallow` pulls them back that much more (`shallow_fits`).
     """
     g = config.sim.grasp
-    back = max(g.pad_half_length - g.fingertip_overhang, half_depth(obj, phi) + g.palm_clearance - g.pinch_to_palm)
+    back = shallow + max(
+        g.pad_half_length - g.fingertip_overhang, half_depth(obj, phi) + g.palm_clearance - g.pinch_to_palm
+    )
     u = np.array([math.cos(phi), math.sin(phi), 0.0])
     return np.array([obj.x, obj.y, grasp_height(obj, config)]) + back * u
+
+
+def shallow_fits(obj: SceneObject, phi: float, config: Config) -> bool:
+    """Whether a grasp of `obj` along φ may be tried `sim.grasp.shallow_backoff` shallower when
+    the pads at full depth leave no collision-free IK.
+
+    The 2F-85's outer finger links stand some 2 cm beside the pads at the fingertips, so a
+    neighbour just past the centre line, beside the corridor the model checks, can touch a
+    fingertip while the pads are clear (a long thin box gripped across its thin side, a cup
+    close behind). Only a box: its faces are parallel to the pads at any depth, where a round
+    body gripped off its widest line is squeezed out of the fingertips; and only with both pads
+    still wholly on it."""
+    g = config.sim.grasp
+    if g.shallow_backoff <= 0 or obj.shape != "box":
+        return False
+    back = np.linalg.norm(grasp_position(obj, phi, config, g.shallow_backoff)[:2] - np.array([obj.x, obj.y]))
+    return bool(back + g.pad_half_length <= half_depth(obj, phi))
 
 
 def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config: Config) -> np.ndarray:
@@ -95,7 +116,7 @@ def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config
 
 
 def shortened_approach(
-    world: SimWorld, grasp_pos: np.ndarray, pre_pos: np.ndarray, failed: LineIKError, config: Config
+    world: SimWorld, grasp_pos: np.ndarray, pre_pos: np.ndarray, failed: LineIKError | LineBlockedError, config: Config
 ) -> int | None:
     """How many steps of a line from the grasp to `pre_pos` that ran out of IK (`failed`) the
     shortened approach keeps, or None when that leaves less than `min_approach`.
@@ -196,11 +217,14 @@ def _free_space(world: SimWorld, approach: CollisionChecker, q_pre) -> Collision
 
 class GraspError(MotionError):
     """No grasp motion along one direction; `shortenable`: some full approach line ran out of
-    IK far enough out that a shortened approach (`plan_grasp(shorten=True)`) is worth trying."""
+    IK far enough out that a shortened approach (`plan_grasp(shorten=True)`) is worth trying;
+    `pose_blocked`: some pre-shape and wrist turn had no collision-free IK at the grasp pose
+    itself, which a shallower grasp (`shallow_fits`) may clear."""
 
-    def __init__(self, message: str, shortenable: bool):
+    def __init__(self, message: str, shortenable: bool, pose_blocked: bool = False):
         super().__init__(message)
         self.shortenable = shortenable
+        self.pose_blocked = pose_blocked
 
 
 def plan_grasp(
@@ -213,6 +237,7 @@ def plan_grasp(
     stats: PlanStats,
     must_exit: bool = False,
     shorten: bool = False,
+    shallow: float = 0.0,
 ) -> GraspMotion:
     """Plan with the fingers pre-shaped, inside the caller's `planning` block (which puts them back).
 
@@ -220,12 +245,13 @@ def plan_grasp(
     began inside it; obstacles are carried to the tub in free space instead. With `shorten`
     only the IK solutions whose full approach line ran out of IK are tried again, each with the
     part of the line it reached (`shortened_approach`): the same generator draws the same IK
-    solutions, so this is the same search, second time round, where the first found nothing."""
+    solutions, so this is the same search, second time round, where the first found nothing.
+    `shallow`: the pads that much shallower (`shallow_fits`)."""
     motion = config.sim.motion
-    grasp_pos = grasp_position(obj, phi, config)
+    grasp_pos = grasp_position(obj, phi, config, shallow)
     full_pre = pregrasp_position(world, grasp_pos, phi, config)
     last: MotionError | None = None
-    shortenable = False
+    shortenable = pose_blocked = False
     # levels whose opening the stroke caps alike are one opening, tried once
     for travel in dict.fromkeys(preshape_travel(obj, phi, config, k) for k in preshape_levels(obj, config)):
         pose_fingers(world, travel)
@@ -240,12 +266,17 @@ def plan_grasp(
                 q_grasp = solve_ik(world, grasp_pos, orn, motion, rng, seeds=seeds, accept=checker.free)
                 if q_grasp is None:
                     last = MotionError(f"no collision-free IK for the grasp pose of {obj.id!r}")
+                    pose_blocked = True
                     break
                 pre_pos = full_pre
                 try:
                     try:
                         out = cartesian_line(world, checker, q_grasp, grasp_pos, pre_pos, orn, motion, stats)
-                    except LineIKError as exc:
+                    except (LineIKError, LineBlockedError) as exc:
+                        # a line that met a neighbour is the planner's to clear; one that met
+                        # the shelf itself (its top over an arm at full stretch) only shortens
+                        if isinstance(exc, LineBlockedError) and not exc.shelf:
+                            raise
                         keep = shortened_approach(world, grasp_pos, pre_pos, exc, config)
                         if keep is None:
                             raise
@@ -270,4 +301,4 @@ def plan_grasp(
         raise MotionError(f"no grasp of {obj.id!r} tried (grasp_ik_solutions is 0)")
     if shorten:
         raise MotionError(f"a shortened approach: {last}")
-    raise GraspError(str(last), shortenable)
+    raise GraspError(str(last), shortenable, pose_blocked)

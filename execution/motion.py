@@ -65,6 +65,22 @@ class LineIKError(MotionError):
         self.reached, self.steps = reached, steps
 
 
+class LineBlockedError(MotionError):
+    """A straight line that met something part way: `reached` and `steps` as for `LineIKError`;
+    `shelf`: everything it met is part of the shelf (a board, a wall), which no removal clears,
+    so the part of the line before it is worth keeping (a shortened grasp approach)."""
+
+    def __init__(self, message: str, reached: list[np.ndarray], steps: int, shelf: bool):
+        super().__init__(message)
+        self.reached, self.steps, self.shelf = reached, steps, shelf
+
+
+def _blocked(world: SimWorld, checker: CollisionChecker, q, reached: list, steps: int) -> LineBlockedError:
+    static = set(world.static.values())
+    shelf = all(b in static for b, _, _ in checker.collisions(q))
+    return LineBlockedError(f"straight segment collides with {checker.describe(q)}", reached, steps, shelf)
+
+
 def horizontal_grasp(phi: float, flip: bool = False) -> np.ndarray:
     """Quaternion (x, y, z, w) of a tool coming horizontally from direction φ (object → gripper).
 
@@ -222,9 +238,9 @@ def _closed_form_prefix(world: SimWorld, checker: CollisionChecker, q_start, poi
     from shelfpick.execution.planning_world import planning_world
 
     line = planning_world(world).line_ik(q_start, points, orn, motion.max_joint_step)
-    for q in line:
+    for k, q in enumerate(line):
         if not checker.free(q):
-            raise MotionError(f"straight segment collides with {checker.describe(q)}")
+            raise _blocked(world, checker, q, [np.asarray(q_start, float), *line[:k]], len(points))
     return line
 
 
@@ -259,7 +275,7 @@ def cartesian_line(
             raise LineIKError(f"no IK along the straight segment ({k}/{steps})", out, steps)
         if not checker.free(q):
             stats.time_s += time.perf_counter() - t0
-            raise MotionError(f"straight segment collides with {checker.describe(q)}")
+            raise _blocked(world, checker, q, out, steps)
         out.append(q)
         q_prev = q
     stats.time_s += time.perf_counter() - t0

@@ -431,6 +431,7 @@ class GraspConfig(_Strict):
     palm_clearance: float = Field(ge=0)
     pad_half_length: float = Field(gt=0)
     fingertip_overhang: float = Field(ge=0)
+    shallow_backoff: float = Field(ge=0)
     slip_distance: float = Field(gt=0)
     direction_margin: float = Field(ge=0)
     squaring_clearance: float = Field(ge=0)

@@ -14,6 +14,7 @@ from shelfpick.execution.grasping import shortened_approach
 from shelfpick.execution.motion import LineIKError, MotionError, PlanStats, seed_ompl
 from shelfpick.execution.world import SimWorld
 from shelfpick.planning.model import GraspModel
+from shelfpick.scene import SceneObject
 from tests.helpers import box, cfg_with, make_scene
 
 
@@ -88,3 +89,62 @@ def test_a_grasp_whose_full_line_exists_is_unchanged(tmp_path, config):
     for a, b in ((on.approach, before.approach), (on.to_pre, before.to_pre)):
         assert len(a.waypoints) == len(b.waypoints)
         assert all(np.array_equal(p, q) for p, q in zip(a.waypoints, b.waypoints))
+
+
+def _back_corner():
+    # N = 16 scene 788343248 once seven objects are out: the target in the shelf's back right
+    # corner, its free directions crossing the whole shelf; on the arm the neighbours leave it
+    # (the IK branch their checks choose), the full line meets the top board before the pinch
+    # point leaves the shelf
+    objects = [
+        box("t", 0.1995510, 0.3453946, 0.0640404, 0.0430513, yaw=2.4897906, h=0.1324910),
+        box("o3", -0.1931714, 0.0438655, 0.0585975, 0.0554475, yaw=1.9508521, h=0.1415743),
+        box("o4", -0.1290506, 0.2887862, 0.0870627, 0.0607589, yaw=-1.4160874, h=0.1100409),
+        SceneObject(
+            "o5",
+            "cup",
+            -0.0493667,
+            0.2167848,
+            0.6420878,
+            radius=0.0301283,
+            height=0.1165466,
+            handle_length=0.0200346,
+            handle_width=0.0113523,
+        ),
+        box("o7", -0.0854557, 0.1449689, 0.0857352, 0.0681829, yaw=2.5101436, h=0.1856968),
+        SceneObject(
+            "o9",
+            "cup",
+            -0.1255255,
+            0.0712045,
+            2.3475636,
+            radius=0.0337818,
+            height=0.1090935,
+            handle_length=0.0248334,
+            handle_width=0.0108515,
+        ),
+        SceneObject("o11", "cylinder", 0.0430170, 0.3502667, 1.1460801, radius=0.0314135, height=0.1090886),
+        box("o12", -0.0072824, 0.2890640, 0.0528276, 0.0524831, yaw=-1.3692597, h=0.1562478),
+        box("o13", -0.2289337, 0.2247859, 0.0740894, 0.0699605, yaw=2.3779687, h=0.1642814),
+    ]
+    return make_scene(objects, x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+@pytest.mark.parametrize("short", [True, False])
+def test_a_line_that_meets_the_shelf_top_keeps_the_part_before_it(tmp_path, short):
+    config = cfg_with(tmp_path, sim={"grasp": {"short_approach": short}})
+    scene = _back_corner()
+    seed_ompl(0)
+    m = GraspModel(scene, config)
+    with SimWorld(scene, config) as w, planning(w):
+        run = lambda: plan_any_direction(w, m, m.target, m.all, w.arm_q(), config, 0, (), PlanStats())  # noqa: E731
+        if not short:
+            with pytest.raises(MotionError, match="straight segment collides with top"):
+                run()
+            return
+        grasp = run()
+        assert grasp.pre_pos[1] > w.shelf_front_y  # the pre-grasp inside the shelf
+        pose_fingers(w, grasp.finger_travel)
+        checker = make_checker(w, config.sim.motion.collision_margin, ignore={w.bodies["t"]})
+        for q in grasp.approach.waypoints + grasp.to_pre.waypoints:
+            assert checker.free(q), checker.describe(q)

@@ -74,7 +74,8 @@ grasp:
                                     # negative tolerates the sub-millimetre overlap Bullet leaves between resting bodies
   pullout_brush: true               # a pull-out the held object, as the pads left it, would brush a neighbour on (the
                                     # plan, with it as planned, cleared them) is still driven: the arm checked against
-                                    # everything, the held object's contacts left to physics and the judge; false: refused
+                                    # everything, the held object's contacts left to physics and the judge, and failing
+                                    # that the fingers' round it too (the arm and hand body still checked); false: refused
   pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
   palm_clearance: 0.005             # kept between a deep object and the housing
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)

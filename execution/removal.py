@@ -113,7 +113,7 @@ def execute_removal(
         except MotionError as exc:
             planned = planned_way_out(grasp, checker)
             if planned is None and sim.grasp.pullout_brush:
-                planned = _brushing_way_out(pull_out, world, held, others, config)
+                planned = brushing_way_out(pull_out, world, held, others, config)
             if planned is None:
                 raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
             lift, retreat = planned
@@ -131,20 +131,26 @@ def execute_removal(
     go_home(world, config, stats)
 
 
-def _brushing_way_out(pull_out, world: SimWorld, held: Held, others: set[int], config: Config):
+def brushing_way_out(pull_out, world: SimWorld, held: Held, others: set[int], config: Config):
     """The pull-out checked as the grasp was planned (`plan_grasp` checks the carried object
     against the shelf, not against the other objects), or None.
 
     Why: the plan cleared the neighbours with the object where the plan put it; the pads
     closing can shift it a millimetre or two towards one, and a robot that knows no better
-    pulls out all the same. The arm is still kept off everything; whether the brush moves the
-    neighbour is physics', and the judge's (an object moved more than its limit fails the
-    episode)."""
-    loose = make_checker(world, config.sim.motion.collision_margin, held=held, passable=others, held_vs_others=False)
-    try:
-        return pull_out(loose)
-    except MotionError:
-        return None
+    pulls out all the same. Failing that, the fingers round it may brush a neighbour too: the
+    closing shifts them with it, and a finger that passed a neighbour a millimetre off on the
+    way in meets it on the way out (N = 16 scene 3912074293). The arm and the hand's body are
+    still kept off everything; whether the brush moves the neighbour is physics', and the
+    judge's (an object moved more than its limit fails the episode)."""
+    margin = config.sim.motion.collision_margin
+    neighbours = {b for b in world.bodies.values() if b != held.body}
+    for fingers_brush in (set(), neighbours):
+        loose = make_checker(world, margin, held=held, ignore=fingers_brush, passable=others, held_vs_others=False)
+        try:
+            return pull_out(loose)
+        except MotionError:
+            continue
+    return None
 
 
 def clear_of_shelf(world: SimWorld, oid: str, start: np.ndarray, end: np.ndarray) -> np.ndarray | None:

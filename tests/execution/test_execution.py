@@ -738,3 +738,35 @@ def test_a_plan_once_step_without_a_grasp_plans_again_from_where_things_stand(tm
     else:
         assert not r.success and "no free graspable direction" in r.cause
         assert begun == [3]
+
+
+def test_a_brushing_pull_out_lets_the_fingers_brush_only_once_the_held_object_alone_did_not():
+    """`brushing_way_out`'s two tiers: the held object's contacts with its neighbours left to
+    physics; then the fingers' too (the arm and the hand's body still checked)."""
+    from shelfpick.config import load_config
+    from shelfpick.execution.collision import Held
+    from shelfpick.execution.motion import MotionError
+    from shelfpick.execution.removal import brushing_way_out
+
+    scene = make_scene(
+        [box("t", 0.0, 0.25, 0.05, 0.05), cyl("a", 0.15, 0.25), cyl("b", -0.15, 0.25)], x=(-0.3, 0.3), y=(0.0, 0.4)
+    )
+    config = load_config()
+    with SimWorld(scene, config) as w:
+        held = Held("t", w.bodies["t"], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+        seen = []
+
+        def pull_out(checker, succeed_at):
+            seen.append((set(checker.ignore), checker.held_vs_others))
+            if len(seen) < succeed_at:
+                raise MotionError("straight segment collides with a")
+            return "lift", "retreat"
+
+        assert brushing_way_out(lambda c: pull_out(c, 1), w, held, set(), config) == ("lift", "retreat")
+        assert seen == [(set(), False)]
+        seen.clear()
+        assert brushing_way_out(lambda c: pull_out(c, 2), w, held, set(), config) == ("lift", "retreat")
+        assert seen == [(set(), False), ({w.bodies["a"], w.bodies["b"]}, False)]
+        seen.clear()
+        assert brushing_way_out(lambda c: pull_out(c, 3), w, held, set(), config) is None
+        assert len(seen) == 2

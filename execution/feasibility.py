@@ -206,6 +206,12 @@ class MotionFeasibility:
         self.calls = 0
         self._depth = 0
 
+    def forget(self) -> None:
+        """Drop every answer kept: each was found with the objects where they stood then."""
+        self.cache.clear()
+        self.motions.clear()
+        self.refusals.clear()
+
     def __call__(self, model: GraspModel, remaining: int, q: int) -> str | None:
         if not model.graspable(q, remaining):
             return f"{model.ids[q]!r} is not graspable in this state"

@@ -56,28 +56,45 @@ class SharedWorld:
 
     def __init__(self, truth: SimWorld, config: Config, seed: int):
         self.truth, self.config, self.seed = truth, config, seed
-        self.hooks = WorldHooks(truth, config, seed, MotionFeasibility(truth, config, seed))
+        self.hook = MotionFeasibility(truth, config, seed)
+        self.hooks = WorldHooks(truth, config, seed, self.hook)
         self.perception_time_s = 0.0
+        self._poses: dict[str, tuple[float, float, float]] = {}
 
     def sense(self, present: list[str], wide: bool = False) -> Scene:
         return self.truth.current_scene(present)
 
     @contextmanager
     def planning(self, belief: Scene, follow_arm: bool = True) -> Iterator[WorldHooks]:
+        # the hook keeps its answers per object and set of objects gone from its model, and an
+        # online policy's model is the scene as it stands: between two decisions that set is
+        # empty in both, while an object has gone and physics may have pushed a neighbour
+        poses = {o.id: (o.x, o.y, o.yaw) for o in belief.objects}
+        if poses != self._poses:
+            self.hook.forget()
+        self._poses = poses
         yield self.hooks
 
     def plan_grasp(
         self, hooks: WorldHooks, decision: Decision, policy: Policy, belief: Scene, present: list[str], stats: PlanStats
     ) -> tuple[GraspMotion, np.random.Generator]:
-        """From where the arm is, the removed objects gone, the hook's own direction order; the
-        IK restarts drawn from the per-query generators the hook drew from, so the grasp found
-        is the one the hook found."""
+        """From where the arm is, the hook's own direction order; the IK restarts drawn from the
+        per-query generators the hook drew from, so the grasp found is the one the hook found.
+
+        Those generators are keyed by the objects gone as the hook's model counted them: a
+        plan-once policy's model is the first scene's (gone: what was removed), an online
+        policy's the scene as it is now (nothing gone). The key the hook found a motion under
+        is the one used (N = 16 scene 1266979667: `local`'s target, found under the second,
+        drew no collision-free IK under the first)."""
         oid = decision.object
         assert oid is not None
         scene = self.truth.current_scene(present)
         model = policy.grasp_model(scene, oid)
         q = scene.index(oid)
-        gone = [o for o in self.truth.scene.ids if o not in present]
+        gone: list[str] = [o for o in self.truth.scene.ids if o not in present]
+        hook = decision.feasibility
+        if isinstance(hook, MotionFeasibility) and not hook.verified_angles(oid, gone) and hook.verified_angles(oid):
+            gone = []
         with planning(self.truth):
             grasp = plan_any_direction(
                 self.truth, model, q, model.all, self.truth.arm_q(), self.config, self.seed, gone, stats

@@ -137,47 +137,36 @@ def plan_any_direction(
             continue
         known[phi] = None
         return grasp
-    # only where every full approach failed: a direction whose full line ran out of IK takes
-    # the part it reached (a plan that was found before is found unchanged)
-    for phi in shortenable if config.sim.grasp.short_approach else []:
-        try:
-            grasp = plan_grasp(
-                world,
-                obj,
-                phi,
-                q_start,
-                config,
-                query_rng(seed, obj.id, gone, phi),
-                stats,
-                must_exit=q == model.target,
-                shorten=True,
-            )
-        except MotionError as exc:
-            known[phi] = f"{known[phi]}; {exc}"
-            last = MotionError(known[phi])
-            continue
-        known[phi] = None
-        return grasp
-    # then, where a fingertip met a neighbour at the grasp pose, the pads a little shallower
-    for phi in blocked:
-        try:
-            grasp = plan_grasp(
-                world,
-                obj,
-                phi,
-                q_start,
-                config,
-                query_rng(seed, obj.id, gone, phi),
-                stats,
-                must_exit=q == model.target,
-                shallow=config.sim.grasp.shallow_backoff,
-            )
-        except MotionError as exc:
-            known[phi] = f"{known[phi]}; shallower: {exc}"
-            last = MotionError(known[phi])
-            continue
-        known[phi] = None
-        return grasp
+    # only where every full approach failed, in turn: a direction whose full line ran out of IK
+    # (or met the shelf itself) takes the part it reached, then one whose grasp pose met a
+    # neighbour at every IK solution has the pads a little shallower; a plan that was found
+    # before is found unchanged
+    g = config.sim.grasp
+    fallbacks = (
+        (shortenable if g.short_approach else [], True, 0.0, ""),
+        (blocked, False, g.shallow_backoff, "shallower: "),
+    )
+    for phis, shorten, shallow, label in fallbacks:
+        for phi in phis:
+            try:
+                grasp = plan_grasp(
+                    world,
+                    obj,
+                    phi,
+                    q_start,
+                    config,
+                    query_rng(seed, obj.id, gone, phi),
+                    stats,
+                    must_exit=q == model.target,
+                    shorten=shorten,
+                    shallow=shallow,
+                )
+            except MotionError as exc:
+                known[phi] = f"{known[phi]}; {label}{exc}"
+                last = MotionError(known[phi])
+                continue
+            known[phi] = None
+            return grasp
     assert last is not None  # `directions` is not empty, and every one of them failed
     raise last
 

@@ -78,6 +78,19 @@ def similarity(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.clip(a, 0, None) * np.clip(b, 0, None)).sum())
 
 
+def hue_similarity(a: np.ndarray, b: np.ndarray, ac: LookConfig, min_share: float) -> float:
+    """Bhattacharyya coefficient of two histograms' hue × saturation parts alone, each scaled to
+    sum 1; 0 when either has less than `min_share` of its pixels with a hue (nothing to compare).
+    Why apart from the whole: the pixels without a hue are binned by brightness, which a face's
+    light moves, and on a white-backed print they are most of the pixels, so two white objects
+    tie on them while only one shows the print's hues."""
+    n = ac.hue_bins * ac.saturation_bins
+    sa, sb = float(a[:n].sum()), float(b[:n].sum())
+    if sa < min_share or sb < min_share:
+        return 0.0
+    return similarity(a[:n] / sa, b[:n] / sb)
+
+
 def look_of(hsv: np.ndarray, pixels: np.ndarray, view: int, ac: LookConfig, rgb: np.ndarray | None = None) -> Look:
     """A detection's look in the frame whose HSV image is `hsv` (and RGB image `rgb`, for the
     crop local features are found in), from its (row, col) pixels."""

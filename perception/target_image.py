@@ -2,9 +2,16 @@
 
 Colour first: every detection is scored by how alike its colours and the photo's are
 (appearance.py: the whole photo and its strips, at the brightnesses a shelf's light gives a
-face), in the view that saw most of it. A histogram is the same at any scale and on any visible
-part of a print, and costs nothing more once a detection's look is taken. When the best reaches
-`min_image_score` and leads the second by `image_margin`, it is the target.
+face), in whichever of its views matches best among those that saw at least `view_share` of
+what its fullest view saw. Each tripod sees other faces of a pack, and the fuller view is not
+always the telling one: a box seen broadside by one tripod may show a white side any white
+print has, while the other sees the face that only its photo shows (on the photographed
+benchmark the fullest view alone left 4 targets of 90 tied in colour, all named with both
+views). A view much smaller than the fullest is left out, as a sliver past an occluder shows
+so little of a print that it matches a part of almost any photo. A histogram is the same at
+any scale and on any visible part of a print, and costs nothing more once a detection's look
+is taken. When the best reaches `min_image_score` and leads the second by `image_margin`, it is
+the target.
 
 Colour leaves it open when the best falls short (a grey print under a dim light) or another is
 as alike (two grey prints; a textured photo whose colours are everybody's). Then local features
@@ -13,10 +20,16 @@ matches with the photo is the target, one of several colour-tied detections with
 more than each other is too. Colour first rather than features first: on the benchmark both
 named the same targets, and features cost a SIFT pass over every detection's crop.
 
+When neither colour nor features tell colour-tied detections apart, their hues may: the
+histograms compared over their pixels with a hue alone (appearance.hue_similarity). A photo on a
+white ground ties a white object with the one wearing it, as the whites are most of the pixels
+and each face is lit differently, while only the one wearing it shows the print's hues. Last,
+not first, as hues leave out the whites and greys that tell many prints apart.
+
 No match, or two equally good, is an error that says so, as a robot should rather stop than
 fetch the wrong box: no detection alike enough in colour nor in features, two colour-tied
-detections that features do not tell apart, or two that both share `min_inliers` matches with
-the photo and neither `inlier_lead` times the other's.
+detections that neither features nor hues tell apart, or two that both share `min_inliers`
+matches with the photo and neither `inlier_lead` times the other's.
 """
 
 from __future__ import annotations
@@ -30,7 +43,7 @@ import numpy as np
 
 from shelfpick.config import LookConfig, TargetFeatures, TargetRule
 from shelfpick.errors import InputError, PerceptionError
-from shelfpick.perception.appearance import Look, best_look, image_histograms, similarity
+from shelfpick.perception.appearance import Look, best_look, hue_similarity, image_histograms, similarity
 from shelfpick.perception.target_features import Keypoints, photo_keypoints, region_keypoints, verified_matches
 from shelfpick.scene import SceneObject
 
@@ -95,25 +108,57 @@ def read_target_image(path: str | Path) -> TargetImage:
     return TargetImage(cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2RGB), None, str(path))
 
 
-def image_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig) -> list[float]:
+def telling_views(looks: list[Look], view_share: float) -> list[Look]:
+    """The views of one detection the photo is compared with: those that saw at least
+    `view_share` of the pixels its fullest view saw (the fullest always)."""
+    if not looks:
+        return []
+    fullest = best_look(looks).pixels
+    return [k for k in looks if k.pixels >= view_share * fullest]
+
+
+def image_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig, view_share: float) -> list[float]:
     """Each detection's similarity to the photo (to the part of it it matches best: the whole,
-    or a strip, at some brightness), in the view that saw most of it."""
+    or a strip, at some brightness), in the telling view that matches best (0 for none)."""
     wants = image.histograms(ac)
-    return [max(similarity(best_look(k).histogram, w) for w in wants) if k else 0.0 for k in looks]
+    return [
+        max((similarity(v.histogram, w) for v in telling_views(k, view_share) for w in wants), default=0.0)
+        for k in looks
+    ]
 
 
-def feature_matches(looks: list[list[Look]], image: TargetImage, fc: TargetFeatures) -> list[int]:
-    """Each detection's verified feature matches with the photo, in the view that saw most of it
-    (0 for a look without its crop)."""
+def hue_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig, tc: TargetRule) -> list[float]:
+    """Each detection's likeness to the photo in hue alone (appearance.hue_similarity), in the
+    telling view and part of the photo that match best."""
+    wants = image.histograms(ac)
+    return [
+        max(
+            (
+                hue_similarity(v.histogram, w, ac, tc.min_hue_share)
+                for v in telling_views(k, tc.view_share)
+                for w in wants
+            ),
+            default=0.0,
+        )
+        for k in looks
+    ]
+
+
+def feature_matches(looks: list[list[Look]], image: TargetImage, fc: TargetFeatures, view_share: float) -> list[int]:
+    """Each detection's verified feature matches with the photo, in the telling view with the
+    most (0 for none, or looks without their crops)."""
     photo = image.keypoints(fc)
-    out = []
-    for k in looks:
-        look = best_look(k) if k else None
-        if look is None or look.crop is None or look.mask is None:
-            out.append(0)
-            continue
-        out.append(verified_matches(photo, region_keypoints(look.crop, look.mask, fc), fc))
-    return out
+    return [
+        max(
+            (
+                verified_matches(photo, region_keypoints(v.crop, v.mask, fc), fc)
+                for v in telling_views(k, view_share)
+                if v.crop is not None and v.mask is not None
+            ),
+            default=0,
+        )
+        for k in looks
+    ]
 
 
 def _at(obj: SceneObject) -> str:
@@ -131,14 +176,14 @@ def choose_by_image(
     enough or two do equally well."""
     if not objects:
         raise PerceptionError("no objects were detected in the shelf")
-    scores = image_scores(looks, image, ac)
+    scores = image_scores(looks, image, ac, tc.view_share)
     order = [int(i) for i in np.argsort(-np.asarray(scores), kind="stable")]
     best = order[0]
     tied = [i for i in order if scores[best] - scores[i] < tc.image_margin]
     if scores[best] >= tc.min_image_score and len(tied) == 1:
         return best
     fc = tc.features
-    matches = feature_matches(looks, image, fc)
+    matches = feature_matches(looks, image, fc, tc.view_share)
     sure = sorted((i for i in order if matches[i] >= fc.min_inliers), key=lambda i: -matches[i])
     if sure:
         rivals = [i for i in sure[1:] if matches[i] * fc.inlier_lead > matches[sure[0]]]
@@ -159,11 +204,15 @@ def choose_by_image(
     lead = max(tied, key=lambda i: matches[i])  # the first in colour order among equals
     if all(matches[lead] - matches[i] >= fc.tie_inliers for i in tied if i != lead):
         return lead
+    hues = dict(zip(tied, hue_scores([looks[i] for i in tied], image, ac, tc)))
+    lead = max(tied, key=lambda i: hues[i])
+    if hues[lead] >= tc.min_image_score and all(hues[lead] - hues[i] >= tc.hue_margin for i in tied if i != lead):
+        return lead
     second = next(i for i in tied if i != best)
     a, b = objects[best], objects[second]
     raise PerceptionError(
         f"two detected objects match the target image {image.name} equally well: at {_at(a)} "
-        f"(score {scores[best]:.2f}, {_features(matches[best])}) and at {_at(b)} "
-        f"(score {scores[second]:.2f}, {_features(matches[second])}); the best must lead by "
-        f"{tc.image_margin:g} in colour or by {fc.tie_inliers} matched features"
+        f"(score {scores[best]:.2f}, {_features(matches[best])}, hue {hues[best]:.2f}) and at {_at(b)} "
+        f"(score {scores[second]:.2f}, {_features(matches[second])}, hue {hues[second]:.2f}); the best must "
+        f"lead by {tc.image_margin:g} in colour, by {fc.tie_inliers} matched features or by {tc.hue_margin:g} in hue"
     )

@@ -823,6 +823,9 @@ class TargetRule(_Strict):
     image: str | None = Field(default=None, min_length=1)
     min_image_score: float = Field(ge=0, le=1)
     image_margin: float = Field(ge=0, le=1)
+    view_share: float = Field(ge=0, le=1)
+    hue_margin: float = Field(ge=0, le=1)
+    min_hue_share: float = Field(ge=0, le=1)
     features: TargetFeatures
 
     @model_validator(mode="after")

@@ -255,7 +255,9 @@ def same_colours(config):
     plain = _pattern(0)
     prints = {"plain": plain, "shuffled": _shuffled(plain)}
     looks = [_seen(prints["plain"], config), _seen(prints["shuffled"], config)]
-    scores = image_scores(looks, TargetImage.of_array(plain), config.perception.look)
+    scores = image_scores(
+        looks, TargetImage.of_array(plain), config.perception.look, config.perception.target.view_share
+    )
     assert scores[0] == scores[1]  # colour alone cannot tell them apart
     return [box("a", -0.1, 0.2, 0.06, 0.05), box("b", 0.1, 0.2, 0.06, 0.05)], looks, prints
 
@@ -270,11 +272,11 @@ def test_features_name_which_of_two_equally_coloured_objects_wears_the_photo(sam
         t = t.model_copy(update={"features": t.features.model_copy(update={"min_inliers": 1000})})
     for want, name in enumerate(prints):
         photo = TargetImage.of_array(prints[name], name)
-        matches = feature_matches(looks, photo, t.features)
+        matches = feature_matches(looks, photo, t.features, t.view_share)
         assert matches[want] >= config.perception.target.features.min_inliers > matches[1 - want], matches
         assert choose_by_image(objects, looks, photo, t, config.perception.look) == want
         # and the same again: RANSAC is seeded
-        assert feature_matches(looks, photo, t.features) == matches
+        assert feature_matches(looks, photo, t.features, t.view_share) == matches
 
 
 def test_two_objects_wearing_the_same_pattern_are_still_an_error(same_colours, config):
@@ -298,3 +300,104 @@ def test_a_photo_neither_colours_nor_features_match_is_an_error_saying_both(same
     with pytest.raises(PerceptionError, match=r"no detected object matches the target image red\.png") as err:
         choose_by_image(objects, looks, red, config.perception.target, config.perception.look)
     assert "matched feature" in str(err.value) and "would name it" in str(err.value)
+
+
+RED, WHITE = (230, 38, 25), (235, 235, 235)
+
+
+def _half_red() -> np.ndarray:
+    """A print red above and white below: every vertical strip of it is half red, so a white
+    face alone matches none of its parts well."""
+    img = np.full((128, 128, 3), WHITE, np.uint8)
+    img[:64] = RED
+    return img
+
+
+def _view(img: np.ndarray, side: int, view: int, config):
+    """One view's look of `img` seen `side` pixels square."""
+    from shelfpick.perception.appearance import hsv_image, look_of
+
+    small = cv2.resize(img, (side, side), interpolation=cv2.INTER_AREA)
+    frame = np.pad(small, ((8, 8), (8, 8), (0, 0)))
+    pixels = np.argwhere(np.pad(np.ones((side, side), bool), 8))
+    return look_of(hsv_image(frame), pixels, view, config.perception.look, frame)
+
+
+@pytest.fixture(scope="module")
+def two_views(config):
+    """The target's fuller view shows only its white side, as a white object's does; its other
+    view, 44 % as large, shows the red too."""
+    white = np.full((128, 128, 3), WHITE, np.uint8)
+    target = [_view(white, 60, 0, config), _view(_half_red(), 40, 1, config)]
+    rival = [_view(white, 60, 0, config)]
+    objects = [box("target", -0.1, 0.2, 0.06, 0.05), box("rival", 0.1, 0.2, 0.06, 0.05)]
+    return objects, target, rival
+
+
+def test_the_view_that_shows_the_print_names_the_target_though_the_fuller_one_ties(two_views, config):
+    from shelfpick.perception.target_image import choose_by_image, feature_matches, image_scores
+
+    objects, target, rival = two_views
+    t, ac = config.perception.target, config.perception.look
+    photo = TargetImage.of_array(_half_red(), "half-red.png")
+    assert max(feature_matches([target, rival], photo, t.features, 0.0)) < t.features.min_inliers  # colour decides
+    full, white = image_scores([target, rival], photo, ac, t.view_share)
+    assert full == pytest.approx(1.0, abs=0.02) and white == pytest.approx(0.5**0.5, abs=0.02)
+    assert choose_by_image(objects, [target, rival], photo, t, ac) == 0
+    # the fullest view alone (the rule before views were compared) cannot tell them apart
+    only_fullest = t.model_copy(update={"view_share": 1.0})
+    with pytest.raises(PerceptionError, match="equally well"):
+        choose_by_image(objects, [target, rival], photo, only_fullest, ac)
+
+
+def test_a_sliver_of_a_view_does_not_name_the_target(two_views, config):
+    from shelfpick.perception.target_image import choose_by_image
+
+    objects, target, rival = two_views
+    sliver = [target[0], _view(_half_red(), 12, 1, config)]  # 144 px: 4 % of the fuller view's 3600
+    with pytest.raises(PerceptionError, match="equally well"):
+        choose_by_image(
+            objects,
+            [sliver, rival],
+            TargetImage.of_array(_half_red()),
+            config.perception.target,
+            config.perception.look,
+        )
+
+
+def test_two_objects_wearing_the_photo_seen_in_two_views_are_still_an_error(two_views, config):
+    from shelfpick.perception.target_image import choose_by_image
+
+    objects, target, _ = two_views
+    with pytest.raises(PerceptionError, match="equally well") as err:
+        choose_by_image(
+            objects,
+            [target, list(target)],
+            TargetImage.of_array(_half_red()),
+            config.perception.target,
+            config.perception.look,
+        )
+    assert "(-0.100, 0.200) m" in str(err.value) and "(0.100, 0.200) m" in str(err.value)
+
+
+def test_hues_name_the_target_when_a_white_ground_ties_it_with_a_white_object(config):
+    from shelfpick.perception.target_image import choose_by_image, feature_matches, hue_scores, image_scores
+
+    t, ac = config.perception.target, config.perception.look
+    photo = np.full((128, 128, 3), WHITE, np.uint8)
+    photo[:12] = (240, 120, 20)  # an orange band on a white ground
+    worn = photo.copy()
+    worn[6:12] = WHITE  # the camera sees less of the band than the photo shows
+    white = np.full((128, 128, 3), WHITE, np.uint8)
+    looks = [[_view(worn, 60, 0, config)], [_view(white, 60, 0, config)]]
+    objects = [box("target", -0.1, 0.2, 0.06, 0.05), box("white", 0.1, 0.2, 0.06, 0.05)]
+    image = TargetImage.of_array(photo, "band.png")
+    scores = image_scores(looks, image, ac, t.view_share)
+    assert abs(scores[0] - scores[1]) < t.image_margin  # colour ties them
+    assert max(feature_matches(looks, image, t.features, t.view_share)) < t.features.min_inliers
+    assert hue_scores(looks, image, ac, t) == [pytest.approx(1.0, abs=0.02), 0.0]  # white has no hue
+    assert choose_by_image(objects, looks, image, t, ac) == 0
+    # without hues to compare (none has all its pixels with a hue) it stays the tie it was
+    with pytest.raises(PerceptionError, match="equally well") as err:
+        choose_by_image(objects, looks, image, t.model_copy(update={"min_hue_share": 1.0}), ac)
+    assert "in hue" in str(err.value)

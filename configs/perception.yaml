@@ -59,9 +59,10 @@ target:
   min_image_score: 0.5            # rule image: the best detection's appearance similarity (0..1) must reach this ...
   image_margin: 0.05              # ... and beat the second best by this much, or colour leaves the target open and
                                   # local features are asked (features:)
-  view_share: 0.2                 # rule image: each view of a detection that saw at least this share of the pixels
+  view_share: 0.05                # rule image: each view of a detection that saw at least this share of the pixels
                                   # its fullest view saw is compared with the photo, the best counts (photographs, 90
-                                  # scenes: 0.5 named 2 targets more than the fullest view alone, 0.2 four; TBD)
+                                  # scenes, 88 targets seen: without the hue rule the fullest view alone named 81; with
+                                  # it the fullest alone 83, 0.5 84, 0.2 and 0.1 86, 0.05 and 0 87)
   hue_margin: 0.1                 # rule image, when neither colour nor features tell colour-tied detections apart:
                                   # the one that leads the others by this much in hue alone (appearance.hue_similarity)
   min_hue_share: 0.02             # ... a look or photo part with fewer of its pixels with a hue has no hue to compare

@@ -354,15 +354,17 @@ def test_a_sliver_of_a_view_does_not_name_the_target(two_views, config):
     from shelfpick.perception.target_image import choose_by_image
 
     objects, target, rival = two_views
-    sliver = [target[0], _view(_half_red(), 12, 1, config)]  # 144 px: 4 % of the fuller view's 3600
+    sliver = [target[0], _view(_half_red(), 8, 1, config)]  # 64 px: 1.8 % of the fuller view's 3600
+    t, photo = config.perception.target, TargetImage.of_array(_half_red())
     with pytest.raises(PerceptionError, match="equally well"):
+        choose_by_image(objects, [sliver, rival], photo, t, config.perception.look)
+    # counted, the sliver alone would name it
+    assert (
         choose_by_image(
-            objects,
-            [sliver, rival],
-            TargetImage.of_array(_half_red()),
-            config.perception.target,
-            config.perception.look,
+            objects, [sliver, rival], photo, t.model_copy(update={"view_share": 0.0}), config.perception.look
         )
+        == 0
+    )
 
 
 def test_two_objects_wearing_the_photo_seen_in_two_views_are_still_an_error(two_views, config):

@@ -5,9 +5,8 @@ Colour first: every detection is scored by how alike its colours and the photo's
 face), in whichever of its views matches best among those that saw at least `view_share` of
 what its fullest view saw. Each tripod sees other faces of a pack, and the fuller view is not
 always the telling one: a box seen broadside by one tripod may show a white side any white
-print has, while the other sees the face that only its photo shows (on the photographed
-benchmark the fullest view alone left 4 targets of 90 tied in colour, all named with both
-views). A view much smaller than the fullest is left out, as a sliver past an occluder shows
+print has, while the other sees the face that only its photo shows (photographed benchmark
+scenes, 88 targets seen: the fullest view alone named 81, every view 85). A view much smaller than the fullest is left out, as a sliver past an occluder shows
 so little of a print that it matches a part of almost any photo. A histogram is the same at
 any scale and on any visible part of a print, and costs nothing more once a detection's look
 is taken. When the best reaches `min_image_score` and leads the second by `image_margin`, it is
@@ -23,7 +22,8 @@ named the same targets, and features cost a SIFT pass over every detection's cro
 When neither colour nor features tell colour-tied detections apart, their hues may: the
 histograms compared over their pixels with a hue alone (appearance.hue_similarity). A photo on a
 white ground ties a white object with the one wearing it, as the whites are most of the pixels
-and each face is lit differently, while only the one wearing it shows the print's hues. Last,
+and each face is lit differently, while only the one wearing it shows the print's hues (the
+88 targets: 85 named by every view, 87 with hues too, 83 by hues and the fullest view). Last,
 not first, as hues leave out the whites and greys that tell many prints apart.
 
 No match, or two equally good, is an error that says so, as a robot should rather stop than

@@ -6,11 +6,11 @@ face), in whichever of its views matches best among those that saw at least `vie
 what its fullest view saw. Each tripod sees other faces of a pack, and the fuller view is not
 always the telling one: a box seen broadside by one tripod may show a white side any white
 print has, while the other sees the face that only its photo shows (photographed benchmark
-scenes, 88 targets seen: the fullest view alone named 81, every view 85). A view much smaller than the fullest is left out, as a sliver past an occluder shows
-so little of a print that it matches a part of almost any photo. A histogram is the same at
-any scale and on any visible part of a print, and costs nothing more once a detection's look
-is taken. When the best reaches `min_image_score` and leads the second by `image_margin`, it is
-the target.
+scenes, 88 targets seen: the fullest view alone named 81, every view 85). A view much smaller
+than the fullest is left out, as a sliver past an occluder shows so little of a print that it
+matches a part of almost any photo. A histogram is the same at any scale and on any visible
+part of a print, and costs nothing more once a detection's look is taken. When the best
+reaches `min_image_score` and leads the second by `image_margin`, it is the target.
 
 Colour leaves it open when the best falls short (a grey print under a dim light) or another is
 as alike (two grey prints; a textured photo whose colours are everybody's). Then local features

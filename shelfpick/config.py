@@ -824,7 +824,7 @@ class TargetRule(_Strict):
     min_image_score: float = Field(ge=0, le=1)
     image_margin: float = Field(ge=0, le=1)
     view_share: float = Field(ge=0, le=1)
-    hue_margin: float = Field(ge=0, le=1)
+    hue_margin: float = Field(gt=0, le=1)  # 0 would let equal hues pick one of two alike
     min_hue_share: float = Field(ge=0, le=1)
     features: TargetFeatures
 

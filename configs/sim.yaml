@@ -92,6 +92,8 @@ motion:
   ik_q7_step: 0.05                  # rad between the seventh-joint values the closed-form IK sweeps (119 over its range)
   ik_cache_poses: 64                # the last this many poses' closed-form IK answers are kept per world (about 20 kB
                                     # each): a grasp pose is solved again per IK solution tried, preshape and state
+  line_cache_lines: 512             # the last this many straight lines' waypoints are kept per world (about 3 kB each):
+                                    # the hook plans the same approach, lift and way back in each state it asks about
   max_checks: 100000                # collision checks RRTConnect may make per joint-space query (about 3-4 s
                                     # on an idle core): a count, not seconds, so whether a path is found does not
                                     # depend on how busy the machine is

@@ -22,7 +22,7 @@ from shelfpick.execution.collision import park, planning, pose_arm
 from shelfpick.execution.grasping import GraspError, GraspMotion, plan_grasp
 from shelfpick.execution.motion import MotionError, PlanStats
 from shelfpick.execution.reach_map import arm_reach
-from shelfpick.execution.squaring import bin_swept_masks
+from shelfpick.execution.squaring import bin_swept_mask
 from shelfpick.execution.world import SimWorld
 from shelfpick.planning.feasibility import Refusal, never_removable
 from shelfpick.planning.inflate import inflated_scene
@@ -72,8 +72,7 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     if reach is not None:  # directions the arm never reaches are not worth a motion plan
         free = [k for k in free if reach[q, k]]
     roomy = set(free_bins(roomy_model(model, config), q, remaining))
-    swept = bin_swept_masks(model, q, config)
-    sweeps = {k for k in free if swept[k] & remaining}
+    sweeps = {k for k in free if bin_swept_mask(model, q, k, config) & remaining}
     budget = config.sim.motion.max_directions
     picks: list[int] = []
     for in_room, clear in ((True, True), (True, False), (False, True), (False, False)):

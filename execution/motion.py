@@ -216,18 +216,6 @@ def _ompl_path(lower, upper, checker: CollisionChecker, start, goal, motion: Mot
     return [np.array([sol.getState(k)[i] for i in range(dim)]) for k in range(sol.getStateCount())]
 
 
-def _closed_form_prefix(world: SimWorld, checker: CollisionChecker, q_start, points, orn, motion) -> list:
-    """The line's leading waypoints in closed form with q7 held (`PlanningWorld.line_ik`),
-    each collision-checked (a collision raises as on the iterative line)."""
-    from shelfpick.execution.planning_world import planning_world
-
-    line = planning_world(world).line_ik(q_start, points, orn, motion.max_joint_step)
-    for q in line:
-        if not checker.free(q):
-            raise MotionError(f"straight segment collides with {checker.describe(q)}")
-    return line
-
-
 def cartesian_line(
     world: SimWorld, checker: CollisionChecker, q_start, p_from, p_to, orn, motion: MotionConfig, stats: PlanStats
 ) -> JointPath:
@@ -236,31 +224,89 @@ def cartesian_line(
     p_from, p_to = np.asarray(p_from, float), np.asarray(p_to, float)
     steps = max(1, int(math.ceil(np.linalg.norm(p_to - p_from) / motion.cartesian_step)))
     q_prev = np.asarray(q_start, float)
-    out = [q_prev]
-    first = 1
-    if compiled(world):
-        # closed form while q7 can stay; the iterative steps below take over where it cannot
-        points = p_from + (p_to - p_from) * (np.arange(1, steps + 1)[:, None] / steps)
-        try:
-            out += _closed_form_prefix(world, checker, q_prev, points, orn, motion)
-        except MotionError:
-            stats.time_s += time.perf_counter() - t0
-            raise
-        q_prev, first = out[-1], len(out)
-    jac: list = [None]  # the Jacobian kept from waypoint to waypoint: 5 mm apart, it barely changes
-    for k in range(first, steps + 1):
-        target = p_from + (p_to - p_from) * (k / steps)
-        q = line_step(world, q_prev, target, orn, motion, jac) if motion.line_ik_iterations else None
+    try:
+        if compiled(world):
+            out = _compiled_line(world, checker, q_prev, p_from, p_to, orn, motion, steps)
+        else:
+            out = _line_from(world, checker, [q_prev], p_from, p_to, orn, motion, steps)
+    finally:
+        stats.time_s += time.perf_counter() - t0
+    return JointPath(out, "line", time.perf_counter() - t0)
+
+
+def _next_waypoint(
+    world: SimWorld, q_prev, p_from, p_to, k: int, steps: int, orn, motion: MotionConfig, jac: list | None = None
+):
+    """Waypoint k of the line by iterative IK from the one before, or None where the IK gives
+    out. `jac`: PyBullet's finite-difference Jacobian, kept from waypoint to waypoint (5 mm
+    apart, it barely changes; the planning world's exact one is not kept)."""
+    target = p_from + (p_to - p_from) * (k / steps)
+    q = line_step(world, q_prev, target, orn, motion, jac) if motion.line_ik_iterations else None
+    if q is None:
+        q = solve_ik(world, target, orn, motion, None, seeds=[q_prev])
+    # only the seeded answer is continuous with the line so far; a re-seeded one would jump
+    if q is None or np.max(np.abs(q - q_prev)) > motion.max_joint_step:
+        return None
+    return q
+
+
+def _line_from(world, checker, out: list, p_from, p_to, orn, motion: MotionConfig, steps: int) -> list:
+    """The line continued from its waypoint len(out) - 1 by iterative IK, each checked."""
+    jac: list = [None]
+    for k in range(len(out), steps + 1):
+        q = _next_waypoint(world, out[-1], p_from, p_to, k, steps, orn, motion, jac)
         if q is None:
-            q = solve_ik(world, target, orn, motion, None, seeds=[q_prev])
-        # only the seeded answer is continuous with the line so far; a re-seeded one would jump
-        if q is None or np.max(np.abs(q - q_prev)) > motion.max_joint_step:
-            stats.time_s += time.perf_counter() - t0
             raise LineIKError(f"no IK along the straight segment ({k}/{steps})", out, steps)
         if not checker.free(q):
-            stats.time_s += time.perf_counter() - t0
             raise MotionError(f"straight segment collides with {checker.describe(q)}")
         out.append(q)
-        q_prev = q
-    stats.time_s += time.perf_counter() - t0
-    return JointPath(out, "line", time.perf_counter() - t0)
+    return out
+
+
+def _compiled_line(world, checker, q_start, p_from, p_to, orn, motion: MotionConfig, steps: int) -> list:
+    """The line in the planning world: closed form while q7 can stay (`PlanningWorld.line_ik`),
+    the iterative steps from where it cannot, its kinematics kept per line (`known_line`) and
+    only the collision checks made anew, in the order and with the answers a line worked out
+    afresh gives (the waypoints are the same numbers: the kinematics is deterministic)."""
+    from shelfpick.execution.planning_world import planning_world
+
+    pw = planning_world(world)
+    orn = np.asarray(orn, float)
+    key = (
+        q_start.tobytes(),
+        p_from.tobytes(),
+        p_to.tobytes(),
+        orn.tobytes(),
+        steps,
+        motion.max_joint_step,
+        motion.line_ik_iterations,
+        motion.line_ik_position_tol,
+        motion.line_ik_orientation_tol,
+        motion.line_ik_damping,
+        motion.ik_q7_step,
+    )
+    points = p_from + (p_to - p_from) * (np.arange(1, steps + 1)[:, None] / steps)
+    line = pw.known_line(key, q_start, points, orn, motion.max_joint_step)
+    prefix = line.waypoints[: line.prefix]
+    k = checker.first_blocked(np.array(prefix)) if prefix else 0
+    if k < len(prefix):
+        raise MotionError(f"straight segment collides with {checker.describe(prefix[k])}")
+    out = [q_start, *(q.copy() for q in prefix)]
+    # the iterative part: known waypoints replayed, the rest worked out and kept
+    for k in range(len(out), steps + 1):
+        if k - 1 < len(line.waypoints):
+            q = line.waypoints[k - 1]
+        elif line.ends:
+            q = None
+        else:
+            q = _next_waypoint(world, out[-1], p_from, p_to, k, steps, orn, motion)
+            if q is None:
+                line.ends = True
+            else:
+                line.waypoints.append(q)
+        if q is None:
+            raise LineIKError(f"no IK along the straight segment ({k}/{steps})", out, steps)
+        if not checker.free(q):
+            raise MotionError(f"straight segment collides with {checker.describe(q)}")
+        out.append(q.copy())
+    return out

@@ -188,6 +188,8 @@ class PlanningWorld:
         self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
         self.rules: tuple | None = None
         self._ik_cache: OrderedDict[tuple, object] = OrderedDict()
+        # straight lines' kinematics, as far as each is known (`KnownLine`, motion.cartesian_line)
+        self._lines: OrderedDict[tuple, KnownLine] = OrderedDict()
         # the state the innermost planning block poses, or None outside every block
         self.hypothesis: Hypothesis | None = None
 
@@ -341,15 +343,23 @@ class PlanningWorld:
         return sols
 
     def _recall(self, key: tuple):
-        known = self._ik_cache.get(key)
-        if known is not None:
-            self._ik_cache.move_to_end(key)
-        return known
+        return _recall(self._ik_cache, key)
 
     def _keep(self, key: tuple, value) -> None:
-        self._ik_cache[key] = value
-        while len(self._ik_cache) > self.world.config.sim.motion.ik_cache_poses:
-            self._ik_cache.popitem(last=False)
+        _keep(self._ik_cache, key, value, self.world.config.sim.motion.ik_cache_poses)
+
+    def known_line(self, key: tuple, q_start, positions: np.ndarray, orn, max_step: float) -> KnownLine:
+        """The kinematics of the straight line `key` names, as far as an earlier call worked it
+        out, else from its closed-form prefix (`line_ik`). Why: what a line's waypoints are
+        depends on its start, ends and tool orientation alone, never on what stands in the way,
+        and the hook plans the same grasp (the IK solution nearest home, its approach, lift and
+        way back) again in each state it asks about; only the collision checks differ. The
+        last `line_cache_lines` lines are kept."""
+        line = _recall(self._lines, key)
+        if line is None:
+            line = KnownLine(self.line_ik(q_start, positions, orn, max_step))
+            _keep(self._lines, key, line, self.world.config.sim.motion.line_cache_lines)
+        return line
 
     def line_ik(self, q_start, positions: np.ndarray, orn, max_step: float) -> list[np.ndarray]:
         """Configurations reaching `positions` in turn with the tool at `orn` and q7 held at its
@@ -386,6 +396,34 @@ class PlanningWorld:
         targets[:, :3, :3] = _se3((0.0, 0.0, 0.0), orn).rotation
         targets[:, :3, 3] = positions
         return self.base.inverse().homogeneous @ targets @ self.pinch_in_flange.inverse().homogeneous
+
+
+@dataclass
+class KnownLine:
+    """One straight line's waypoints (its start left out) as far as they are known: the first
+    `prefix` in closed form, the rest by the iterative steps that continue it; `ends`: the IK
+    gave out at the next waypoint (the line cannot go further, whatever stands in the way)."""
+
+    waypoints: list[np.ndarray]
+    prefix: int = -1
+    ends: bool = False
+
+    def __post_init__(self) -> None:
+        if self.prefix < 0:
+            self.prefix = len(self.waypoints)
+
+
+def _recall(cache: OrderedDict, key: tuple):
+    known = cache.get(key)
+    if known is not None:
+        cache.move_to_end(key)
+    return known
+
+
+def _keep(cache: OrderedDict, key: tuple, value, size: int) -> None:
+    cache[key] = value
+    while len(cache) > size:
+        cache.popitem(last=False)
 
 
 _WORLDS: WeakKeyDictionary[SimWorld, PlanningWorld] = WeakKeyDictionary()

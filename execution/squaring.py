@@ -80,21 +80,23 @@ def turns_into_neighbour(model: GraspModel, q: int, remaining: int, phi: float, 
     return bool(swept_mask(model, q, phi, config) & remaining)
 
 
-_SWEPT: WeakKeyDictionary[GraspModel, tuple[Config, dict[int, list[int]]]] = WeakKeyDictionary()
+_SWEPT: WeakKeyDictionary[GraspModel, tuple[Config, dict[tuple[int, int], int]]] = WeakKeyDictionary()
 
 
-def bin_swept_masks(model: GraspModel, q: int, config: Config) -> list[int]:
-    """`swept_mask` for every bin of q, built once per model and object: the hook asks for its
-    direction tries on every query of a search, cache hits included, and what a turn sweeps
-    does not depend on which objects are still there (only which of them count)."""
+def bin_swept_mask(model: GraspModel, q: int, k: int, config: Config) -> int:
+    """`swept_mask` of q along bin k (0 for a bin q cannot be grasped along), kept per model,
+    object and bin: the hook asks for its direction tries on every query of a search, cache
+    hits included, and what a turn sweeps does not depend on which objects are still there
+    (only which of them count). Per bin, not per object: a state asks only about its free
+    bins within reach, and the polygon sweeps of the others were most of what a motion-checked
+    plan spent choosing directions."""
     known = _SWEPT.get(model)
     if known is None or known[0] is not config:
         known = (config, {})
         _SWEPT[model] = known
-    rows = known[1]
-    if q not in rows:
-        graspable = set(model.graspable_bins[q])
-        rows[q] = [
-            swept_mask(model, q, float(model.phi[q, k]), config) if k in graspable else 0 for k in range(model.n_bins)
-        ]
-    return rows[q]
+    masks = known[1]
+    mask = masks.get((q, k))
+    if mask is None:
+        graspable = k in model.graspable_bins[q]
+        mask = masks[(q, k)] = swept_mask(model, q, float(model.phi[q, k]), config) if graspable else 0
+    return mask

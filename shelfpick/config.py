@@ -441,6 +441,7 @@ class MotionConfig(_Strict):
     world: MotionWorldName  # where collision checks and IK are answered (execution.collision.MOTION_WORLDS)
     ik_q7_step: float = Field(gt=0, le=0.5)  # rad between the seventh-joint values the closed-form IK sweeps
     ik_cache_poses: int = Field(ge=0)  # poses whose closed-form IK answers a planning world keeps
+    line_cache_lines: int = Field(ge=0)  # straight lines whose kinematics a planning world keeps
     max_checks: int = Field(gt=0)
     segment_check_step: float = Field(gt=0)
     home_escape_step: float = Field(gt=0)

@@ -332,5 +332,5 @@ def target_alone_refusal(scene, config: Config, seed: int) -> str | None:
     Benchmarks use it to tell a scene no planner could solve (the arm cannot reach its target
     at all) from a planning or execution failure."""
     model = GraspModel(scene, config)
-    with SimWorld(scene, plain(config)) as world:  # no camera looks at it
+    with SimWorld(scene, plain(config), seen=False) as world:  # no camera looks at it
         return MotionFeasibility(world, config, seed)(model, 1 << model.target, model.target)

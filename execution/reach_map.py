@@ -154,7 +154,7 @@ def probe_world(config: Config):
 
     far = SceneObject("far", "cylinder", 0.0, 3.0, radius=0.02, height=0.1)
     scene = Scene(Workspace((-0.5, 0.5), (2.9, 3.1)), (0.0, 0.0), "far", (far,))
-    return SimWorld(scene, plain(config))
+    return SimWorld(scene, plain(config), seen=False)
 
 
 class _Ray:

@@ -50,10 +50,14 @@ def _panda_without_hand() -> ET.Element:
     return root
 
 
-@lru_cache(maxsize=1)
-def combined_urdf_text() -> str:
+@lru_cache(maxsize=2)
+def combined_urdf_text(visual: bool = True) -> str:
     """The merged URDF's text, built once per process from files that do not change while it
-    runs: parsing and writing the XML again took a few milliseconds per world built."""
+    runs: parsing and writing the XML again took a few milliseconds per world built.
+
+    `visual=False`: without the links' visual meshes, for worlds nothing renders (PyBullet
+    loads the arm in 12 ms without them, 60 ms with them, a third of building a planning-only
+    world); the links, joints, inertias and collision shapes are the same."""
     root = _panda_without_hand()
     gripper = ET.fromstring(gripper_urdf_text())
     known = {m.get("name") for m in root.iter("material") if m.get("name")}
@@ -66,12 +70,17 @@ def combined_urdf_text() -> str:
     ET.SubElement(mount, "child", link="robotiq_base")
     ET.SubElement(mount, "origin", xyz="0 0 0", rpy=MOUNT_RPY)
     root.set("name", "panda_robotiq_2f85")
+    if not visual:
+        for link in root.iter("link"):
+            for shape in link.findall("visual"):
+                link.remove(shape)
     return ET.tostring(root, encoding="unicode")
 
 
-def robot_urdf_path() -> Path:
-    """Path of the merged URDF, rewritten only when its content changes."""
-    text = combined_urdf_text()
+def robot_urdf_path(visual: bool = True) -> Path:
+    """Path of the merged URDF (`visual`: with the links' visual meshes), rewritten only when
+    its content changes."""
+    text = combined_urdf_text(visual)
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     folder = Path(os.environ.get("SHELFPICK_CACHE", Path(tempfile.gettempdir()) / "shelfpick"))
     folder.mkdir(parents=True, exist_ok=True)

@@ -63,10 +63,14 @@ def _handle(obj: SceneObject) -> tuple[list[float], list[float]]:
 class SimWorld:
     """One PyBullet world: shelf, tub, objects and robot."""
 
-    def __init__(self, scene: Scene, config: Config, gui: bool = False, *, appearance_seed: int = 0):
+    def __init__(self, scene: Scene, config: Config, gui: bool = False, *, appearance_seed: int = 0, seen: bool = True):
         """`appearance_seed`: which prints (or which of the given images) the objects wear when
-        sim.appearance is printed; a flat world ignores it."""
+        sim.appearance is printed; a flat world ignores it. `seen=False`: nothing renders this
+        world (no camera, GUI or recording: a plan's or a belief's world), so the robot is
+        loaded without its visual meshes (`robot_model.combined_urdf_text`); its physics and
+        collisions are the same."""
         self.scene = scene
+        self.seen = seen or gui
         self.config = config
         self.sim = config.sim
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
@@ -215,7 +219,7 @@ class SimWorld:
         mount = self.config.cell.robot
         # the Panda faces its base frame's +x: turned by the cell's yaw (90°: facing the shelf along +y)
         body = pb.loadURDF(
-            str(robot_urdf_path()),
+            str(robot_urdf_path(visual=self.seen)),
             [bx, by, mount.height],
             pb.getQuaternionFromEuler([0, 0, math.radians(mount.yaw_deg)]),
             useFixedBase=True,

@@ -105,7 +105,7 @@ class TwinWorld:
 
     @contextmanager
     def planning(self, belief: Scene, follow_arm: bool = True) -> Iterator[WorldHooks]:
-        with SimWorld(belief, plain(self.config)) as bw:  # no camera looks at a belief
+        with SimWorld(belief, plain(self.config), seen=False) as bw:  # no camera looks at a belief
             if follow_arm:
                 bw.set_arm(self.truth.arm_q())
             yield WorldHooks(bw, self.config, self.seed)

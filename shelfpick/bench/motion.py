@@ -54,7 +54,7 @@ def _grasp_rows(scene, config: Config, world: str, seed: int, instance: int, sce
     model = GraspModel(scene, config)
     home = np.array(config.sim.robot.home)
     rows = []
-    with SimWorld(scene, config) as w:
+    with SimWorld(scene, config, seen=False) as w:
         if compiled(w):
             planning_world(w)  # built once per world, before the timed grasps (as once per belief)
         for q in range(model.n):
@@ -98,7 +98,7 @@ def _plan_row(scene, config: Config, world: str, seed: int, instance: int, scene
 
     seed_ompl(seed)
     t0, c0 = time.perf_counter(), time.process_time()
-    with SimWorld(scene, config) as w:
+    with SimWorld(scene, config, seen=False) as w:
         r = plan_with("global", scene, config, feasible=MotionFeasibility(w, config, seed))
     cpu = time.process_time() - c0
     return {

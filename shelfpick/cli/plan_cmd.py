@@ -20,7 +20,7 @@ def _plan_with_motion(scene, algo: str, config, seed: int) -> PlanResult:
     from shelfpick.execution.world import SimWorld
 
     seed_ompl(seed)
-    with SimWorld(scene, config) as world:
+    with SimWorld(scene, config, seen=False) as world:
         return plan_with(algo, scene, config, feasible=MotionFeasibility(world, config, seed))
 
 

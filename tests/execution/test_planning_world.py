@@ -31,7 +31,7 @@ from shelfpick.execution.compiled_checker import CompiledChecker
 from shelfpick.execution.episode import run_episode
 from shelfpick.execution.grasping import plan_grasp
 from shelfpick.execution.ik import solve_ik
-from shelfpick.execution.motion import PlanStats, cartesian_line, horizontal_grasp
+from shelfpick.execution.motion import MotionError, PlanStats, cartesian_line, horizontal_grasp
 from shelfpick.execution.panda_ik import flange_fk, flange_ik
 from shelfpick.execution.planning_world import planning_world
 from shelfpick.execution.world import SimWorld
@@ -479,3 +479,59 @@ def test_ik_with_a_kept_sweep_answers_as_one_call(world, q, extra):
 def test_an_unknown_simplifier_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="simplifier 'smooth'"):
         cfg_with(tmp_path, sim={"motion": {"simplifier": "smooth"}})
+
+
+def _line_outcome(world, checker, start, p_from, p_to, orn, motion):
+    """A straight line's waypoints, or the error it raised (type and message)."""
+    try:
+        path = cartesian_line(world, checker, start, p_from, p_to, orn, motion, PlanStats())
+    except MotionError as exc:
+        return type(exc).__name__, str(exc), [q.tobytes() for q in getattr(exc, "reached", [])]
+    return [q.tobytes() for q in path.waypoints]
+
+
+def test_a_kept_line_answers_as_one_worked_out_afresh(compiled_config):
+    """A line's kinematics kept from an earlier question (and that question stopped by a
+    collision part of the way) gives, under every checker, the very waypoints and errors of a
+    world that never saw the line."""
+    motion = compiled_config.sim.motion
+    home = np.array(compiled_config.sim.robot.home)
+    orn = horizontal_grasp(-math.pi / 2)
+    ends = ((0.0, -0.05, 0.12), (0.0, 0.06, 0.12))
+    outcomes = []
+    for keep in (False, True):
+        with SimWorld(_scene(), compiled_config) as w:
+            start = solve_ik(w, ends[0], orn, motion, None, seeds=[home])
+            assert start is not None
+            wide, plain = make_checker(w, 0.04), make_checker(w, motion.collision_margin)
+            if keep:  # asked first where the wide margin stops the line early
+                _line_outcome(w, wide, start, *ends, orn, motion)
+            outcomes.append([_line_outcome(w, c, start, *ends, orn, motion) for c in (plain, wide, plain)])
+    fresh, kept = outcomes
+    assert kept == fresh
+    assert isinstance(fresh[0], list) and len(fresh[0]) == 23  # 11 cm in 5 mm steps: the plain margin lets it through
+    assert fresh[1][0] == "MotionError" and "collides" in fresh[1][1]  # the wide one does not
+
+
+def test_a_world_nothing_renders_has_the_same_physics_without_the_robots_visuals(compiled_config):
+    scene = _scene()
+    with SimWorld(scene, compiled_config) as seen, SimWorld(scene, compiled_config, seen=False) as unseen:
+        meshes = [{s[4] for s in pb.getVisualShapeData(w.robot.body, physicsClientId=w.client)} for w in (seen, unseen)]
+        # drawn with its collision meshes (what PyBullet draws a link without a visual with)
+        assert any(b"/visual/" in m for m in meshes[0])
+        assert not any(b"/visual/" in m for m in meshes[1])
+        for w in (seen, unseen):
+            w.set_arm(np.array(compiled_config.sim.robot.home))
+        for oid in seen.bodies:  # settled alike, to the bit
+            assert all(np.array_equal(a, b) for a, b in zip(seen.pose(oid), unseen.pose(oid)))
+        n = pb.getNumJoints(seen.robot.body, physicsClientId=seen.client)
+        assert n == pb.getNumJoints(unseen.robot.body, physicsClientId=unseen.client)
+        for j in range(-1, n):
+            # each shape's type, size, mesh and frame (its first two fields are ids)
+            shapes = (
+                [d[2:] for d in pb.getCollisionShapeData(w.robot.body, j, physicsClientId=w.client)]
+                for w in (seen, unseen)
+            )
+            dynamics = (pb.getDynamicsInfo(w.robot.body, j, physicsClientId=w.client) for w in (seen, unseen))
+            assert next(shapes) == next(shapes)
+            assert next(dynamics) == next(dynamics)

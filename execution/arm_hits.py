@@ -10,10 +10,12 @@ neighbours), inside the caller's `planning` block.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from shelfpick.config import Config
-from shelfpick.execution.collision import CollisionChecker, Held, hold_offset_at, make_checker, pose_fingers
+from shelfpick.execution.collision import CollisionChecker, Held, compiled, hold_offset_at, make_checker, pose_fingers
 from shelfpick.execution.grasping import GraspMotion
 from shelfpick.execution.motion import JointPath
 from shelfpick.execution.world import SimWorld
@@ -41,18 +43,41 @@ def motion_hits(world: SimWorld, grasp: GraspMotion, config: Config, candidates:
     body = world.bodies[grasp.oid]
     by_body = {world.bodies[o]: o for o in candidates if o in world.bodies and o != grasp.oid}
     hits: set[str] = set()
+    everything = set(world.static.values()) | set(world.bodies.values())
 
-    def scan(checker: CollisionChecker, poses: list[np.ndarray]) -> None:
+    def scan(make: Callable[[set[int]], CollisionChecker], poses: list[np.ndarray]) -> None:
+        """In the compiled world, only the candidates not hit yet are asked about, the rest
+        made passable: what is found is the same, and a configuration that can add nothing is
+        answered by one broad-phase pass instead of every pair (the shelf's boards, or the
+        neighbour already named, kept most of a refusal's replay on the pair-by-pair pass)."""
+        checker, asked = None, None
         for q in poses:
+            if compiled(world):
+                left = frozenset(b for b, o in by_body.items() if o not in hits)
+                if not left:
+                    return
+                if left != asked:
+                    checker, asked = make(everything - left), left
+            elif checker is None:
+                checker = make(set())
             hits.update(by_body[b] for b, _, _ in checker.collisions(q) if b in by_body)
 
     pose_fingers(world, grasp.finger_travel)
-    arm = make_checker(world, motion.collision_margin, ignore={body})
-    scan(arm, _poses(grasp.to_pre, motion.rrt_check_step) + _poses(grasp.approach, motion.rrt_check_step))
+    scan(
+        lambda passable: make_checker(world, motion.collision_margin, ignore={body}, passable=passable),
+        _poses(grasp.to_pre, motion.rrt_check_step) + _poses(grasp.approach, motion.rrt_check_step),
+    )
     if grasp.approach.waypoints:
         held = Held(grasp.oid, body, *hold_offset_at(world, body, grasp.approach.waypoints[-1]))
-        carry = make_checker(
-            world, motion.collision_margin, held=held, ignore={body}, held_margin=config.sim.grasp.pullout_margin
+        scan(
+            lambda passable: make_checker(
+                world,
+                motion.collision_margin,
+                held=held,
+                ignore={body},
+                passable=passable,
+                held_margin=config.sim.grasp.pullout_margin,
+            ),
+            _poses(grasp.lift, motion.rrt_check_step) + _poses(grasp.back, motion.rrt_check_step),
         )
-        scan(carry, _poses(grasp.lift, motion.rrt_check_step) + _poses(grasp.back, motion.rrt_check_step))
     return hits

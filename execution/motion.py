@@ -288,9 +288,9 @@ def _compiled_line(world, checker, q_start, p_from, p_to, orn, motion: MotionCon
     points = p_from + (p_to - p_from) * (np.arange(1, steps + 1)[:, None] / steps)
     line = pw.known_line(key, q_start, points, orn, motion.max_joint_step)
     prefix = line.waypoints[: line.prefix]
-    k = checker.first_blocked(np.array(prefix)) if prefix else 0
-    if k < len(prefix):
-        raise MotionError(f"straight segment collides with {checker.describe(prefix[k])}")
+    for q in prefix:
+        if not checker.free(q):
+            raise MotionError(f"straight segment collides with {checker.describe(q)}")
     out = [q_start, *(q.copy() for q in prefix)]
     # the iterative part: known waypoints replayed, the rest worked out and kept
     for k in range(len(out), steps + 1):

@@ -50,7 +50,8 @@ def motion_hits(world: SimWorld, grasp: GraspMotion, config: Config, candidates:
         made passable: what is found is the same, and a configuration that can add nothing is
         answered by one broad-phase pass instead of every pair (the shelf's boards, or the
         neighbour already named, kept most of a refusal's replay on the pair-by-pair pass)."""
-        checker, asked = None, None
+        checker: CollisionChecker | None = None
+        asked: frozenset[int] | None = None
         for q in poses:
             if compiled(world):
                 left = frozenset(b for b, o in by_body.items() if o not in hits)
@@ -60,6 +61,7 @@ def motion_hits(world: SimWorld, grasp: GraspMotion, config: Config, candidates:
                     checker, asked = make(everything - left), left
             elif checker is None:
                 checker = make(set())
+            assert checker is not None
             hits.update(by_body[b] for b, _, _ in checker.collisions(q) if b in by_body)
 
     pose_fingers(world, grasp.finger_travel)

@@ -288,12 +288,13 @@ def _compiled_line(world, checker, q_start, p_from, p_to, orn, motion: MotionCon
     points = p_from + (p_to - p_from) * (np.arange(1, steps + 1)[:, None] / steps)
     line = pw.known_line(key, q_start, points, orn, motion.max_joint_step)
     prefix = line.waypoints[: line.prefix]
-    for q in prefix:
-        if not checker.free(q):
-            raise MotionError(f"straight segment collides with {checker.describe(q)}")
-    out = [q_start, *(q.copy() for q in prefix)]
+    for known in prefix:
+        if not checker.free(known):
+            raise MotionError(f"straight segment collides with {checker.describe(known)}")
+    out = [q_start, *(known.copy() for known in prefix)]
     # the iterative part: known waypoints replayed, the rest worked out and kept
     for k in range(len(out), steps + 1):
+        q: np.ndarray | None
         if k - 1 < len(line.waypoints):
             q = line.waypoints[k - 1]
         elif line.ends:

@@ -298,3 +298,37 @@ def closed_form_ik(
         if accept is None or accept(sols[k]):
             return sols[k].copy()
     return None
+
+
+# how much farther than the window's half-width a solution outside it may lie short of it
+# (rad): the IK puts q7 back into its range by a sum that can move it a few ulps
+_Q7_SLACK = 1e-9
+
+
+def continued_ik(world: SimWorld, pos, orn, motion: MotionConfig, q_prev) -> np.ndarray | None:
+    """What `closed_form_ik` answers for the single seed q_prev (the solution nearest it), or
+    None where that answer would be more than `max_joint_step` from q_prev in some joint (a
+    line's jump, which its caller refuses): the same answers, solving only the q7 values of
+    the sweep within sqrt(7) `max_joint_step` of q_prev's.
+
+    Why that is enough: a solution at q7 = v lies at least |v - q_prev q7| from q_prev, so when
+    the window holds one nearer than its half-width W, the nearest of the window is the nearest
+    of all; when it holds none, the nearest of all lies at least W away, so some joint moves by
+    more than W / sqrt(7) = `max_joint_step`. A line's fallback solve asked for all 120 values
+    of a new pose each time (3.7 ms, against 1.7 for the 27 of a window)."""
+    from shelfpick.execution.planning_world import planning_world, q7_sweep
+
+    pw = planning_world(world)
+    r = world.robot
+    ref = np.asarray(q_prev, float)
+    half = math.sqrt(len(ref)) * motion.max_joint_step + 2 * _Q7_SLACK
+    sweep = q7_sweep(r.lower[6], r.upper[6], motion.ik_q7_step)
+    window = sweep[np.abs(sweep - ref[6]) <= half]
+    sols = pw.ik(pos, orn, window, np.array([ref[6]]))
+    if len(sols) == 0:
+        return None
+    dist = np.linalg.norm(sols - ref, axis=1)
+    k = int(np.argmin(dist))
+    if dist[k] < half - _Q7_SLACK:
+        return sols[k].copy()
+    return None

@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from shelfpick.config import MotionConfig
 from shelfpick.execution.collision import CollisionChecker, compiled
-from shelfpick.execution.ik import line_step, solve_ik
+from shelfpick.execution.ik import continued_ik, line_step, solve_ik
 from shelfpick.execution.simplify import SIMPLIFIERS
 from shelfpick.execution.world import SimWorld
 
@@ -242,7 +242,9 @@ def _next_waypoint(
     apart, it barely changes; the planning world's exact one is not kept)."""
     target = p_from + (p_to - p_from) * (k / steps)
     q = line_step(world, q_prev, target, orn, motion, jac) if motion.line_ik_iterations else None
-    if q is None:
+    if q is None and compiled(world):
+        q = continued_ik(world, target, orn, motion, q_prev)
+    elif q is None:
         q = solve_ik(world, target, orn, motion, None, seeds=[q_prev])
     # only the seeded answer is continuous with the line so far; a re-seeded one would jump
     if q is None or np.max(np.abs(q - q_prev)) > motion.max_joint_step:

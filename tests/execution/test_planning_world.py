@@ -30,7 +30,7 @@ from shelfpick.execution.collision import (
 from shelfpick.execution.compiled_checker import CompiledChecker
 from shelfpick.execution.episode import run_episode
 from shelfpick.execution.grasping import plan_grasp
-from shelfpick.execution.ik import solve_ik
+from shelfpick.execution.ik import continued_ik, solve_ik
 from shelfpick.execution.motion import MotionError, PlanStats, cartesian_line, horizontal_grasp
 from shelfpick.execution.panda_ik import flange_fk, flange_ik
 from shelfpick.execution.planning_world import planning_world
@@ -535,3 +535,23 @@ def test_a_world_nothing_renders_has_the_same_physics_without_the_robots_visuals
             dynamics = (pb.getDynamicsInfo(w.robot.body, j, physicsClientId=w.client) for w in (seen, unseen))
             assert next(shapes) == next(shapes)
             assert next(dynamics) == next(dynamics)
+
+
+@settings(max_examples=40, deadline=None)
+@given(ARM, st.lists(st.floats(-0.3, 0.3, allow_nan=False), min_size=7, max_size=7))
+def test_a_lines_fallback_ik_answers_as_the_whole_sweep(world, compiled_config, q, shift):
+    """`continued_ik` solving only a window of q7 values gives what the whole sweep's solve
+    gives from the same seed, with a jump beyond `max_joint_step` refused (as a line does); seeds
+    up to 0.3 rad off in each joint, so that both answers come up (about 3 in 10 found)."""
+    motion = compiled_config.sim.motion
+    pos, orn = planning_world(world).pinch_pose(q)
+    seed = np.clip(q + np.array(shift), world.robot.lower, world.robot.upper)
+    whole = solve_ik(world, pos, orn, motion, None, seeds=[seed])
+    if whole is not None and np.max(np.abs(whole - seed)) > motion.max_joint_step:
+        whole = None
+    window = continued_ik(world, pos, orn, motion, seed)
+    if window is not None and np.max(np.abs(window - seed)) > motion.max_joint_step:
+        window = None
+    assert (whole is None) == (window is None)
+    if whole is not None:
+        assert np.array_equal(whole, window)

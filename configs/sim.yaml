@@ -74,11 +74,15 @@ grasp:
                                     # negative tolerates the sub-millimetre overlap Bullet leaves between resting bodies
   pullout_brush: true               # a pull-out the held object, as the pads left it, would brush a neighbour on (the
                                     # plan, with it as planned, cleared them) is still driven: the arm checked against
-                                    # everything, the held object's contacts left to physics and the judge; false: refused
+                                    # everything, the held object's contacts left to physics and the judge, and failing
+                                    # that the fingers' round it too (the arm and hand body still checked); false: refused
   pinch_to_palm: 0.05               # pinch point to the 2F-85 housing's face (0.156 - 0.106, the URDF)
   palm_clearance: 0.005             # kept between a deep object and the housing
   pad_half_length: 0.01875          # half the 37.5 mm pad, along the approach (the URDF)
   fingertip_overhang: 0.0           # how far the fingertips may pass the object's centre line
+  shallow_backoff: 0.005            # a box whose grasp pose meets a neighbour at every IK solution is tried again
+                                    # with the pads this much shallower, both still wholly on it: the 2F-85's outer
+                                    # finger links stand ~2 cm beside the pads at the tip (0: off)
   slip_distance: 0.1                # a held object farther than this from the pinch point has slipped
   direction_margin: 0.01            # m: approach lines that stay free with every other footprint grown
                                     # this much (or pipeline.grasp_sigma_k pose_sigma) are tried first

@@ -65,6 +65,22 @@ class LineIKError(MotionError):
         self.reached, self.steps = reached, steps
 
 
+class LineBlockedError(MotionError):
+    """A straight line that met something part way: `reached` and `steps` as for `LineIKError`;
+    `shelf`: everything it met is part of the shelf (a board, a wall), which no removal clears,
+    so the part of the line before it is worth keeping (a shortened grasp approach)."""
+
+    def __init__(self, message: str, reached: list[np.ndarray], steps: int, shelf: bool):
+        super().__init__(message)
+        self.reached, self.steps, self.shelf = reached, steps, shelf
+
+
+def _blocked(world: SimWorld, checker: CollisionChecker, q, reached: list, steps: int) -> LineBlockedError:
+    static = set(world.static.values())
+    shelf = all(b in static for b, _, _ in checker.collisions(q))
+    return LineBlockedError(f"straight segment collides with {checker.describe(q)}", reached, steps, shelf)
+
+
 def horizontal_grasp(phi: float, flip: bool = False) -> np.ndarray:
     """Quaternion (x, y, z, w) of a tool coming horizontally from direction φ (object → gripper).
 
@@ -260,7 +276,7 @@ def _line_from(world, checker, out: list, p_from, p_to, orn, motion: MotionConfi
         if q is None:
             raise LineIKError(f"no IK along the straight segment ({k}/{steps})", out, steps)
         if not checker.free(q):
-            raise MotionError(f"straight segment collides with {checker.describe(q)}")
+            raise _blocked(world, checker, q, out, steps)
         out.append(q)
     return out
 
@@ -290,9 +306,9 @@ def _compiled_line(world, checker, q_start, p_from, p_to, orn, motion: MotionCon
     points = p_from + (p_to - p_from) * (np.arange(1, steps + 1)[:, None] / steps)
     line = pw.known_line(key, q_start, points, orn, motion.max_joint_step)
     prefix = line.waypoints[: line.prefix]
-    for known in prefix:
+    for i, known in enumerate(prefix):
         if not checker.free(known):
-            raise MotionError(f"straight segment collides with {checker.describe(known)}")
+            raise _blocked(world, checker, known, [q_start, *(p.copy() for p in prefix[:i])], steps)
     out = [q_start, *(known.copy() for known in prefix)]
     # the iterative part: known waypoints replayed, the rest worked out and kept
     for k in range(len(out), steps + 1):
@@ -310,6 +326,6 @@ def _compiled_line(world, checker, q_start, p_from, p_to, orn, motion: MotionCon
         if q is None:
             raise LineIKError(f"no IK along the straight segment ({k}/{steps})", out, steps)
         if not checker.free(q):
-            raise MotionError(f"straight segment collides with {checker.describe(q)}")
+            raise _blocked(world, checker, q, out, steps)
         out.append(q.copy())
     return out

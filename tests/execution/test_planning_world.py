@@ -510,7 +510,7 @@ def test_a_kept_line_answers_as_one_worked_out_afresh(compiled_config):
     fresh, kept = outcomes
     assert kept == fresh
     assert isinstance(fresh[0], list) and len(fresh[0]) == 23  # 11 cm in 5 mm steps: the plain margin lets it through
-    assert fresh[1][0] == "MotionError" and "collides" in fresh[1][1]  # the wide one does not
+    assert fresh[1][0] == "LineBlockedError" and "collides" in fresh[1][1]  # the wide one does not
 
 
 def test_a_world_nothing_renders_has_the_same_physics_without_the_robots_visuals(compiled_config):

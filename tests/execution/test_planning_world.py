@@ -257,8 +257,12 @@ def test_a_planning_block_poses_the_compiled_world_alone(world, compiled_config)
     margin = compiled_config.sim.motion.collision_margin
     rng = np.random.default_rng(1)
     obj = world.scene.get("a")
-    q = solve_ik(world, (obj.x, obj.y, 0.07), horizontal_grasp(-math.pi / 2), compiled_config.sim.motion, rng)
+    # the pinch half the open stroke to the side of a's axis: a pad in the middle of a, whatever
+    # arm configuration the IK returns
+    half = compiled_config.gripper.stroke / 2
+    q = solve_ik(world, (obj.x + half, obj.y, 0.07), horizontal_grasp(-math.pi / 2), compiled_config.sim.motion, rng)
     assert q is not None
+    assert "a" in make_checker(world, margin).describe(q)
     before = _state(world)
     pw = planning_world(world)
     with planning(world):

@@ -27,6 +27,9 @@ decode:
                                   # when this share of its points lie within the cup's radius + handle_margin, ...
   handle_attach: 0.01             # m: ... its nearest point within this of the cup's, its top no higher above ...
   handle_max_share: 0.5           # ... and its pixels at most this share of the cup's; 0: never joined
+  split_gap: 0.01                 # m: two instances of one view, one's centre inside the other's predicted footprint,
+                                  # whose fitted points come this close and that fit one shape together no worse than
+                                  # apart are one object the votes split (perception/split_join.py); 0: never joined
   min_pixels: 80                  # full-resolution pixels an instance needs (as segment.min_pixels)
   colour_bin: 0.03                # chromaticity bin of an instance's dominant colour (what the target rule compares)
   cup_confidence: 0.5             # hybrid: a round fit without a handle seen becomes a cup when the network is more

@@ -37,6 +37,7 @@ _HOME = {
     "detect_learned": "detector_infer",
     "learned_objects": "detector_infer",
     "join_handles": "handle_join",
+    "join_split": "split_join",
     "train_detector": "detector_train",
     "occlusion": "perceive",
     "perceive_views": "perceive",

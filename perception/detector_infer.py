@@ -28,6 +28,7 @@ from shelfpick.perception.handle_join import join_handles
 from shelfpick.perception.perceive import Detection, ViewDetections, at_border, occlusion, to_object
 from shelfpick.perception.segment import Instance
 from shelfpick.perception.shape_fit import UNKNOWN_YAW_SIGMA, ShapeFit
+from shelfpick.perception.split_join import join_split
 
 __all__ = ["LearnedObject", "decode", "detect_learned", "dominant_colour", "learned_objects", "run_network"]
 
@@ -375,19 +376,33 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
     occ = p.occlusion
     hsv = hsv_image(frame.rgb)
     detections, scene_objects, rejected = [], [], []
-    for obj in objects:
+
+    def instance(obj: LearnedObject) -> Instance:
         rr, cc = obj.pixels[:, 0], obj.pixels[:, 1]
         color = dominant_colour(frame.rgb[rr, cc], config.detector.decode.colour_bin)
         # the instance's points are what the fits read (instance_points); the pixels' own are not kept
-        inst = Instance(obj.pixels, np.empty((len(rr), 3), np.float32), color)
-        occluded, hidden = occlusion(depth, obj.pixels, occ.ring_px, occ.jump)
+        return Instance(obj.pixels, np.empty((len(rr), 3), np.float32), color)
+
+    def refit(obj: LearnedObject, failures: list[str] | None = None) -> tuple[ShapeFit, np.ndarray] | None:
+        """The geometric fit and the points it read; None (why in `failures`) when it fails."""
+        hidden = occlusion(depth, obj.pixels, occ.ring_px, occ.jump)[1]
+        try:
+            return _refit(frame, config, obj, instance(obj), board_z, hidden)
+        except FitError as exc:
+            if failures is not None:
+                failures.append(f"instance of {len(obj.pixels)} pixels kept as learned: {exc}")
+            return None
+
+    fitted: list[tuple[ShapeFit, np.ndarray] | None] = [None] * len(objects)
+    if refine:
+        fitted = [refit(obj, rejected) for obj in objects]
+        objects, fitted = join_split(objects, fitted, refit, config.detector.decode.split_gap)
+    for obj, refined in zip(objects, fitted):
+        inst = instance(obj)
+        occluded, _ = occlusion(depth, obj.pixels, occ.ring_px, occ.jump)
         fit, surface = _learned_fit(obj, config), None
-        if refine:
-            try:
-                fit, points = _refit(frame, config, obj, inst, board_z, hidden)
-                surface = points[:, :2].copy()
-            except FitError as exc:
-                rejected.append(f"instance of {len(obj.pixels)} pixels kept as learned: {exc}")
+        if refined is not None:
+            fit, surface = refined[0], refined[1][:, :2].copy()
         det = Detection(
             inst,
             fit,
@@ -397,5 +412,5 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
             surface=surface,
         )
         detections.append(det)
-        scene_objects.append(to_object(fit, color, occluded, occ))
+        scene_objects.append(to_object(fit, inst.color, occluded, occ))
     return ViewDetections(detections, scene_objects, rejected)

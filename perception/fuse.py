@@ -60,6 +60,26 @@ def _quality(det: Detection, obj: SceneObject) -> tuple[float, float]:
     return det.fit.visible_fraction, -(max(s.x, s.y) if s is not None else 0.0)
 
 
+def measured_extents(obj: SceneObject, fc: FuseConfig) -> int:
+    """How many of the fit's footprint extents it measured (σ under `guessed_extent_sigma`)."""
+    s = obj.pose_sigma
+    return sum(e < fc.guessed_extent_sigma for e in s.extent) if s is not None else 0
+
+
+def _fuller(new: tuple[Detection, SceneObject], old: tuple[Detection, SceneObject], fc: FuseConfig) -> bool:
+    """Whether `new` is the better of two fits of one object that stand centimetres apart: the
+    one that measured more of its footprint's extents, then the one that saw more (`_quality`).
+
+    Why extents first: such a pair is a fit completed wrongly and another, and what puts a
+    completed centre centimetres off is an extent taken from the prior. A box seen through a
+    gap may show a face whose both ends are hidden: its perimeter share is a quarter while
+    both extents are guessed. On the printed benchmark (N = 8, scene seed 418966124) such a
+    fit of a box 39 % visible stood 3.3 cm off, the other view's, which measured one side,
+    1.4 cm off; the first was kept for its perimeter share."""
+    a, b = measured_extents(new[1], fc), measured_extents(old[1], fc)
+    return a > b if a != b else _quality(*new) > _quality(*old)
+
+
 def body_footprint(obj: SceneObject) -> list:
     """The footprint without a cup's handle: what the fragment test compares."""
     return footprint(obj)[:1] if obj.shape == "cup" else footprint(obj)
@@ -279,8 +299,8 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             if other is None:
                 detections.append(det)
                 objects.append(obj)
-            elif _quality(det, obj) > _quality(detections[other], objects[other]):
-                # two fits of one object, centimetres apart: the one that saw more stands
+            elif _fuller((det, obj), (detections[other], objects[other]), fc):
+                # two fits of one object, centimetres apart: the one that measured more stands
                 detections[other], objects[other] = _seen_by_both(det, detections[other]), obj
             else:
                 detections[other] = _seen_by_both(detections[other], det)

@@ -501,6 +501,28 @@ def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     assert fuse_views([_view((seen, 0.5)), _view((other, 0.25))], FC).objects == [seen, other]
 
 
+def test_of_two_look_alike_fits_a_few_cm_apart_the_one_that_measured_more_extents_stands(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    orange = (0.95, 0.45, 0.1)
+    # a box seen through a gap by one tripod: a face whose both ends are hidden, a quarter of the
+    # perimeter seen and both extents from the prior, 3.3 cm off; the other tripod measured one
+    # side (a 16 % share of the perimeter), 1.4 cm off (as in the printed benchmark's scene 418966124)
+    guessed = box("?", 0.149, 0.300, 0.06, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (g, g)), color=orange)
+    measured = box("?", 0.174, 0.274, 0.028, 0.06).moved(
+        pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, g)), color=orange
+    )
+    for views in ([_view((guessed, 0.25)), _view((measured, 0.16))], [_view((measured, 0.16)), _view((guessed, 0.25))]):
+        assert fuse_views(views, FC).objects == [measured]
+    # both measured as much: the one that saw more of the perimeter stands
+    other = guessed.moved(pose_sigma=measured.pose_sigma)
+    for views in ([_view((other, 0.25)), _view((measured, 0.16))], [_view((measured, 0.16)), _view((other, 0.25))]):
+        assert fuse_views(views, FC).objects == [other]
+
+
 def _arc(cx, cy, r, a0, a1, n=40):
     """Shelf-plane points on a round wall from angle a0 to a1 (rad)."""
     a = np.linspace(a0, a1, n)

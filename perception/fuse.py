@@ -265,10 +265,30 @@ def _drop_enclosed(
     return [d for d, _ in kept], [o for _, o in kept]
 
 
+def alone_at_border(
+    det: Detection, obj: SceneObject, detections: list[Detection], objects: list[SceneObject], fc: FuseConfig
+) -> bool:
+    """Whether a fit the image border cut off is the only sight of its object and stands: it
+    measured every extent (`guessed` not), reaches into no object found (`_fragment`), its seen
+    surface (which must be known) lies on none (`on_footprint`) and it looks like none nearby
+    (`same_look_nearby`).
+
+    Why: an object at the shelf's side may be inside one tripod's image only, at its edge. The
+    border cuts off an object's far side there, not its near one, and a fit that measured all
+    its extents saw its ends: on the printed benchmark (N = 8, scene seed 345092083) a can seen
+    whole at the right tripod's border, its fit 1 mm off, was left out and the can missed."""
+    if det.surface is None or guessed(obj, fc) or _fragment(obj, objects, fc) is not None:
+        return False
+    if any(on_footprint(det, o, fc) for o in objects):
+        return False  # its points are on an object found: a piece of it, fitted off
+    return not any(same_look_nearby(d, o, det, obj, fc) for d, o in zip(detections, objects))
+
+
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
-    off, and would stand beside the object's full fit from another view). A later view's fit
+    off, and would stand beside the object's full fit from another view), unless it saw more
+    than the other views' fit of it or is the only one and measured everything (`alone_at_border`). A later view's fit
     that looks like an object already found and is close to it (`same_look_nearby`),
     or reaches into one (`_fragment`), is another fit of that object: a sliver of the latter
     kind (covered under `min_new_visible`) is dropped, otherwise the one that covered more of
@@ -307,8 +327,13 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     for k, det, obj in cut_off:
         # an object at one image's border may be seen whole there and only as a sliver past its
         # neighbours from the other tripod: the border fit then saw more of it and is merged in
-        # (its extents cut by the border read short, and a longer span measured elsewhere stands)
+        # (its extents cut by the border read short, and a longer span measured elsewhere stands);
+        # seen by no other view, it stands alone when it measured all it is (`alone_at_border`)
         match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
+        if match is None and alone_at_border(det, obj, detections, objects, fc):
+            detections.append(det)
+            objects.append(obj)
+            continue
         if match is None or _quality(det, obj) <= _quality(detections[match], objects[match]):
             rejected.append(f"view {k}: an instance cut off by the image border")
             continue

@@ -486,6 +486,35 @@ def test_an_object_whole_at_one_image_border_beats_a_sliver_of_it_from_the_other
     ]
 
 
+def test_an_object_only_one_view_saw_whole_at_its_border_stands_when_it_measured_everything(config):
+    FC = config.perception.fuse
+    from dataclasses import replace
+
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    # a can at the shelf's side in the right tripod's image only, at its edge (scene 345092083)
+    can = cyl("?", 0.269, 0.342, r=0.024).moved(pose_sigma=PoseSigma(0.0003, 0.0003, 1.0, (0.0002, 0.0002)))
+    elsewhere = _sig(box("?", -0.1, 0.2, 0.06, 0.05), 0.002)
+
+    def views(at_border, surface):
+        a, b = _view((elsewhere, 0.5)), _view((at_border, 0.37, True))
+        b.detections[0] = replace(b.detections[0], surface=surface, view=1)
+        return [a, b]
+
+    wall = _arc(0.269, 0.342, 0.024, -2.5, -0.6)
+    assert fuse_views(views(can, wall), FC).objects == [elsewhere, can]
+    # its surface not known: nothing says where its points are, left out
+    assert fuse_views(views(can, None), FC).objects == [elsewhere]
+    # a border fit that completed an extent from the prior may be a wrong shape: left out
+    completed = box("?", 0.269, 0.342, 0.06, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.001, g)))
+    assert fuse_views(views(completed, wall), FC).objects == [elsewhere]
+    # a fit whose points lie on an object found is a piece of that object fitted off: left out
+    front = np.stack([np.linspace(-0.125, -0.075, 40), np.full(40, 0.175)], axis=1)
+    assert fuse_views(views(can.moved(x=-0.1, y=0.13), front), FC).objects == [elsewhere]
+
+
 def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views

@@ -27,6 +27,8 @@ decode:
                                   # when this share of its points lie within the cup's radius + handle_margin, ...
   handle_attach: 0.01             # m: ... its nearest point within this of the cup's, its top no higher above ...
   handle_max_share: 0.5           # ... and its pixels at most this share of the cup's; 0: never joined
+  handle_cup_prob: 0.3            # a round instance the network gives at least this cup probability may have a handle
+                                  # (a cup whose handle the votes split off is often classed a cylinder); 1: cups only
   split_gap: 0.01                 # m: two instances of one view, one's centre inside the other's predicted footprint,
                                   # whose fitted points come this close and that fit one shape together no worse than
                                   # apart are one object the votes split (perception/split_join.py); 0: never joined

@@ -40,7 +40,7 @@ from scipy.spatial import cKDTree
 
 from shelfpick.config import DetectorDecode
 
-__all__ = ["is_handle_of", "join_handles"]
+__all__ = ["is_handle_of", "join_handles", "may_have_handle"]
 
 # the top of a point set: its highest points less the odd stray one
 _EDGE_QUANTILE = 0.01
@@ -62,13 +62,22 @@ def is_handle_of(
     return bool(np.isfinite(gap).any())
 
 
+def may_have_handle(obj, dc: DetectorDecode) -> bool:
+    """Whether a LearnedObject can be a cup whose handle was split off: the network's cup, or a
+    round object it gives at least `handle_cup_prob` of being a cup. The handle is what tells a
+    cup from a can, so a cup whose handle's votes went elsewhere is often classed a cylinder
+    (printed benchmark, N = 10, scene seed 1117146402: cylinder 0.49, cup 0.43, the handle an
+    instance 5.6 cm off, fitted as a box that matched nothing)."""
+    return obj.shape == "cup" or (obj.shape == "cylinder" and float(obj.probs[2]) >= dc.handle_cup_prob)
+
+
 def join_handles(objects: list, points: list[np.ndarray], dc: DetectorDecode) -> tuple[list, list[np.ndarray]]:
     """`objects` (LearnedObjects, with their pixels' world `points`) with every instance that
-    is a cup's handle (`is_handle_of`) joined to that cup: its pixels and points added to the
-    cup's, the instance itself gone. Cups are tried largest first; a joined cup keeps its
+    is a cup's handle (`is_handle_of`) joined to that cup (`may_have_handle`): its pixels and
+    points added to the cup's, the instance itself gone. Cups are tried largest first; a joined cup keeps its
     class, centre, yaw and size (the network's, which the handle's votes did not reach)."""
     objects, points = list(objects), list(points)
-    cups = sorted((i for i, o in enumerate(objects) if o.shape == "cup"), key=lambda i: -len(objects[i].pixels))
+    cups = sorted((i for i, o in enumerate(objects) if may_have_handle(o, dc)), key=lambda i: -len(objects[i].pixels))
     gone: set[int] = set()
     for c in cups:
         if c in gone:

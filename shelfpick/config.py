@@ -985,6 +985,7 @@ class DetectorDecode(_Strict):
     handle_share: float = Field(gt=0, le=1)
     handle_attach: float = Field(ge=0)
     handle_max_share: float = Field(ge=0)
+    handle_cup_prob: float = Field(ge=0, le=1)
     split_gap: float = Field(ge=0)
     min_pixels: int = Field(ge=1)
     colour_bin: float = Field(gt=0, le=0.5)

@@ -79,10 +79,31 @@ def test_the_inputs_are_not_changed(split_cup):
 
 
 def test_a_part_beside_a_cylinder_is_left_alone(split_cup):
-    # only a cup has a handle: the network's class decides
+    # only a cup has a handle: the network's class decides (a sure cylinder)
     body, handle, _ = split_cup
     objects, _ = join_handles(
         [learned(body, np.array([0.05, 0.9, 0.05]), X, Y, 0.0, 2 * R), learned(handle, BOX_PROBS, X, Y, 0.0, 0.06)],
+        [body, handle],
+        DECODE,
+    )
+    assert len(objects) == 2
+
+
+def test_a_handle_is_joined_to_a_body_the_network_was_unsure_was_a_cup(split_cup):
+    # the body's votes without the handle: classed a cylinder, the cup a close second
+    body, handle, _ = split_cup
+    unsure = np.array([0.08, 0.49, 0.43])
+    assert unsure[2] >= DECODE.handle_cup_prob
+    objects, points = join_handles(
+        [learned(body, unsure, X, Y, 0.0, 2 * R), learned(handle, CUP_PROBS, X + 0.01, Y + 0.05, 0.0, 0.06)],
+        [body, handle],
+        DECODE,
+    )
+    assert len(objects) == 1 and len(points[0]) == len(body) + len(handle)
+    # the same with the cup's probability under handle_cup_prob: left alone
+    sure = np.array([0.08, 1.0 - 0.5 * DECODE.handle_cup_prob - 0.08, 0.5 * DECODE.handle_cup_prob])
+    objects, _ = join_handles(
+        [learned(body, sure, X, Y, 0.0, 2 * R), learned(handle, CUP_PROBS, X + 0.01, Y + 0.05, 0.0, 0.06)],
         [body, handle],
         DECODE,
     )

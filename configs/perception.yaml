@@ -124,6 +124,8 @@ fit:                              # perception/shape_fit.py, fit_common.py, box_
 fuse:                             # perception/fuse.py: several views of one still scene
   border_px: 3                    # an instance this close to the image border is cut off by the frame:
                                   # its fit is only kept when no other view is fused with it
+  min_seen: 0.02                  # a fit that saw less than this share of its object's sides (visible_fraction) and
+                                  # guessed every extent is dropped: all of it came from the prior; 0: none dropped
   fragment_overlap: 0.01          # m: a later view's fit reaching farther than this into an object already
                                   # found is another fit of it; the fuller one stands ...
   min_new_visible: 0.25           # ... and one covered less than this is dropped outright (a sliver)

@@ -29,6 +29,9 @@ lie on another object found is a fragment of that object, wherever the prior put
 (`enclosing`): on 30 photographed scenes of 8 objects, such phantoms stood 5-8 cm from the
 object they were part of, too far for their footprints to overlap it.
 
+A fit that saw no side of its object and guessed every extent (`unseen`) is left out first:
+all of it but a few points came from the prior.
+
 A fit the image border cut off is left out when another view's fit of the object saw more of
 it; when the other view saw only a sliver (an object at one image's edge, half hidden from the
 other tripod), the border fit is the better one and stands, merged as above.
@@ -265,6 +268,19 @@ def _drop_enclosed(
     return [d for d, _ in kept], [o for _, o in kept]
 
 
+def unseen(det: Detection, obj: SceneObject, fc: FuseConfig) -> bool:
+    """Whether the fit saw no side of its object (its `visible_fraction` under `min_seen`) and
+    guessed every footprint extent: all it says beyond a few points came from the prior.
+
+    Such a fit is of something barely seen: on the printed benchmark (N = 8, scene seed
+    4261106095) a cup 11 % visible gave one, completed 7 cm off, matching nothing; of the 185
+    detections of 23 such scenes no other saw under a tenth of its object's sides."""
+    s = obj.pose_sigma
+    if s is None or not s.extent or det.fit.visible_fraction >= fc.min_seen:
+        return False
+    return all(e >= fc.guessed_extent_sigma for e in s.extent)
+
+
 def alone_at_border(
     det: Detection, obj: SceneObject, detections: list[Detection], objects: list[SceneObject], fc: FuseConfig
 ) -> bool:
@@ -301,6 +317,9 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     for k, view in enumerate(views):
         rejected += view.rejected
         for det, obj in zip(view.detections, view.objects):
+            if unseen(det, obj, fc):
+                rejected.append(f"view {k}: a fit that saw no side of its object, every extent guessed")
+                continue
             if det.truncated:
                 cut_off.append((k, det, obj))
                 continue

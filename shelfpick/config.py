@@ -883,6 +883,7 @@ class LayoutConfig(_Strict):
 
 class FuseConfig(_Strict):
     border_px: int = Field(ge=0)
+    min_seen: float = Field(ge=0, le=1)
     min_new_visible: float = Field(ge=0, le=1)
     fragment_overlap: float = Field(ge=0)
     max_axis_gap_deg: float = Field(ge=0, le=45)

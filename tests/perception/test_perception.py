@@ -515,6 +515,24 @@ def test_an_object_only_one_view_saw_whole_at_its_border_stands_when_it_measured
     assert fuse_views(views(can.moved(x=-0.1, y=0.13), front), FC).objects == [elsewhere]
 
 
+def test_a_fit_that_saw_no_side_of_its_object_and_guessed_every_extent_is_left_out(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    seen = _sig(box("?", -0.1, 0.2, 0.06, 0.05), 0.002)
+    # a cup 11 % visible behind its neighbours, completed as a 6 cm box 7 cm off (scene 4261106095)
+    phantom = box("?", -0.097, 0.352, 0.06, 0.06).moved(pose_sigma=PoseSigma(0.029, 0.029, 0.9, (g, g)))
+    fused = fuse_views([_view((seen, 0.5)), _view((phantom, 0.0))], FC)
+    assert fused.objects == [seen]
+    assert any("no side" in r for r in fused.rejected)
+    # one extent measured, or a side seen: kept
+    one = phantom.moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, g)))
+    assert fuse_views([_view((seen, 0.5)), _view((one, 0.0))], FC).objects == [seen, one]
+    assert fuse_views([_view((seen, 0.5)), _view((phantom, 2 * FC.min_seen))], FC).objects == [seen, phantom]
+
+
 def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views

@@ -375,7 +375,8 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
         board_z = board_height(inp.xyz[inp.valid], p.cloud.plane_band, p.cloud.plane_distance, p.cloud.seed)
     occ = p.occlusion
     hsv = hsv_image(frame.rgb)
-    detections, scene_objects, rejected = [], [], []
+    detections, scene_objects = [], []
+    rejected: list[str] = []
 
     def instance(obj: LearnedObject) -> Instance:
         rr, cc = obj.pixels[:, 0], obj.pixels[:, 1]

@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -54,7 +55,7 @@ def _touch(a: np.ndarray, b: np.ndarray, gap: float) -> bool:
 
 
 def join_split(
-    objects: list, fitted: list[tuple | None], refit: Callable[[object], tuple | None], gap: float
+    objects: list, fitted: list[tuple | None], refit: Callable[[Any], tuple | None], gap: float
 ) -> tuple[list, list[tuple | None]]:
     """`objects` (one view's LearnedObjects) with every pair that is one object split (see the
     module) joined, and their fits: `fitted[i]` is (ShapeFit, points N×3) of objects[i] or None

@@ -29,6 +29,9 @@ lie on another object found is a fragment of that object, wherever the prior put
 (`enclosing`): on 30 photographed scenes of 8 objects, such phantoms stood 5-8 cm from the
 object they were part of, too far for their footprints to overlap it.
 
+A fit that saw no side of its object and guessed every extent (`unseen`) is left out first:
+all of it but a few points came from the prior.
+
 A fit the image border cut off is left out when another view's fit of the object saw more of
 it; when the other view saw only a sliver (an object at one image's edge, half hidden from the
 other tripod), the border fit is the better one and stands, merged as above.
@@ -58,6 +61,26 @@ def core_radius(obj: SceneObject) -> float:
 def _quality(det: Detection, obj: SceneObject) -> tuple[float, float]:
     s = obj.pose_sigma
     return det.fit.visible_fraction, -(max(s.x, s.y) if s is not None else 0.0)
+
+
+def measured_extents(obj: SceneObject, fc: FuseConfig) -> int:
+    """How many of the fit's footprint extents it measured (σ under `guessed_extent_sigma`)."""
+    s = obj.pose_sigma
+    return sum(e < fc.guessed_extent_sigma for e in s.extent) if s is not None else 0
+
+
+def _fuller(new: tuple[Detection, SceneObject], old: tuple[Detection, SceneObject], fc: FuseConfig) -> bool:
+    """Whether `new` is the better of two fits of one object that stand centimetres apart: the
+    one that measured more of its footprint's extents, then the one that saw more (`_quality`).
+
+    Why extents first: such a pair is a fit completed wrongly and another, and what puts a
+    completed centre centimetres off is an extent taken from the prior. A box seen through a
+    gap may show a face whose both ends are hidden: its perimeter share is a quarter while
+    both extents are guessed. On the printed benchmark (N = 8, scene seed 418966124) such a
+    fit of a box 39 % visible stood 3.3 cm off, the other view's, which measured one side,
+    1.4 cm off; the first was kept for its perimeter share."""
+    a, b = measured_extents(new[1], fc), measured_extents(old[1], fc)
+    return a > b if a != b else _quality(*new) > _quality(*old)
 
 
 def body_footprint(obj: SceneObject) -> list:
@@ -245,10 +268,43 @@ def _drop_enclosed(
     return [d for d, _ in kept], [o for _, o in kept]
 
 
+def unseen(det: Detection, obj: SceneObject, fc: FuseConfig) -> bool:
+    """Whether the fit saw no side of its object (its `visible_fraction` under `min_seen`) and
+    guessed every footprint extent: all it says beyond a few points came from the prior.
+
+    Such a fit is of something barely seen: on the printed benchmark (N = 8, scene seed
+    4261106095) a cup 11 % visible gave one, completed 7 cm off, matching nothing; of the 185
+    detections of 23 such scenes no other saw under a tenth of its object's sides."""
+    s = obj.pose_sigma
+    if s is None or not s.extent or det.fit.visible_fraction >= fc.min_seen:
+        return False
+    return all(e >= fc.guessed_extent_sigma for e in s.extent)
+
+
+def alone_at_border(
+    det: Detection, obj: SceneObject, detections: list[Detection], objects: list[SceneObject], fc: FuseConfig
+) -> bool:
+    """Whether a fit the image border cut off is the only sight of its object and stands: it
+    measured every extent (`guessed` not), reaches into no object found (`_fragment`), its seen
+    surface (which must be known) lies on none (`on_footprint`) and it looks like none nearby
+    (`same_look_nearby`).
+
+    Why: an object at the shelf's side may be inside one tripod's image only, at its edge. The
+    border cuts off an object's far side there, not its near one, and a fit that measured all
+    its extents saw its ends: on the printed benchmark (N = 8, scene seed 345092083) a can seen
+    whole at the right tripod's border, its fit 1 mm off, was left out and the can missed."""
+    if det.surface is None or guessed(obj, fc) or _fragment(obj, objects, fc) is not None:
+        return False
+    if any(on_footprint(det, o, fc) for o in objects):
+        return False  # its points are on an object found: a piece of it, fitted off
+    return not any(same_look_nearby(d, o, det, obj, fc) for d, o in zip(detections, objects))
+
+
 def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     """With one view, that view's detections unchanged. With several, a detection the image
     border cut off is left out (its amodal fit completes the wrong shape, often centimetres
-    off, and would stand beside the object's full fit from another view). A later view's fit
+    off, and would stand beside the object's full fit from another view), unless it saw more
+    than the other views' fit of it or is the only one and measured everything (`alone_at_border`). A later view's fit
     that looks like an object already found and is close to it (`same_look_nearby`),
     or reaches into one (`_fragment`), is another fit of that object: a sliver of the latter
     kind (covered under `min_new_visible`) is dropped, otherwise the one that covered more of
@@ -261,6 +317,9 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
     for k, view in enumerate(views):
         rejected += view.rejected
         for det, obj in zip(view.detections, view.objects):
+            if unseen(det, obj, fc):
+                rejected.append(f"view {k}: a fit that saw no side of its object, every extent guessed")
+                continue
             if det.truncated:
                 cut_off.append((k, det, obj))
                 continue
@@ -279,16 +338,21 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             if other is None:
                 detections.append(det)
                 objects.append(obj)
-            elif _quality(det, obj) > _quality(detections[other], objects[other]):
-                # two fits of one object, centimetres apart: the one that saw more stands
+            elif _fuller((det, obj), (detections[other], objects[other]), fc):
+                # two fits of one object, centimetres apart: the one that measured more stands
                 detections[other], objects[other] = _seen_by_both(det, detections[other]), obj
             else:
                 detections[other] = _seen_by_both(detections[other], det)
     for k, det, obj in cut_off:
         # an object at one image's border may be seen whole there and only as a sliver past its
         # neighbours from the other tripod: the border fit then saw more of it and is merged in
-        # (its extents cut by the border read short, and a longer span measured elsewhere stands)
+        # (its extents cut by the border read short, and a longer span measured elsewhere stands);
+        # seen by no other view, it stands alone when it measured all it is (`alone_at_border`)
         match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
+        if match is None and alone_at_border(det, obj, detections, objects, fc):
+            detections.append(det)
+            objects.append(obj)
+            continue
         if match is None or _quality(det, obj) <= _quality(detections[match], objects[match]):
             rejected.append(f"view {k}: an instance cut off by the image border")
             continue

@@ -888,6 +888,7 @@ class LayoutConfig(_Strict):
 
 class FuseConfig(_Strict):
     border_px: int = Field(ge=0)
+    min_seen: float = Field(ge=0, le=1)
     min_new_visible: float = Field(ge=0, le=1)
     fragment_overlap: float = Field(ge=0)
     max_axis_gap_deg: float = Field(ge=0, le=45)
@@ -990,6 +991,8 @@ class DetectorDecode(_Strict):
     handle_share: float = Field(gt=0, le=1)
     handle_attach: float = Field(ge=0)
     handle_max_share: float = Field(ge=0)
+    handle_cup_prob: float = Field(ge=0, le=1)
+    split_gap: float = Field(ge=0)
     min_pixels: int = Field(ge=1)
     colour_bin: float = Field(gt=0, le=0.5)
     class_confidence: float = Field(ge=0.5, le=1)

@@ -486,6 +486,53 @@ def test_an_object_whole_at_one_image_border_beats_a_sliver_of_it_from_the_other
     ]
 
 
+def test_an_object_only_one_view_saw_whole_at_its_border_stands_when_it_measured_everything(config):
+    FC = config.perception.fuse
+    from dataclasses import replace
+
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    # a can at the shelf's side in the right tripod's image only, at its edge (scene 345092083)
+    can = cyl("?", 0.269, 0.342, r=0.024).moved(pose_sigma=PoseSigma(0.0003, 0.0003, 1.0, (0.0002, 0.0002)))
+    elsewhere = _sig(box("?", -0.1, 0.2, 0.06, 0.05), 0.002)
+
+    def views(at_border, surface):
+        a, b = _view((elsewhere, 0.5)), _view((at_border, 0.37, True))
+        b.detections[0] = replace(b.detections[0], surface=surface, view=1)
+        return [a, b]
+
+    wall = _arc(0.269, 0.342, 0.024, -2.5, -0.6)
+    assert fuse_views(views(can, wall), FC).objects == [elsewhere, can]
+    # its surface not known: nothing says where its points are, left out
+    assert fuse_views(views(can, None), FC).objects == [elsewhere]
+    # a border fit that completed an extent from the prior may be a wrong shape: left out
+    completed = box("?", 0.269, 0.342, 0.06, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.001, g)))
+    assert fuse_views(views(completed, wall), FC).objects == [elsewhere]
+    # a fit whose points lie on an object found is a piece of that object fitted off: left out
+    front = np.stack([np.linspace(-0.125, -0.075, 40), np.full(40, 0.175)], axis=1)
+    assert fuse_views(views(can.moved(x=-0.1, y=0.13), front), FC).objects == [elsewhere]
+
+
+def test_a_fit_that_saw_no_side_of_its_object_and_guessed_every_extent_is_left_out(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    seen = _sig(box("?", -0.1, 0.2, 0.06, 0.05), 0.002)
+    # a cup 11 % visible behind its neighbours, completed as a 6 cm box 7 cm off (scene 4261106095)
+    phantom = box("?", -0.097, 0.352, 0.06, 0.06).moved(pose_sigma=PoseSigma(0.029, 0.029, 0.9, (g, g)))
+    fused = fuse_views([_view((seen, 0.5)), _view((phantom, 0.0))], FC)
+    assert fused.objects == [seen]
+    assert any("no side" in r for r in fused.rejected)
+    # one extent measured, or a side seen: kept
+    one = phantom.moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, g)))
+    assert fuse_views([_view((seen, 0.5)), _view((one, 0.0))], FC).objects == [seen, one]
+    assert fuse_views([_view((seen, 0.5)), _view((phantom, 2 * FC.min_seen))], FC).objects == [seen, phantom]
+
+
 def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views
@@ -499,6 +546,28 @@ def test_two_fits_that_look_alike_a_few_cm_apart_are_one_object(config):
     # another colour there is another object
     other = off.moved(color=blue)
     assert fuse_views([_view((seen, 0.5)), _view((other, 0.25))], FC).objects == [seen, other]
+
+
+def test_of_two_look_alike_fits_a_few_cm_apart_the_one_that_measured_more_extents_stands(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+    from shelfpick.scene import PoseSigma
+
+    g = FC.guessed_extent_sigma
+    orange = (0.95, 0.45, 0.1)
+    # a box seen through a gap by one tripod: a face whose both ends are hidden, a quarter of the
+    # perimeter seen and both extents from the prior, 3.3 cm off; the other tripod measured one
+    # side (a 16 % share of the perimeter), 1.4 cm off (as in the printed benchmark's scene 418966124)
+    guessed = box("?", 0.149, 0.300, 0.06, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (g, g)), color=orange)
+    measured = box("?", 0.174, 0.274, 0.028, 0.06).moved(
+        pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, g)), color=orange
+    )
+    for views in ([_view((guessed, 0.25)), _view((measured, 0.16))], [_view((measured, 0.16)), _view((guessed, 0.25))]):
+        assert fuse_views(views, FC).objects == [measured]
+    # both measured as much: the one that saw more of the perimeter stands
+    other = guessed.moved(pose_sigma=measured.pose_sigma)
+    for views in ([_view((other, 0.25)), _view((measured, 0.16))], [_view((measured, 0.16)), _view((other, 0.25))]):
+        assert fuse_views(views, FC).objects == [other]
 
 
 def _arc(cx, cy, r, a0, a1, n=40):

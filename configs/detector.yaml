@@ -34,6 +34,9 @@ decode:
                                   # and 0.8 37, with the same 27 valid plans; on 30 printed ones, 0.8 36 of 47 and
                                   # 0.5 43, plans valid 28 both, the same K 27 against 28)
   class_confidence: 0.8           # hybrid: the network decides box against round when this sure
+  handle_min_cup: 0.1             # hybrid: a handle the fit found is a neighbour's points or a print's edge when the
+                                  # network's cup probability is below this (printed, 90 scenes N = 5/8/10: the 4
+                                  # handles found below 0.1 were all on cans and boxes; the lowest on a cup was 0.16)
   sigma_xy: 0.004                 # m: the learned pose_sigma floor (the median centre error on validation)
   sigma_yaw: 0.1                  # rad
   sigma_extent: 0.005             # m

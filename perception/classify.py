@@ -107,7 +107,14 @@ def _depth_residual(
 
 
 def classify_and_fit(
-    points, camera_xyz, cfg: FitConfig, *, pixel_angle: float, occluded=None, family: str | None = None
+    points,
+    camera_xyz,
+    cfg: FitConfig,
+    *,
+    pixel_angle: float,
+    occluded=None,
+    family: str | None = None,
+    cup: bool = True,
 ) -> ShapeFit:
     """Box, cylinder or cup, whichever explains the points best.
 
@@ -129,7 +136,10 @@ def classify_and_fit(
 
     `family` ("box" or "round"), when another source (the learned detector's class) is sure of
     it, decides instead of the residuals: "box" fits the box alone, "round" takes the round fit
-    whenever one passes the radius and arc rules (the box otherwise).
+    whenever one passes the radius and arc rules (the box otherwise). `cup` False (another
+    source is sure the object is no cup) returns the cylinder where the cup would be: points
+    standing out of the wall are then a neighbour's, or a print's edge, not a handle. They still
+    count in the choice against the box as the handle's solid they fitted.
     """
     box = fit_box(points, camera_xyz, cfg, pixel_angle=pixel_angle, occluded=occluded)
     if family == "box":
@@ -147,13 +157,16 @@ def classify_and_fit(
         return box
     handle_box = None
     if body.handle_idx is not None:
-        cup = cup_from_round(body, cfg)
-        rnd, handle_box = cup.fit, cup.handle
+        cup_fit = cup_from_round(body, cfg)
+        rnd, handle_box = cup_fit.fit, cup_fit.handle
     else:
         rnd = cylinder_from_round(rd, cfg.residual_trim)
+    # no cup: the points out of the wall stay scored as they stand (they are there, whatever
+    # they are), but the body is called the cylinder it is
+    shape = rnd if cup or rnd.shape != "cup" else cylinder_from_round(rd, cfg.residual_trim)
     if family == "round":
-        return rnd
+        return shape
     p, cam = prepare_points(points, camera_xyz, cfg.min_points)
     round_score = _depth_residual(p, cam, rnd, cfg.residual_trim, handle_box)
     box_score = _depth_residual(p, cam, box, cfg.residual_trim)
-    return rnd if round_score <= cfg.round_residual_ratio * box_score else box
+    return shape if round_score <= cfg.round_residual_ratio * box_score else box

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from shelfpick.config import Config
+from shelfpick.config import Config, DetectorDecode
 from shelfpick.errors import FitError
 from shelfpick.frame import Frame
 from shelfpick.perception.appearance import hsv_image, look_of
@@ -29,7 +29,15 @@ from shelfpick.perception.perceive import Detection, ViewDetections, at_border, 
 from shelfpick.perception.segment import Instance
 from shelfpick.perception.shape_fit import UNKNOWN_YAW_SIGMA, ShapeFit
 
-__all__ = ["LearnedObject", "decode", "detect_learned", "dominant_colour", "learned_objects", "run_network"]
+__all__ = [
+    "LearnedObject",
+    "decode",
+    "detect_learned",
+    "dominant_colour",
+    "fit_hints",
+    "learned_objects",
+    "run_network",
+]
 
 
 @dataclass
@@ -310,12 +318,27 @@ def _learned_fit(obj: LearnedObject, config: Config) -> ShapeFit:
     )
 
 
+def fit_hints(probs, dc: DetectorDecode) -> tuple[str | None, bool]:
+    """What the network's class probabilities (box, cylinder, cup) tell the geometric fits: the
+    family it is sure of (`class_confidence`: "box" or "round", else None: the residuals
+    decide), and whether a handle the fit finds may be believed (not when the cup probability is
+    under `handle_min_cup`: on the printed benchmark such handles were a neighbour's points or a
+    print's edge beside a can or a box)."""
+    family = None
+    if probs[0] >= dc.class_confidence:
+        family = "box"
+    elif probs[1] + probs[2] >= dc.class_confidence:
+        family = "round"
+    return family, bool(probs[2] >= dc.handle_min_cup)
+
+
 def _refit(
     frame: Frame, config: Config, obj: LearnedObject, inst: Instance, board_z: float, hidden
 ) -> tuple[ShapeFit, np.ndarray]:
     """The geometric fit of the instance's points, the family the network is sure of forced; a
     cup the network is sure of stays a cup when the fit found no handle (its yaw the network's);
-    and the points it read."""
+    a handle the fit found is not believed when the network is sure the object is no cup
+    (fit_hints); and the points it read."""
     from shelfpick.perception.classify import classify_and_fit
     from shelfpick.perception.cloud import instance_points
 
@@ -325,11 +348,7 @@ def _refit(
     pts = instance_points(frame, inst.pixels, p.cloud.fit_window_px)[::stride].astype(np.float64)
     pts[:, 2] -= board_z
     pts = pts[np.isfinite(pts).all(1)]
-    family = None
-    if obj.probs[0] >= dc.class_confidence:
-        family = "box"
-    elif obj.probs[1] + obj.probs[2] >= dc.class_confidence:
-        family = "round"
+    family, cup = fit_hints(obj.probs, dc)
     fit = classify_and_fit(
         pts,
         frame.world_from_camera[:3, 3],
@@ -337,6 +356,7 @@ def _refit(
         pixel_angle=1.0 / frame.intrinsics.fx,
         occluded=hidden[::stride][: len(pts)] if len(pts) == len(hidden[::stride]) else None,
         family=family,
+        cup=cup,
     )
     if fit.shape == "cylinder" and obj.probs[2] > dc.cup_confidence:
         from dataclasses import replace

@@ -8,6 +8,8 @@ by the fitting error (millimetres). Of a matched pair the fit that saw more of t
 the smaller pose_sigma breaking ties. Not the sigma first: a view that sees a box face-on pins
 its front face down to a millimetre and says so, yet it measures the box's depth from a sliver
 of its top, which the sigma of the front face does not show; the view that saw two faces does.
+Where one is a box that guessed an extent and the other a round fit, the round fit stands
+(perception/class_vote.py): the two families' visible fractions do not compare.
 
 Two box fits of one object whose axes agree (within `max_axis_gap_deg`, modulo a quarter turn)
 are merged axis by axis instead: along an axis where the better fit only guessed the extent (its
@@ -44,6 +46,7 @@ import numpy as np
 from shelfpick.config import FuseConfig
 from shelfpick.geometry import footprint, footprint_distance, footprints_overlap, points_distance
 from shelfpick.perception.appearance import best_look, similarity
+from shelfpick.perception.class_vote import class_vote
 from shelfpick.perception.perceive import Detection, ViewDetections
 from shelfpick.scene import PoseSigma, SceneObject
 
@@ -58,6 +61,14 @@ def core_radius(obj: SceneObject) -> float:
 def _quality(det: Detection, obj: SceneObject) -> tuple[float, float]:
     s = obj.pose_sigma
     return det.fit.visible_fraction, -(max(s.x, s.y) if s is not None else 0.0)
+
+
+def _better(new: tuple[Detection, SceneObject], old: tuple[Detection, SceneObject], fc: FuseConfig) -> bool:
+    """Whether `new` stands over `old`, two fits of one object: the class vote where it has a
+    say (a box that guessed an extent against a round fit, perception/class_vote.py), else the
+    fuller fit."""
+    vote = class_vote(new, old, fc)
+    return vote if vote is not None else _quality(*new) > _quality(*old)
 
 
 def body_footprint(obj: SceneObject) -> list:
@@ -187,7 +198,7 @@ def _one_object(
     """Two detections matched as one object: the fuller fit, a cup over a cylinder, two boxes
     merged axis by axis (see the module)."""
     best, other = new, old
-    if _quality(*new) <= _quality(*old):
+    if not _better(new, old, fc):
         best, other = old, new
     if {best[1].shape, other[1].shape} == {"cup", "cylinder"} and other[1].shape == "cup":
         best, other = other, best
@@ -279,7 +290,7 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             if other is None:
                 detections.append(det)
                 objects.append(obj)
-            elif _quality(det, obj) > _quality(detections[other], objects[other]):
+            elif _better((det, obj), (detections[other], objects[other]), fc):
                 # two fits of one object, centimetres apart: the one that saw more stands
                 detections[other], objects[other] = _seen_by_both(det, detections[other]), obj
             else:
@@ -289,7 +300,7 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
         # neighbours from the other tripod: the border fit then saw more of it and is merged in
         # (its extents cut by the border read short, and a longer span measured elsewhere stands)
         match = next((i for i, o in enumerate(objects) if same_object(o, obj)), None)
-        if match is None or _quality(det, obj) <= _quality(detections[match], objects[match]):
+        if match is None or not _better((det, obj), (detections[match], objects[match]), fc):
             rejected.append(f"view {k}: an instance cut off by the image border")
             continue
         detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)

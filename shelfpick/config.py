@@ -989,6 +989,7 @@ class DetectorDecode(_Strict):
     colour_bin: float = Field(gt=0, le=0.5)
     class_confidence: float = Field(ge=0.5, le=1)
     cup_confidence: float = Field(ge=0.5, le=1)
+    handle_min_cup: float = Field(ge=0, le=0.5)
     sigma_xy: float = Field(ge=0)
     sigma_yaw: float = Field(ge=0)
     sigma_extent: float = Field(ge=0)

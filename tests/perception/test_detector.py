@@ -188,3 +188,16 @@ def test_an_instances_colour_is_its_ground_not_the_mean_of_its_print():
     assert np.allclose(dominant_colour(rgb, 0.03), np.array(ground) / 255.0)
     shaded = np.array([[200, 100, 50], [100, 50, 25], [160, 80, 40]], np.uint8)  # one hue, three brightnesses
     assert np.allclose(dominant_colour(shaded, 0.03), shaded.mean(0) / 255.0)
+
+
+def test_the_networks_class_hints_to_the_fits_by_hand():
+    from shelfpick.perception.detector_infer import fit_hints
+
+    dc = load_config().detector.decode
+    sure, low = dc.class_confidence, dc.handle_min_cup
+    assert fit_hints([sure, 0.5 * (1 - sure), 0.5 * (1 - sure)], dc) == ("box", low <= 0.5 * (1 - sure))
+    assert fit_hints([0.02, 0.97, 0.01], dc) == ("round", False)  # a can: a handle found is a neighbour's
+    assert fit_hints([0.05, 0.45, 0.5], dc) == ("round", True)
+    # unsure of the family: the residuals decide, and a handle is believed from handle_min_cup on
+    assert fit_hints([0.5, 0.5 - low, low], dc) == (None, True)
+    assert fit_hints([0.78, 0.21, 0.01], dc) == (None, False)

@@ -419,6 +419,46 @@ def test_a_handle_one_view_saw_survives_fusion_with_a_fuller_view_that_had_it_hi
     assert fuse_views([_view((thin, 0.4)), _view((body, 0.6))], FC).objects == [body]
 
 
+def test_a_box_that_guessed_a_depth_gives_way_to_a_round_fit_of_the_object(config):
+    """Two tripods disagree on a can: one fits its wall, the other two glimpsed 'faces' whose far
+    ends it never saw (the depth the prior's, σ 2 cm, yet half the perimeter counted as seen).
+    The round fit stands whichever view came first; a box that measured both extents is
+    weighed by coverage as before."""
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+
+    can = _sig(cyl("?", 0.0, 0.2, r=0.026), 0.001)
+    slab = box("?", 0.002, 0.205, 0.038, 0.06)
+    guessed = slab.moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, 0.02)))
+    for views in ([_view((can, 0.38)), _view((guessed, 0.5))], [_view((guessed, 0.5)), _view((can, 0.38))]):
+        assert fuse_views(views, FC).objects == [can]
+    # just under the guessed σ the depth counts as measured: the fuller fit, the box, stands
+    measured = slab.moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, 0.999 * FC.guessed_extent_sigma)))
+    for views in ([_view((can, 0.38)), _view((measured, 0.5))], [_view((measured, 0.5)), _view((can, 0.38))]):
+        assert fuse_views(views, FC).objects == [measured]
+    # a box that guessed gives way to a cup too; two boxes are merged as before
+    mug = _sig(cup("?", 0.0, 0.2, 2.4, r=0.033), 0.001)
+    assert fuse_views([_view((guessed, 0.5)), _view((mug, 0.3))], FC).objects == [mug]
+    # the border's cut-off fit of the can, fuller than the box, stands over the guessed box as well
+    assert fuse_views([_view((guessed, 0.5)), _view((can, 0.38, True))], FC).objects == [can]
+
+
+def test_the_class_vote_by_hand(config):
+    FC = config.perception.fuse
+    from shelfpick.perception.class_vote import class_vote
+
+    can, mug = _sig(cyl("?", 0.0, 0.2, r=0.026), 0.001), _sig(cup("?", 0.0, 0.2, 1.0, r=0.033), 0.001)
+    guessed = box("?", 0.0, 0.2, 0.04, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.02, 0.002)))
+    measured = box("?", 0.0, 0.2, 0.04, 0.06).moved(pose_sigma=PoseSigma(0.01, 0.01, 0.01, (0.002, 0.002)))
+    d = None  # the vote reads the scene objects only
+    assert class_vote((d, can), (d, guessed), FC) is True
+    assert class_vote((d, guessed), (d, mug), FC) is False
+    # no say: a measured box, two boxes, two round fits (those rules are fuse's)
+    assert class_vote((d, measured), (d, can), FC) is None
+    assert class_vote((d, guessed), (d, measured), FC) is None
+    assert class_vote((d, can), (d, mug), FC) is None
+
+
 def test_of_two_cup_fits_the_one_that_saw_the_handle_gives_the_yaw(config):
     FC = config.perception.fuse
     from types import SimpleNamespace

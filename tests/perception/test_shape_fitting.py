@@ -372,6 +372,24 @@ def test_classify_by_hand(obj, shape):
     assert centre_error(fit, obj) < 0.004
 
 
+def test_points_standing_out_of_a_wall_are_no_handle_when_another_source_says_no_cup():
+    """The cup of the hand-made case above, its handle seen: with `cup=False` (the network sure
+    it is no cup) the same points are the cylinder of its body, the handle's points left as
+    outliers; the body's fit is the cup's."""
+    obj = cup_obj(0.0, 0.2, -2.0, 0.033, 0.11)
+    pts, part = render(obj, np.random.default_rng(11), sigma=0.002, outlier_frac=0.02)
+    assert part.sum() > 50  # the handle shows
+    as_cup = classify_and_fit(pts, CAMERA, FIT, pixel_angle=PIXEL_RAD)
+    no_cup = classify_and_fit(pts, CAMERA, FIT, pixel_angle=PIXEL_RAD, cup=False)
+    assert as_cup.shape == "cup" and as_cup.handle_seen
+    assert no_cup.shape == "cylinder"
+    assert centre_error(no_cup, obj) < 0.004 and abs(no_cup.radius - 0.033) < 0.002
+    # a box stays a box either way
+    slab = box_obj(0.05, 0.2, 0.0, 0.10, 0.06, 0.15)
+    pts, _ = render(slab, np.random.default_rng(11), sigma=0.002, outlier_frac=0.02)
+    assert classify_and_fit(pts, CAMERA, FIT, pixel_angle=PIXEL_RAD, cup=False).shape == "box"
+
+
 def test_a_cylinder_cut_to_80_degrees_of_wall_is_a_cylinder_above_min_arc_and_a_box_below():
     """An occluder in front leaves 80° of a cylinder's wall (1 mm noise, as the averaged depth
     gives at the back of the shelf): within the configured 75° it is the round fit it plainly

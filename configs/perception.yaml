@@ -117,9 +117,6 @@ fit:                              # perception/shape_fit.py, fit_common.py, box_
   unseen_handle_sigma_yaw: 1.047  # rad (60°): yaw uncertainty of a cup whose handle is hidden
   min_arc: 1.309                  # rad (75°) of wall a round fit must cover to be believed (90° lost walls
                                   # cut by an occluder that fitted 15 times better than the box)
-  min_arc_sure_round: 0.698       # rad (40°): the same when the learned detector is sure the object is round (hybrid:
-                                  # decode.class_confidence); cans half hidden by neighbours showed less than 75° of wall
-                                  # and were fitted as boxes completed with the prior
   round_residual_ratio: 1.0       # a round fit wins over the box when its along-ray residual is at most this x the box's
   edge_loss_px: 1.5               # pixels a box's silhouette ends short of its edges; span ends move out by as
                                   # much at the object's range (measured extents read 1.9 mm short, median,

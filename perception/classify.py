@@ -136,7 +136,7 @@ def classify_and_fit(
 
     `family` ("box" or "round"), when another source (the learned detector's class) is sure of
     it, decides instead of the residuals: "box" fits the box alone, "round" takes the round fit
-    whenever one passes the radius rule and covers `min_arc_sure_round` of wall (the box otherwise). `cup` False (another
+    whenever one passes the radius and arc rules (the box otherwise). `cup` False (another
     source is sure the object is no cup) returns the cylinder where the cup would be: points
     standing out of the wall are then a neighbour's, or a print's edge, not a handle. They still
     count in the choice against the box as the handle's solid they fitted.
@@ -148,10 +148,7 @@ def classify_and_fit(
         rd = fit_round(points, camera_xyz, cfg, refine=False)
     except FitError:
         return box
-    # the arc rule keeps a flat face from passing as a huge circle; a source sure of the round
-    # family has ruled that out, and a can half hidden by its neighbours shows less of its wall
-    min_radius, max_radius = cfg.min_radius, cfg.max_radius
-    min_arc = cfg.min_arc_sure_round if family == "round" else cfg.min_arc
+    min_radius, max_radius, min_arc = cfg.min_radius, cfg.max_radius, cfg.min_arc
     if not (min_radius <= rd.radius <= max_radius and rd.arc >= min_arc):
         return box
     body = round_with_handle(rd, cfg)

@@ -865,7 +865,6 @@ class FitConfig(_Strict):
     handle_max_halfangle: float = Field(gt=0, le=math.pi)
     unseen_handle_sigma_yaw: float = Field(ge=0)
     min_arc: float = Field(gt=0, le=2 * math.pi)
-    min_arc_sure_round: float = Field(gt=0, le=2 * math.pi)
     round_residual_ratio: float = Field(gt=0)
     edge_loss_px: float = Field(ge=0)
 

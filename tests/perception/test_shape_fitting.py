@@ -48,7 +48,6 @@ FIT = FitConfig(
     handle_max_halfangle=math.radians(25.0),
     unseen_handle_sigma_yaw=math.radians(60.0),
     min_arc=math.radians(90.0),
-    min_arc_sure_round=math.radians(90.0),
     round_residual_ratio=1.0,
     edge_loss_px=0.0,
 )
@@ -406,24 +405,6 @@ def test_a_cylinder_cut_to_80_degrees_of_wall_is_a_cylinder_above_min_arc_and_a_
     fit = classify_and_fit(pts, CAMERA, fit_with(min_arc=math.radians(75.0)), pixel_angle=PIXEL_RAD)
     assert fit.shape == "cylinder" and abs(fit.radius - r) < 0.002
     assert classify_and_fit(pts, CAMERA, FIT, pixel_angle=PIXEL_RAD).shape == "box"
-
-
-def test_a_can_half_hidden_to_50_degrees_of_wall_is_round_when_another_source_is_sure_it_is_round():
-    """Neighbours leave 50° of a can's wall: under the arc rule it is the box, but when the
-    network is sure of the round family, `min_arc_sure_round` (here 40°) lets the round fit
-    stand; below that the box still stands."""
-    rng = np.random.default_rng(13)
-    x, y, r, h = 0.05, 0.2, 0.03, 0.12
-    phi = math.atan2(CAMERA[1] - y, CAMERA[0] - x) + np.radians(rng.uniform(-25.0, 25.0, 1200))
-    rho = r + rng.normal(0.0, 0.001, len(phi))
-    side = np.column_stack([x + rho * np.cos(phi), y + rho * np.sin(phi), rng.uniform(0.0, h, len(phi))])
-    loose = fit_with(min_arc=math.radians(75.0), min_arc_sure_round=math.radians(40.0))
-    assert classify_and_fit(side, CAMERA, loose, pixel_angle=PIXEL_RAD).shape == "box"
-    fit = classify_and_fit(side, CAMERA, loose, pixel_angle=PIXEL_RAD, family="round")
-    # a short arc pins the circle down less well: the radius within the diameter σ the fit gives (5 mm here)
-    assert fit.shape == "cylinder" and abs(fit.radius - r) < 2.0 * fit.sigma_extent[0] + 0.001
-    strict = fit_with(min_arc=math.radians(75.0), min_arc_sure_round=math.radians(60.0))
-    assert classify_and_fit(side, CAMERA, strict, pixel_angle=PIXEL_RAD, family="round").shape == "box"
 
 
 # --------------------------------------------------------------------------- properties

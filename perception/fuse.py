@@ -8,6 +8,8 @@ by the fitting error (millimetres). Of a matched pair the fit that saw more of t
 the smaller pose_sigma breaking ties. Not the sigma first: a view that sees a box face-on pins
 its front face down to a millimetre and says so, yet it measures the box's depth from a sliver
 of its top, which the sigma of the front face does not show; the view that saw two faces does.
+Where one is a box that guessed an extent and the other a round fit, the round fit stands
+(perception/class_vote.py): the two families' visible fractions do not compare.
 
 Two box fits of one object whose axes agree (within `max_axis_gap_deg`, modulo a quarter turn)
 are merged axis by axis instead: along an axis where the better fit only guessed the extent (its
@@ -47,6 +49,7 @@ import numpy as np
 from shelfpick.config import FuseConfig
 from shelfpick.geometry import footprint, footprint_distance, footprints_overlap, points_distance
 from shelfpick.perception.appearance import best_look, similarity
+from shelfpick.perception.class_vote import class_vote
 from shelfpick.perception.perceive import Detection, ViewDetections
 from shelfpick.scene import PoseSigma, SceneObject
 
@@ -81,6 +84,18 @@ def _fuller(new: tuple[Detection, SceneObject], old: tuple[Detection, SceneObjec
     1.4 cm off; the first was kept for its perimeter share."""
     a, b = measured_extents(new[1], fc), measured_extents(old[1], fc)
     return a > b if a != b else _quality(*new) > _quality(*old)
+
+
+def _better(
+    new: tuple[Detection, SceneObject], old: tuple[Detection, SceneObject], fc: FuseConfig, extents_first: bool = True
+) -> bool:
+    """Whether `new` stands over `old`, two fits of one object: the class vote where it has a
+    say (a box that guessed an extent against a round fit, perception/class_vote.py), else the
+    fuller fit (`_fuller`; with `extents_first` False, the one that saw more)."""
+    vote = class_vote(new, old, fc)
+    if vote is not None:
+        return vote
+    return _fuller(new, old, fc) if extents_first else _quality(*new) > _quality(*old)
 
 
 def body_footprint(obj: SceneObject) -> list:
@@ -210,7 +225,7 @@ def _one_object(
     """Two detections matched as one object: the fuller fit, a cup over a cylinder, two boxes
     merged axis by axis (see the module)."""
     best, other = new, old
-    if _quality(*new) <= _quality(*old):
+    if not _better(new, old, fc, extents_first=False):
         best, other = old, new
     if {best[1].shape, other[1].shape} == {"cup", "cylinder"} and other[1].shape == "cup":
         best, other = other, best
@@ -338,7 +353,7 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             if other is None:
                 detections.append(det)
                 objects.append(obj)
-            elif _fuller((det, obj), (detections[other], objects[other]), fc):
+            elif _better((det, obj), (detections[other], objects[other]), fc):
                 # two fits of one object, centimetres apart: the one that measured more stands
                 detections[other], objects[other] = _seen_by_both(det, detections[other]), obj
             else:
@@ -353,7 +368,7 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             detections.append(det)
             objects.append(obj)
             continue
-        if match is None or _quality(det, obj) <= _quality(detections[match], objects[match]):
+        if match is None or not _better((det, obj), (detections[match], objects[match]), fc, extents_first=False):
             rejected.append(f"view {k}: an instance cut off by the image border")
             continue
         detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)

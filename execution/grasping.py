@@ -68,12 +68,14 @@ def grasp_position(obj: SceneObject, phi: float, config: Config, shallow: float 
     `fingertip_overhang` past the centre (they still cover the object's widest line).
     `shallow` pulls them back that much more (`shallow_fits`).
     """
-    g = config.sim.grasp
-    back = shallow + max(
-        g.pad_half_length - g.fingertip_overhang, half_depth(obj, phi) + g.palm_clearance - g.pinch_to_palm
-    )
     u = np.array([math.cos(phi), math.sin(phi), 0.0])
-    return np.array([obj.x, obj.y, grasp_height(obj, config)]) + back * u
+    return np.array([obj.x, obj.y, grasp_height(obj, config)]) + (_pads_back(obj, phi, config) + shallow) * u
+
+
+def _pads_back(obj: SceneObject, phi: float, config: Config) -> float:
+    """How far the pinch point stands back from the object's centre along φ at full depth."""
+    g = config.sim.grasp
+    return max(g.pad_half_length - g.fingertip_overhang, half_depth(obj, phi) + g.palm_clearance - g.pinch_to_palm)
 
 
 def shallow_fits(obj: SceneObject, phi: float, config: Config) -> bool:
@@ -89,8 +91,7 @@ def shallow_fits(obj: SceneObject, phi: float, config: Config) -> bool:
     g = config.sim.grasp
     if g.shallow_backoff <= 0 or obj.shape != "box":
         return False
-    back = np.linalg.norm(grasp_position(obj, phi, config, g.shallow_backoff)[:2] - np.array([obj.x, obj.y]))
-    return bool(back + g.pad_half_length <= half_depth(obj, phi))
+    return _pads_back(obj, phi, config) + g.shallow_backoff + g.pad_half_length <= half_depth(obj, phi)
 
 
 def pregrasp_position(world: SimWorld, grasp_pos: np.ndarray, phi: float, config: Config) -> np.ndarray:

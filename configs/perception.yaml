@@ -66,6 +66,8 @@ target:
   hue_margin: 0.1                 # rule image, when neither colour nor features tell colour-tied detections apart:
                                   # the one that leads the others by this much in hue alone (appearance.hue_similarity)
   min_hue_share: 0.02             # ... a look or photo part with fewer of its pixels with a hue has no hue to compare
+  photo_memo: 16                  # rule image: the descriptors (histograms, keypoints) of this many of the last photos
+                                  # named are kept and reused for the same pixels (0: worked out at every perception)
   features:                       # rule image, when colour leaves it open: SIFT keypoints of the photo matched in each
                                   # detection's crop, verified by one affine map (perception/target_features.py)
     photo_sides: [256, 384]       # px, the photo's longer side at each level it is matched at (one level alone named
@@ -104,6 +106,9 @@ layout:
   step: 0.001                     # m: overlapping detections are pushed apart this much per round
   max_iterations: 200
 max_fit_points: 3000              # an instance's points are thinned to at most this many for fitting
+threads: 1                        # BLAS and OpenCV threads while a frame is perceived (perception/threads.py; 0: as
+                                  # the libraries choose, a thread per core): one cut the CPU time per frame from 260
+                                  # to 172 ms median (10 two-tripod scenes, N = 10, photographs), the answers the same
 fit:                              # perception/shape_fit.py, fit_common.py, box_fit.py, round_fit.py, classify.py: one instance's points to a shape
   min_points: 30                  # fewer points than this is no object
   height_percentile: 98.0         # the top is this percentile of the points' heights (noise-robust max)

@@ -78,6 +78,12 @@ def similarity(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.clip(a, 0, None) * np.clip(b, 0, None)).sum())
 
 
+def similarities(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`similarity` of every row of `a` (K×D) with every row of `b` (M×D), K×M: the same
+    figures as pair by pair (the same products summed in the same order), at one pass."""
+    return np.sqrt(np.clip(a, 0, None)[:, None, :] * np.clip(b, 0, None)[None, :, :]).sum(axis=2)
+
+
 def hue_similarity(a: np.ndarray, b: np.ndarray, ac: LookConfig, min_share: float) -> float:
     """Bhattacharyya coefficient of two histograms' hue × saturation parts alone, each scaled to
     sum 1; 0 when either has less than `min_share` of its pixels with a hue (nothing to compare).

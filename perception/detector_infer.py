@@ -333,9 +333,7 @@ def fit_hints(probs, dc: DetectorDecode) -> tuple[str | None, bool]:
     return family, bool(probs[2] >= dc.handle_min_cup)
 
 
-def _refit(
-    frame: Frame, config: Config, obj: LearnedObject, inst: Instance, board_z: float, hidden
-) -> tuple[ShapeFit, np.ndarray]:
+def _refit(frame: Frame, config: Config, obj: LearnedObject, board_z: float, hidden) -> tuple[ShapeFit, np.ndarray]:
     """The geometric fit of the instance's points, the family the network is sure of forced; a
     cup the network is sure of stays a cup when the fit found no handle (its yaw the network's);
     a handle the fit found is not believed when the network is sure the object is no cup
@@ -345,8 +343,8 @@ def _refit(
 
     p = config.perception
     dc = config.detector.decode
-    stride = max(1, -(-len(inst.pixels) // p.max_fit_points))
-    pts = instance_points(frame, inst.pixels, p.cloud.fit_window_px)[::stride].astype(np.float64)
+    stride = max(1, -(-len(obj.pixels) // p.max_fit_points))
+    pts = instance_points(frame, obj.pixels, p.cloud.fit_window_px)[::stride].astype(np.float64)
     pts[:, 2] -= board_z
     pts = pts[np.isfinite(pts).all(1)]
     family, cup = fit_hints(obj.probs, dc)
@@ -404,11 +402,19 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
         # the instance's points are what the fits read (instance_points); the pixels' own are not kept
         return Instance(obj.pixels, np.empty((len(rr), 3), np.float32), color)
 
+    # each object's occlusion, worked out once: the refit reads its flags, the scene object its share
+    # (held with the object, whose id is the key, so that no id is reused while the dict lives)
+    occlusions: dict[int, tuple[LearnedObject, tuple[float, np.ndarray]]] = {}
+
+    def occluded_by(obj: LearnedObject) -> tuple[float, np.ndarray]:
+        if id(obj) not in occlusions:
+            occlusions[id(obj)] = (obj, occlusion(depth, obj.pixels, occ.ring_px, occ.jump))
+        return occlusions[id(obj)][1]
+
     def refit(obj: LearnedObject, failures: list[str] | None = None) -> tuple[ShapeFit, np.ndarray] | None:
         """The geometric fit and the points it read; None (why in `failures`) when it fails."""
-        hidden = occlusion(depth, obj.pixels, occ.ring_px, occ.jump)[1]
         try:
-            return _refit(frame, config, obj, instance(obj), board_z, hidden)
+            return _refit(frame, config, obj, board_z, occluded_by(obj)[1])
         except FitError as exc:
             if failures is not None:
                 failures.append(f"instance of {len(obj.pixels)} pixels kept as learned: {exc}")
@@ -420,7 +426,7 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
         objects, fitted = join_split(objects, fitted, refit, config.detector.decode.split_gap)
     for obj, refined in zip(objects, fitted):
         inst = instance(obj)
-        occluded, _ = occlusion(depth, obj.pixels, occ.ring_px, occ.jump)
+        occluded = occluded_by(obj)[0]
         fit, surface = _learned_fit(obj, config), None
         if refined is not None:
             fit, surface = refined[0], refined[1][:, :2].copy()

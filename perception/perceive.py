@@ -229,8 +229,11 @@ def assemble(seen: ViewDetections, config: Config, t0: float, target_image=None)
 def perceive(frame: Frame, config: Config, target_image=None) -> Perceived:
     """One frame to a scene; `target_image` (a `TargetImage` or an RGB array) names the target
     by its look instead of the configured rule."""
+    from shelfpick.perception.threads import limited_threads
+
     t0 = time.perf_counter()
-    return assemble(detect(frame, config), config, t0, target_image)
+    with limited_threads(config.perception.threads):
+        return assemble(detect(frame, config), config, t0, target_image)
 
 
 def perceive_views(frames: list[Frame], config: Config, target_image=None) -> Perceived:
@@ -239,12 +242,14 @@ def perceive_views(frames: list[Frame], config: Config, target_image=None) -> Pe
     the view that pinned it down best. `target_image` as for `perceive`: the closed loop passes
     the simulator's target texture here."""
     from shelfpick.perception.fuse import fuse_views
+    from shelfpick.perception.threads import limited_threads
 
     if not frames:
         raise PerceptionError("no frames to perceive")
     t0 = time.perf_counter()
-    views = [detect(f, config, view=i) for i, f in enumerate(frames)]
-    return assemble(fuse_views(views, config.perception.fuse), config, t0, target_image)
+    with limited_threads(config.perception.threads):
+        views = [detect(f, config, view=i) for i, f in enumerate(frames)]
+        return assemble(fuse_views(views, config.perception.fuse), config, t0, target_image)
 
 
 def yaw_error(shape: str, a: float, b: float) -> float:

@@ -34,7 +34,9 @@ matches with the photo and neither `inlier_lead` times the other's.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import hashlib
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +45,7 @@ import numpy as np
 
 from shelfpick.config import LookConfig, TargetFeatures, TargetRule
 from shelfpick.errors import InputError, PerceptionError
-from shelfpick.perception.appearance import Look, best_look, hue_similarity, image_histograms, similarity
+from shelfpick.perception.appearance import Look, best_look, hue_similarity, image_histograms, similarities
 from shelfpick.perception.target_features import Keypoints, photo_keypoints, region_keypoints, verified_matches
 from shelfpick.scene import SceneObject
 
@@ -73,6 +75,35 @@ class TargetImage:
             self._memo[key] = photo_keypoints(self.rgb, self.alpha, fc)
         return self._memo[key]
 
+    def digest(self) -> str:
+        """A hash of the pixels (and alpha): two photos with the same digest have the same
+        descriptors, whatever they are called or wherever they were read from."""
+        key = ("digest", "")
+        if key not in self._memo:
+            h = hashlib.blake2b(digest_size=16)
+            for a in (self.rgb, self.alpha):
+                if a is not None:
+                    h.update(repr((a.shape, a.dtype.str)).encode())
+                    h.update(np.ascontiguousarray(a).tobytes())
+            self._memo[key] = h.hexdigest()
+        return self._memo[key]
+
+    def remembered(self, keep: int) -> TargetImage:
+        """This photo sharing the descriptors already worked out for the same pixels by any of the
+        last `keep` photos named in this process (0: none kept).
+
+        Why: the closed loop and the benchmark build a new TargetImage from the same image for
+        every perception; the photo's histograms and keypoints cost as much as naming the target
+        among ten detections, and on a 2048-pixel photo far more."""
+        if keep <= 0:
+            return self
+        d = self.digest()
+        memo = _PHOTO_MEMOS.pop(d, self._memo)
+        _PHOTO_MEMOS[d] = memo
+        while len(_PHOTO_MEMOS) > keep:
+            _PHOTO_MEMOS.popitem(last=False)
+        return self if memo is self._memo else replace(self, _memo=memo)
+
     @staticmethod
     def of_array(image: np.ndarray, name: str = "given in memory") -> TargetImage:
         """An image held in memory (the simulator's target texture): RGB or RGBA, uint8 or 0..1 floats."""
@@ -82,6 +113,10 @@ class TargetImage:
         if a.dtype != np.uint8:
             a = np.clip(np.round(a.astype(float) * 255.0), 0, 255).astype(np.uint8)
         return TargetImage(a[..., :3].copy(), a[..., 3].copy() if a.shape[2] == 4 else None, name)
+
+
+# photo digest -> the descriptors worked out for it (TargetImage._memo), least recently named first
+_PHOTO_MEMOS: OrderedDict[str, dict[tuple[str, str], Any]] = OrderedDict()
 
 
 def read_target_image(path: str | Path) -> TargetImage:
@@ -120,11 +155,15 @@ def telling_views(looks: list[Look], view_share: float) -> list[Look]:
 def image_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig, view_share: float) -> list[float]:
     """Each detection's similarity to the photo (to the part of it it matches best: the whole,
     or a strip, at some brightness), in the telling view that matches best (0 for none)."""
-    wants = image.histograms(ac)
-    return [
-        max((similarity(v.histogram, w) for v in telling_views(k, view_share) for w in wants), default=0.0)
-        for k in looks
-    ]
+    wants = np.asarray(image.histograms(ac))
+    scores = []
+    for k in looks:
+        views = telling_views(k, view_share)
+        if not views or not len(wants):
+            scores.append(0.0)
+            continue
+        scores.append(float(similarities(np.asarray([v.histogram for v in views]), wants).max()))
+    return scores
 
 
 def hue_scores(looks: list[list[Look]], image: TargetImage, ac: LookConfig, tc: TargetRule) -> list[float]:
@@ -176,6 +215,7 @@ def choose_by_image(
     enough or two do equally well."""
     if not objects:
         raise PerceptionError("no objects were detected in the shelf")
+    image = image.remembered(tc.photo_memo)
     scores = image_scores(looks, image, ac, tc.view_share)
     order = [int(i) for i in np.argsort(-np.asarray(scores), kind="stable")]
     best = order[0]

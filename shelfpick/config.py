@@ -828,6 +828,7 @@ class TargetRule(_Strict):
     view_share: float = Field(ge=0, le=1)
     hue_margin: float = Field(gt=0, le=1)  # 0 would let equal hues pick one of two alike
     min_hue_share: float = Field(ge=0, le=1)
+    photo_memo: int = Field(ge=0, le=1024)
     features: TargetFeatures
 
     @model_validator(mode="after")
@@ -917,6 +918,7 @@ class PerceptionConfig(_Strict):
     target: TargetRule
     look: LookConfig
     max_fit_points: int = Field(ge=10)
+    threads: int = Field(ge=0, le=256)  # BLAS and OpenCV threads while perceiving (perception/threads.py; 0: theirs)
     fit: FitConfig
     occlusion: OcclusionConfig
     layout: LayoutConfig

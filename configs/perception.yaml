@@ -1,6 +1,9 @@
 # Point clouds to scene files (issue 4).
 detector: hybrid                  # geometric | learned | hybrid (perception/detectors.py; docs/detector.md): hybrid
                                   # is the best on printed objects (docs/results.md) and within 0.3 s a frame
+threads: 1                        # BLAS and OpenCV threads while a frame is perceived (perception/threads.py; 0: as
+                                  # the libraries choose, a thread per core): one cut the CPU time per frame from 260
+                                  # to 172 ms median (10 two-tripod scenes, N = 10, photographs), the answers the same
 topics:                           # realsense-ros names (docs/recordings.md); camera topics are relative to the
   color: color/image_raw          # camera's namespace, /<camera_name>/<camera_name>/ (ROS 2) or /<camera_name>/ (ROS 1)
   color_info: color/camera_info
@@ -106,9 +109,6 @@ layout:
   step: 0.001                     # m: overlapping detections are pushed apart this much per round
   max_iterations: 200
 max_fit_points: 3000              # an instance's points are thinned to at most this many for fitting
-threads: 1                        # BLAS and OpenCV threads while a frame is perceived (perception/threads.py; 0: as
-                                  # the libraries choose, a thread per core): one cut the CPU time per frame from 260
-                                  # to 172 ms median (10 two-tripod scenes, N = 10, photographs), the answers the same
 fit:                              # perception/shape_fit.py, fit_common.py, box_fit.py, round_fit.py, classify.py: one instance's points to a shape
   min_points: 30                  # fewer points than this is no object
   height_percentile: 98.0         # the top is this percentile of the points' heights (noise-robust max)

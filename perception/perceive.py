@@ -23,6 +23,7 @@ from shelfpick.perception.cloud import instance_points, shelf_cloud
 from shelfpick.perception.scene_build import build_scene, choose_target, make_valid
 from shelfpick.perception.segment import Instance, instances
 from shelfpick.perception.shape_fit import ShapeFit
+from shelfpick.perception.threads import perception_threads
 from shelfpick.scene import PoseSigma, Scene, SceneObject
 
 
@@ -226,30 +227,27 @@ def assemble(seen: ViewDetections, config: Config, t0: float, target_image=None)
     return Perceived(scene, detections, seen.rejected, time.perf_counter() - t0)
 
 
+@perception_threads
 def perceive(frame: Frame, config: Config, target_image=None) -> Perceived:
     """One frame to a scene; `target_image` (a `TargetImage` or an RGB array) names the target
     by its look instead of the configured rule."""
-    from shelfpick.perception.threads import limited_threads
-
     t0 = time.perf_counter()
-    with limited_threads(config.perception.threads):
-        return assemble(detect(frame, config), config, t0, target_image)
+    return assemble(detect(frame, config), config, t0, target_image)
 
 
+@perception_threads
 def perceive_views(frames: list[Frame], config: Config, target_image=None) -> Perceived:
     """Several frames of one still scene (a look-around from different poses) perceived as one:
     an object hidden in one view may be seen in another, and each object keeps the fit from
     the view that pinned it down best. `target_image` as for `perceive`: the closed loop passes
     the simulator's target texture here."""
     from shelfpick.perception.fuse import fuse_views
-    from shelfpick.perception.threads import limited_threads
 
     if not frames:
         raise PerceptionError("no frames to perceive")
     t0 = time.perf_counter()
-    with limited_threads(config.perception.threads):
-        views = [detect(f, config, view=i) for i, f in enumerate(frames)]
-        return assemble(fuse_views(views, config.perception.fuse), config, t0, target_image)
+    views = [detect(f, config, view=i) for i, f in enumerate(frames)]
+    return assemble(fuse_views(views, config.perception.fuse), config, t0, target_image)
 
 
 def yaw_error(shape: str, a: float, b: float) -> float:

@@ -11,10 +11,14 @@ the CPU time of perception per frame from 260 to 172 ms (median) with the same a
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import functools
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import Any, TypeVar
 
 import cv2
+
+T = TypeVar("T")
 
 
 @contextmanager
@@ -34,3 +38,15 @@ def limited_threads(threads: int) -> Iterator[None]:
             yield
     finally:
         cv2.setNumThreads(before)
+
+
+def perception_threads(perceive: Callable[..., T]) -> Callable[..., T]:
+    """`perceive(frame or frames, config, ...)` run within `limited_threads(config.perception.threads)`."""
+
+    @functools.wraps(perceive)
+    def limited(*args: Any, **kwargs: Any) -> T:
+        config = kwargs["config"] if "config" in kwargs else args[1]
+        with limited_threads(config.perception.threads):
+            return perceive(*args, **kwargs)
+
+    return limited

@@ -912,13 +912,13 @@ class CalibrationViewConfig(_Strict):
 
 class PerceptionConfig(_Strict):
     detector: DetectorName
+    threads: int = Field(ge=0, le=256)  # BLAS and OpenCV threads while perceiving (perception/threads.py; 0: theirs)
     topics: TopicsConfig
     cloud: CloudConfig
     segment: SegmentConfig
     target: TargetRule
     look: LookConfig
     max_fit_points: int = Field(ge=10)
-    threads: int = Field(ge=0, le=256)  # BLAS and OpenCV threads while perceiving (perception/threads.py; 0: theirs)
     fit: FitConfig
     occlusion: OcclusionConfig
     layout: LayoutConfig

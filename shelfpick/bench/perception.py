@@ -92,14 +92,16 @@ def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, f
         "k_perceived": None,
         "k_true": None,
     }
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         result = perceive_views(frames, config, target_photo(shot.textures, truth.target, config))
         detections, error = result.detections, None
     except PerceptionError as exc:
         result, detections, error = None, getattr(exc, "detections", []), str(exc)
-    # the views are perceived one frame at a time, then fused: the per-frame figure is the share
+    # the views are perceived one frame at a time, then fused: the per-frame figure is the share;
+    # the process's CPU time beside the wall time (which grows with whatever else shares the cores)
     time_s = (time.perf_counter() - t0) / len(frames)
+    cpu_s = (time.process_time() - c0) / len(frames)
     body_to_id = {b: oid for oid, b in shot.bodies.items()}
     matches: dict[object, str] = {}  # detection (perceived id, or index without a scene) -> true id
     tp, center, yaw_box, yaw_cup, size, heights = 0, [], [], [], [], []
@@ -149,6 +151,7 @@ def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, f
             "cups": cups,
             "cups_as_cups": cups_as_cups,
             "time_s": time_s,
+            "cpu_s": cpu_s,
             "error": error,
         }
     )
@@ -242,6 +245,7 @@ def run(
         tv = [r for r in sel if r["target_visible"]]
         tps = sum(r["true_positives"] for r in sel)
         times = [r["time_s"] for r in sel if r["time_s"] is not None]
+        cpus = [r["cpu_s"] for r in sel if r.get("cpu_s") is not None]
         summary.append(
             {
                 "detector": d,
@@ -268,6 +272,8 @@ def run(
                 "same_k": sum(r["same_k"] for r in sel) / len(sel) if sel else None,
                 "time_median_s": quantile(times, 0.5),
                 "time_p95_s": quantile(times, 0.95),
+                "cpu_median_s": quantile(cpus, 0.5),
+                "cpu_p95_s": quantile(cpus, 0.95),
                 "errors": [r["error"] for r in sel if r.get("error")],
             }
         )
@@ -307,6 +313,7 @@ def table(b: PerceptionBench) -> str:
         "plan valid on truth (target visible)",
         "same K",
         "time per frame median / p95",
+        "CPU per frame median / p95",
     ]
     rows = [
         [
@@ -327,6 +334,7 @@ def table(b: PerceptionBench) -> str:
             f"{fmt(s['plan_valid'], 0, 100, '%')} ({fmt(s['plan_valid_target_visible'], 0, 100, '%')})",
             fmt(s["same_k"], 0, 100, "%"),
             f"{fmt(s['time_median_s'], 0, 1e3, ' ms')} / {fmt(s['time_p95_s'], 0, 1e3, ' ms')}",
+            f"{fmt(s.get('cpu_median_s'), 0, 1e3, ' ms')} / {fmt(s.get('cpu_p95_s'), 0, 1e3, ' ms')}",
         ]
         for s in b.summary
     ]

@@ -1,4 +1,4 @@
-"""`bench perception`'s table: the cup yaw columns, and older results without them."""
+"""`bench perception`'s table: the cup yaw and CPU time columns, and older results without them."""
 
 from __future__ import annotations
 
@@ -30,3 +30,13 @@ def test_a_summary_from_before_the_cup_yaw_columns_still_renders():
     row = cells(SUMMARY)
     assert row["cup yaw median / p95"] == "– / –"
     assert row["cup yaws off"] == "0 of 3"
+
+
+def test_the_cpu_time_per_frame_is_shown_beside_the_wall_time():
+    row = cells(SUMMARY | {"cpu_median_s": 0.151, "cpu_p95_s": 0.2849})
+    assert row["time per frame median / p95"] == "200 ms / 300 ms"
+    assert row["CPU per frame median / p95"] == "151 ms / 285 ms"
+
+
+def test_a_summary_from_before_the_cpu_column_still_renders():
+    assert cells(SUMMARY)["CPU per frame median / p95"] == "– / –"

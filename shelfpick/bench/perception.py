@@ -11,6 +11,7 @@ model, after mapping ids through the matching.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
 import tempfile
@@ -71,6 +72,24 @@ def record_and_read(truth, seed: int, config: Config, fmt_bag: str = "ros2"):
     return shot, frames
 
 
+# the detectors this process has perceived a frame with once, untimed (warm_up)
+_warmed: set[str] = set()
+
+
+def warm_up(frame, config: Config) -> None:
+    """One frame detected untimed the first time a process uses a detector: loading its weights,
+    the first imports and torch's first pass are the process's start, not a frame's perception
+    (they made the first scene of a run several times slower than the rest)."""
+    from shelfpick.errors import PerceptionError
+    from shelfpick.perception.perceive import detect
+
+    if config.perception.detector in _warmed:
+        return
+    with contextlib.suppress(PerceptionError):  # the timed perception meets it again and reports it
+        detect(frame, config)
+    _warmed.add(config.perception.detector)
+
+
 def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, frames):
     """One detector's perception of a recorded scene, matched against the truth: (the row, the
     perception result, None when it made no scene)."""
@@ -79,6 +98,9 @@ def score_views(n: int, instance: int, seed: int, config: Config, truth, shot, f
     from shelfpick.perception.perceive import perceive_views
     from shelfpick.planning.model import GraspModel
     from shelfpick.planning.runner import plan_scene
+
+    if frames:
+        warm_up(frames[0], config)
 
     bc = config.bench.perception
     seen_ids = {oid for oid, f in shot.visible.items() if f >= bc.min_visible}

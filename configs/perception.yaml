@@ -2,8 +2,9 @@
 detector: hybrid                  # geometric | learned | hybrid (perception/detectors.py; docs/detector.md): hybrid
                                   # is the best on printed objects (docs/results.md) and within 0.3 s a frame
 threads: 1                        # BLAS and OpenCV threads while a frame is perceived (perception/threads.py; 0: as
-                                  # the libraries choose, a thread per core): one cut the CPU time per frame from 260
-                                  # to 172 ms median (10 two-tripod scenes, N = 10, photographs), the answers the same
+                                  # the libraries choose, a thread per core): one BLAS thread cut the CPU time per frame
+                                  # 231 -> 182 ms median on 10 recorded N = 10 scenes wearing photographs, 250 -> 175 on
+                                  # built-in prints, the answers the same (docs/results.md)
 topics:                           # realsense-ros names (docs/recordings.md); camera topics are relative to the
   color: color/image_raw          # camera's namespace, /<camera_name>/<camera_name>/ (ROS 2) or /<camera_name>/ (ROS 1)
   color_info: color/camera_info

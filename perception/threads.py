@@ -4,9 +4,9 @@ Perception does many small linear-algebra steps (fits of a few thousand points, 
 of small matrices) and small image operations (crops, SIFT on a detection). OpenBLAS and OpenCV
 start a thread per core for each by default; on work this small the threads mostly wait for
 each other, and on a machine whose cores are shared with other jobs the waiting costs the others
-too. On 10 recorded two-tripod scenes with ten objects wearing photographs, one BLAS thread cut
-the CPU time of perception per frame from 260 to 172 ms (median) with the same answers
-(docs/results.md). `perception.threads` 0 leaves the libraries to choose.
+too. On 10 recorded two-tripod scenes of ten objects wearing photographs, one BLAS thread cut
+the CPU time of perception per frame from 231 to 182 ms (median; built-in prints 250 to 175),
+with the same answers (docs/results.md). `perception.threads` 0 leaves the libraries to choose.
 """
 
 from __future__ import annotations

@@ -1,6 +1,10 @@
 # Point clouds to scene files (issue 4).
 detector: hybrid                  # geometric | learned | hybrid (perception/detectors.py; docs/detector.md): hybrid
                                   # is the best on printed objects (docs/results.md) and within 0.3 s a frame
+threads: 1                        # BLAS and OpenCV threads while a frame is perceived (perception/threads.py; 0: as
+                                  # the libraries choose, a thread per core): one BLAS thread cut the CPU time per frame
+                                  # 231 -> 182 ms median on 10 recorded N = 10 scenes wearing photographs, 250 -> 175 on
+                                  # built-in prints, the answers the same (docs/results.md)
 topics:                           # realsense-ros names (docs/recordings.md); camera topics are relative to the
   color: color/image_raw          # camera's namespace, /<camera_name>/<camera_name>/ (ROS 2) or /<camera_name>/ (ROS 1)
   color_info: color/camera_info
@@ -66,6 +70,8 @@ target:
   hue_margin: 0.1                 # rule image, when neither colour nor features tell colour-tied detections apart:
                                   # the one that leads the others by this much in hue alone (appearance.hue_similarity)
   min_hue_share: 0.02             # ... a look or photo part with fewer of its pixels with a hue has no hue to compare
+  photo_memo: 16                  # rule image: the descriptors (histograms, keypoints) of this many of the last photos
+                                  # named are kept and reused for the same pixels (0: worked out at every perception)
   features:                       # rule image, when colour leaves it open: SIFT keypoints of the photo matched in each
                                   # detection's crop, verified by one affine map (perception/target_features.py)
     photo_sides: [256, 384]       # px, the photo's longer side at each level it is matched at (one level alone named

@@ -23,6 +23,7 @@ from shelfpick.perception.cloud import instance_points, shelf_cloud
 from shelfpick.perception.scene_build import build_scene, choose_target, make_valid
 from shelfpick.perception.segment import Instance, instances
 from shelfpick.perception.shape_fit import ShapeFit
+from shelfpick.perception.threads import perception_threads
 from shelfpick.scene import PoseSigma, Scene, SceneObject
 
 
@@ -226,6 +227,7 @@ def assemble(seen: ViewDetections, config: Config, t0: float, target_image=None)
     return Perceived(scene, detections, seen.rejected, time.perf_counter() - t0)
 
 
+@perception_threads
 def perceive(frame: Frame, config: Config, target_image=None) -> Perceived:
     """One frame to a scene; `target_image` (a `TargetImage` or an RGB array) names the target
     by its look instead of the configured rule."""
@@ -233,6 +235,7 @@ def perceive(frame: Frame, config: Config, target_image=None) -> Perceived:
     return assemble(detect(frame, config), config, t0, target_image)
 
 
+@perception_threads
 def perceive_views(frames: list[Frame], config: Config, target_image=None) -> Perceived:
     """Several frames of one still scene (a look-around from different poses) perceived as one:
     an object hidden in one view may be seen in another, and each object keeps the fit from

@@ -828,6 +828,7 @@ class TargetRule(_Strict):
     view_share: float = Field(ge=0, le=1)
     hue_margin: float = Field(gt=0, le=1)  # 0 would let equal hues pick one of two alike
     min_hue_share: float = Field(ge=0, le=1)
+    photo_memo: int = Field(ge=0, le=1024)
     features: TargetFeatures
 
     @model_validator(mode="after")
@@ -911,6 +912,7 @@ class CalibrationViewConfig(_Strict):
 
 class PerceptionConfig(_Strict):
     detector: DetectorName
+    threads: int = Field(ge=0, le=256)  # BLAS and OpenCV threads while perceiving (perception/threads.py; 0: theirs)
     topics: TopicsConfig
     cloud: CloudConfig
     segment: SegmentConfig

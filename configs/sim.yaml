@@ -145,6 +145,12 @@ reach_map:                          # where the arm can hold a horizontal grasp 
 judge:
   max_shift: 0.02                   # an unchosen object moved more than this failed the episode
   max_tilt_deg: 20.0
+replan:                             # a plan-once algorithm (global, optimal, ...) in `sim`, which sees the world as it is:
+  enabled: true                     # after a removal that moved an object still on the shelf, the same algorithm plans
+                                    # again from the poses as they are now, the removals done kept (as `local`, which
+                                    # decides on every look, profits from an object nudged or freed); false: plan once
+  max_shift: 0.003                  # m: moved, when this much farther in the plane than the plan had it ...
+  max_turn_deg: 3.0                 # ... or turned this much (a cylinder's turn shows nowhere and does not count)
 render:
   width: 480
   height: 360

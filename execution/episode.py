@@ -21,6 +21,7 @@ import numpy as np
 
 from shelfpick.config import Config
 from shelfpick.errors import PerceptionError
+from shelfpick.execution.drift import moved_objects
 from shelfpick.execution.gif import GifRecorder
 from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
 from shelfpick.execution.perceivers import Perceiver
@@ -46,6 +47,16 @@ class StepReport:
 
 
 @dataclass
+class ReplanReport:
+    """A plan-once policy's plan made again after a removal that moved objects."""
+
+    after: str  # the removal that moved them
+    moved: list[str]  # the objects beyond the tolerance (`sim.replan`)
+    plan: list[str] | None  # the new plan's removals, the target last; None: no valid plan, the old one kept
+    reason: str = ""  # why there was no valid plan
+
+
+@dataclass
 class EpisodeResult:
     scene: str | None
     algorithm: str
@@ -62,6 +73,7 @@ class EpisodeResult:
     tub_inner: list[float] = field(default_factory=list)  # x0, x1, y0, y1 of the drop-off tub
     perception_time_s: float = 0.0  # closed loop only: time spent perceiving
     no_plan: bool = False  # failed for want of a plan, not of an action
+    replans: list[ReplanReport] = field(default_factory=list)  # plan-once only: plans made again on moved objects
 
     @property
     def k(self) -> int:
@@ -248,8 +260,9 @@ class _Loop:
             if self.policy.online:
                 self.policy.removed(math.dist(self.scene.get(oid).position, target_start))
             else:
-                # planned once: the rest of the plan acts on the first perception's poses
-                belief = belief.without([bid])
+                # planned once: the rest of the plan acts on the first perception's poses,
+                # unless the removal moved what is left and the world shows it
+                belief = self.replan_if_moved(belief.without([bid]), oid)
 
     def begin(self, belief: Scene, after: str | None = None) -> None:
         """A plan-once policy's plan, on `belief`: at the start, or again `after` a step found
@@ -263,6 +276,29 @@ class _Loop:
         if not plan.valid:
             again = f" (planned again after {after})" if after else ""
             raise EpisodeFailure(f"no plan: {plan.reason}{again}", no_plan=True)
+
+    def replan_if_moved(self, belief: Scene, after: str) -> Scene:
+        """The belief the rest of the episode acts on after removing `after`: `belief` (the
+        plan's own poses) while nothing moved beyond the tolerance, else the shelf as it is now
+        with the policy's plan made again on it, where that gives a valid plan."""
+        tol = self.config.sim.replan
+        now = self.world.watch(self.present) if tol.enabled else None
+        if now is None:
+            return belief
+        moved = moved_objects(belief, now, tol.max_shift, tol.max_turn_deg)
+        if not moved:
+            return belief
+        with self.world.planning(now, follow_arm=False) as hooks:
+            t0 = time.perf_counter()
+            plan = self.policy.replan(now, hooks)
+            assert plan is not None
+            self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
+            self.result.motion_time_s += plan.motion_time_s
+        if plan.valid:
+            self.result.replans.append(ReplanReport(after, moved, list(plan.sequence)))
+        else:
+            self.result.replans.append(ReplanReport(after, moved, None, plan.reason or ""))
+        return now if plan.valid else belief
 
     def step(self, belief: Scene | None) -> tuple[Scene, str, str]:
         """Decide one removal (looking again where the policy may), plan its grasp, carry it

@@ -64,6 +64,10 @@ class SharedWorld:
     def sense(self, present: list[str], wide: bool = False) -> Scene:
         return self.truth.current_scene(present)
 
+    def watch(self, present: list[str]) -> Scene | None:
+        """The shelf as it now is, for a plan-once policy to see what its removals moved."""
+        return self.truth.current_scene(present)
+
     @contextmanager
     def planning(self, belief: Scene, follow_arm: bool = True) -> Iterator[WorldHooks]:
         # the hook keeps its answers per object and set of objects gone from its model, and an
@@ -92,6 +96,8 @@ class SharedWorld:
         model = policy.grasp_model(scene, oid)
         q = scene.index(oid)
         gone: list[str] = [o for o in self.truth.scene.ids if o not in present]
+        if decision.gone is not None:  # a plan made again after removals: its model's own
+            gone = list(decision.gone)
         hook = decision.feasibility
         if isinstance(hook, MotionFeasibility) and not hook.verified_angles(oid, gone) and hook.verified_angles(oid):
             gone = []
@@ -119,6 +125,11 @@ class TwinWorld:
 
     def sense(self, present: list[str], wide: bool = False) -> Scene:
         return self.perceiver(self.truth, present, wide)
+
+    def watch(self, present: list[str]) -> Scene | None:
+        """None: a plan-once policy acting on perception keeps to its one look (another would
+        cost a perception, and its noise alone would read as objects moved)."""
+        return None
 
     @contextmanager
     def planning(self, belief: Scene, follow_arm: bool = True) -> Iterator[WorldHooks]:

@@ -6,7 +6,9 @@ act, judge) is written once in `execution`; it asks a policy for the next decisi
 looks at an algorithm's name. Three kinds cover every algorithm:
 
 - `PlanOnce` (global, global-heuristic, optimal, vfh2019, graph2021): plan on the first
-  perception, as in the paper's GlobalSearch, and act on that plan's poses throughout.
+  perception, as in the paper's GlobalSearch, and act on that plan's poses throughout; where
+  the loop sees the world as it is (`sim`) and a removal moved objects, the same algorithm
+  plans again from there (`replan`).
 - `Online` (local): LocalSearch's chain decides each removal on the latest look, with the
   focus radius d_max shrinking to the last removal's distance from the target.
 - `Robust`: the exact optimum with the widest σ margin it affords (`margin_plan`), first step
@@ -64,6 +66,9 @@ class Decision:
     decide_s: float = 0.0  # time spent deciding, outside motion checks
     motion_s: float = 0.0  # time spent in the hook's motion checks for it
     discarded_motion_s: float = 0.0  # motion time of checks whose answers were not taken
+    # the objects the decision's model counts as gone (the state its hook answered for), where
+    # that is not simply what has been removed so far: a plan made again after removals
+    gone: tuple[str, ...] | None = None
 
 
 class Policy(Protocol):
@@ -86,6 +91,11 @@ class Policy(Protocol):
 
     def decide(self, belief: Scene, hooks: Hooks) -> Decision:
         """The next removal on the current belief."""
+        ...
+
+    def replan(self, belief: Scene, hooks: Hooks) -> PlanResult | None:
+        """A plan-once policy's plan made again on `belief` (the shelf after some removals),
+        taken in place of the rest of its plan when it is valid; None for the online ones."""
         ...
 
     def grasp_model(self, belief: Scene, oid: str) -> GraspModel:
@@ -115,6 +125,9 @@ class _Base:
     def begin(self, belief: Scene, hooks: Hooks) -> PlanResult | None:
         return None
 
+    def replan(self, belief: Scene, hooks: Hooks) -> PlanResult | None:
+        return None
+
     def grasp_model(self, belief: Scene, oid: str) -> GraspModel:
         return GraspModel(belief, self.config)
 
@@ -128,17 +141,34 @@ class PlanOnce(_Base):
     def __init__(self, name: str, config: Config):
         super().__init__(name, config)
         self.queue: list[str] = []
+        # the objects of the scene a plan made again was made on (None: the plan from `begin`,
+        # whose model's gone objects are the ones removed so far)
+        self.planned_on: list[str] | None = None
 
     def begin(self, belief: Scene, hooks: Hooks) -> PlanResult:
         plan = plan_scene(belief, self.name, self.config, feasible=hooks.hook(), reference=False)
         self.queue = list(plan.sequence) if plan.valid else []
+        self.planned_on = None
+        return plan
+
+    def replan(self, belief: Scene, hooks: Hooks) -> PlanResult:
+        """Without a valid plan from here, the rest of the old plan stands: it was valid on
+        the scene it was made on, and the arm may still carry it out."""
+        plan = plan_scene(belief, self.name, self.config, feasible=hooks.hook(), reference=False)
+        if plan.valid:
+            self.queue = list(plan.sequence)
+            self.planned_on = belief.ids
         return plan
 
     def decide(self, belief: Scene, hooks: Hooks) -> Decision:
         # none of the hook's checks run here: the plan was checked when it was made
         if not self.queue:
             return Decision(None, "the plan is exhausted")
-        return Decision(self.queue.pop(0), feasibility=hooks.hook())
+        gone = None
+        if self.planned_on is not None:
+            now = set(belief.ids)
+            gone = tuple(o for o in self.planned_on if o not in now)
+        return Decision(self.queue.pop(0), feasibility=hooks.hook(), gone=gone)
 
 
 class Online(_Base):

@@ -503,6 +503,12 @@ class JudgeConfig(_Strict):
     max_tilt_deg: float = Field(gt=0)
 
 
+class ReplanConfig(_Strict):
+    enabled: bool
+    max_shift: float = Field(gt=0)
+    max_turn_deg: float = Field(gt=0)
+
+
 class RenderConfig(_Strict):
     width: int = Field(gt=0)
     height: int = Field(gt=0)
@@ -668,6 +674,7 @@ class SimConfig(_Strict):
     motion: MotionConfig
     reach_map: ReachMapConfig
     judge: JudgeConfig
+    replan: ReplanConfig
     render: RenderConfig
     appearance: AppearanceConfig
     twin: TwinConfig

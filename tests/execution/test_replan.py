@@ -1,0 +1,117 @@
+"""A plan-once algorithm in `sim` planning again when a removal moved what is left
+(`sim.replan`, execution/drift.py, the episode loop's `replan_if_moved`)."""
+
+from __future__ import annotations
+
+import math
+
+import pybullet as pb
+import pytest
+
+from shelfpick.execution import episode
+from shelfpick.execution.drift import moved_objects, turn
+from shelfpick.execution.episode import run_episode
+from tests.helpers import box, cfg_with, cup, cyl, make_scene
+
+
+def _shelf(*objects):
+    return make_scene(list(objects), x=(-0.3, 0.3), y=(0.0, 0.4))
+
+
+# -- the "world changed" decision, worked by hand ------------------------------------------------
+
+
+def test_a_shift_counts_beyond_the_tolerance_only():
+    before = _shelf(box("t", 0.0, 0.3, 0.05, 0.05), cyl("a", 0.1, 0.1), cyl("b", -0.1, 0.1))
+    # a 3-4-5 triangle: a moved 5 mm, b 2 mm
+    after = _shelf(box("t", 0.0, 0.3, 0.05, 0.05), cyl("a", 0.103, 0.104), cyl("b", -0.1, 0.102))
+    assert moved_objects(before, after, 0.003, 3.0) == ["a"]
+    assert moved_objects(before, after, 0.006, 3.0) == []
+    assert moved_objects(before, after, 0.0015, 3.0) == ["a", "b"]
+
+
+def test_an_object_taken_out_is_not_an_object_moved():
+    before = _shelf(box("t", 0.0, 0.3, 0.05, 0.05), cyl("a", 0.1, 0.1))
+    after = _shelf(box("t", 0.0, 0.3, 0.05, 0.05))
+    assert moved_objects(before, after, 0.003, 3.0) == []
+
+
+@pytest.mark.parametrize(
+    ("shape", "turned_deg", "seen_deg"),
+    [
+        ("box", 4.0, 4.0),
+        ("box", -4.0, 4.0),
+        ("box", 178.0, 2.0),  # a box half turned looks as it did
+        ("box", 90.0, 90.0),
+        ("cup", 178.0, 178.0),  # a cup's handle does not
+        ("cup", 358.0, 2.0),
+        ("cylinder", 90.0, 0.0),  # a cylinder's turn shows nowhere
+    ],
+)
+def test_a_turn_is_counted_up_to_the_shape_s_symmetry(shape, turned_deg, seen_deg):
+    yaw0 = 0.3
+    make = {
+        "box": lambda y: box("a", 0.1, 0.1, 0.06, 0.03, yaw=y),
+        "cup": lambda y: cup("a", 0.1, 0.1, y),
+        "cylinder": lambda y: cyl("a", 0.1, 0.1).moved(yaw=y),
+    }[shape]
+    a0, a1 = make(yaw0), make(yaw0 + math.radians(turned_deg))
+    assert math.degrees(turn(a0, a1)) == pytest.approx(seen_deg, abs=1e-9)
+    moved = moved_objects(
+        _shelf(box("t", 0, 0.3, 0.05, 0.05), a0), _shelf(box("t", 0, 0.3, 0.05, 0.05), a1), 0.003, 3.0
+    )
+    assert moved == (["a"] if seen_deg > 3.0 else [])
+
+
+# -- in an episode -------------------------------------------------------------------------------
+
+
+def _two_blockers():
+    # the target behind two cylinders side by side: the model's optimum takes both out, a then b
+    return _shelf(
+        box("t", 0.0, 0.32, 0.05, 0.05, h=0.15),
+        cyl("a", -0.05, 0.18, r=0.03, h=0.14),
+        cyl("b", 0.05, 0.18, r=0.03, h=0.12),
+    )
+
+
+def _push_b_aside_after_a(monkeypatch):
+    """Removing a knocks b out of the target's way (to the shelf's front right corner), as an
+    arm brushing a neighbour would, only far enough to change the plan for certain."""
+    execute = episode.execute_removal
+
+    def knocking(world, grasp, oid, *args, **kwargs):
+        execute(world, grasp, oid, *args, **kwargs)
+        if oid == "a":
+            body = world.bodies["b"]
+            p, orn = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
+            pb.resetBasePositionAndOrientation(body, (0.22, 0.06, p[2]), orn, physicsClientId=world.client)
+
+    monkeypatch.setattr(episode, "execute_removal", knocking)
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_a_plan_once_algorithm_plans_again_when_a_removal_moved_a_neighbour(tmp_path, monkeypatch, enabled):
+    """With `sim.replan` the plan is made again by the same algorithm on the shelf as it now
+    is, the removal done kept: b is out of the way and the target comes next (K = 1). Without
+    it, the paper's plan once: b is taken out where it now stands (K = 2)."""
+    _push_b_aside_after_a(monkeypatch)
+    # the judge holds b to its start, and the test, not the arm, moved it
+    cfg = cfg_with(tmp_path, sim={"replan": {"enabled": enabled}, "judge": {"max_shift": 0.5}})
+    r = run_episode(_two_blockers(), "optimal", cfg, seed=0)
+    assert r.success, r.cause
+    if enabled:
+        assert [s.object for s in r.steps] == ["a", "t"]
+        assert len(r.replans) == 1
+        assert (r.replans[0].after, r.replans[0].moved, r.replans[0].plan) == ("a", ["b"], ["t"])
+    else:
+        assert [s.object for s in r.steps] == ["a", "b", "t"]
+        assert r.replans == []
+
+
+def test_where_nothing_moved_the_episode_is_the_same_with_re_planning_on_or_off(tmp_path):
+    on = run_episode(_two_blockers(), "global", cfg_with(tmp_path, sim={"replan": {"enabled": True}}), seed=0)
+    off = run_episode(_two_blockers(), "global", cfg_with(tmp_path, sim={"replan": {"enabled": False}}), seed=0)
+    assert on.success and on.replans == []
+    assert [(s.object, s.outcome) for s in on.steps] == [(s.object, s.outcome) for s in off.steps]
+    assert on.final_positions == off.final_positions

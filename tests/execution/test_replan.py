@@ -63,6 +63,47 @@ def test_a_turn_is_counted_up_to_the_shape_s_symmetry(shape, turned_deg, seen_de
     assert moved == (["a"] if seen_deg > 3.0 else [])
 
 
+# -- the policy's side ----------------------------------------------------------------------------
+
+
+class _ModelHooks:
+    """The model alone as the feasibility hook: plans without a robot."""
+
+    arm_margin_k = 0.0
+
+    def hook(self):
+        from shelfpick.planning.feasibility import ModelFeasibility
+
+        return ModelFeasibility()
+
+    def arm_margin(self, on: bool) -> None:
+        return None
+
+
+def test_a_plan_made_again_replaces_the_rest_of_the_plan_only_when_it_is_valid(config, monkeypatch):
+    from shelfpick.planning import policies
+    from shelfpick.planning.plan import PlanResult
+
+    scene, hooks = _two_blockers(), _ModelHooks()
+    policy = policies.make_policy("global", config)
+    assert policy.begin(scene, hooks).sequence == ["a", "b", "t"]
+    first = policy.decide(scene, hooks)
+    assert (first.object, first.gone) == ("a", None)  # the first plan: gone is what was removed
+    left = scene.without(["a"])
+    plan_scene = policies.plan_scene
+    monkeypatch.setattr(policies, "plan_scene", lambda *a, **k: PlanResult("global", "t", [], False, "failed", "none"))
+    assert not policy.replan(left, hooks).valid
+    kept = policy.decide(left, hooks)
+    assert (kept.object, kept.gone) == ("b", None)  # the old plan goes on
+    monkeypatch.setattr(policies, "plan_scene", plan_scene)
+    # b knocked to the shelf's front corner: nothing stands between the target and the front
+    knocked = _shelf(left.get("t"), cyl("b", 0.22, 0.06, r=0.03, h=0.12))
+    assert policy.replan(knocked, hooks).sequence == ["t"]
+    again = policy.decide(knocked, hooks)
+    # the new plan's model has nothing gone yet: its hook answered under that state
+    assert (again.object, again.gone) == ("t", ())
+
+
 # -- in an episode -------------------------------------------------------------------------------
 
 

@@ -100,6 +100,31 @@ occlusion:                        # an object partly hidden behind a nearer one:
   jump: 0.02                      # m nearer than the instance there = an occluder
   min_fraction: 0.1               # of the outline occluded before it counts
   sigma_xy: 0.006                 # m: pose_sigma of such an object at least this (planning grows it by k sigma)
+hidden_handle:                    # a cup whose handle no fit found, seen again in the depth images of every view
+                                  # (perception/handle_space.py)
+  enabled: true
+  step_deg: 3.0                   # directions looked along; a handle 8 mm wide is within 1.5 deg of one of them
+  inner: 0.006                    # m past the fitted wall where the handle looked for starts (the wall's fit error
+                                  # and silhouette noise stay clear of it) ...
+  reach: 0.018                    # ... and where it ends: shorter than any handle of the simulator's cups (2-3 cm
+                                  # past the wall, configs/generator.yaml), so a real one is never smaller
+  radial_samples: 4
+  z_low: 0.3                      # of the body's height: the simulated handles span 0.25-0.85 of it
+  z_high: 0.8
+  height_samples: 6
+  margin: 0.015                   # m: a reading this much farther than a point saw through it (depth noise is
+                                  # 0.01 z^2: 4 mm at 0.6 m, where the shelf's middle is)
+  min_free_points: 3              # points of a direction one view saw through before the direction is ruled out
+  evidence_inner: 0.008           # m past the wall: a cup whose handle no fit found, with points in a handle's place
+  evidence_reach: 0.035           # from here to here, on no other object found, has its handle there (its yaw)
+  evidence_halfangle_deg: 25.0    # one view's points within this of one direction (compact, as fit.handle_max_halfangle)
+  evidence_clear: 0.005           # m: points this near another object's footprint are that object's
+  evidence_min_points: 150        # points needed. Measured on the printed bench at N = 8 (30 scenes; not the N = 10
+                                  # it is judged on): cups whose handle pixels a view saw but no fit found read
+                                  # 158-772, direction 4-8 deg off; cups with the handle hidden 12-14; cans mostly
+                                  # under 111 but four 228-1817 (a neighbour or the back wall), so cans are left alone
+  evidence_sigma_yaw: 0.2         # rad: yaw sigma of a handle found so
+  median_px: 5                    # the depth median-filtered over this many pixels for it, as cloud.median_px (3 or 5)
 layout:
   step: 0.001                     # m: overlapping detections are pushed apart this much per round
   max_iterations: 200

@@ -434,4 +434,4 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
         )
         detections.append(det)
         scene_objects.append(to_object(fit, inst.color, occluded, occ))
-    return ViewDetections(detections, scene_objects, rejected)
+    return ViewDetections(detections, scene_objects, rejected, board_z)

@@ -52,6 +52,7 @@ class ViewDetections:
     detections: list[Detection]
     objects: list[SceneObject]  # the fitted object of each detection, id not yet given
     rejected: list[str]
+    board_z: float = 0.0  # the board's height in the frame's world, as the view found it (fits are above it)
 
 
 def occlusion(depth_m: np.ndarray, pixels: np.ndarray, ring_px: int, jump: float) -> tuple[float, np.ndarray]:
@@ -181,7 +182,7 @@ def detect_geometric(frame: Frame, config: Config, view: int = 0) -> ViewDetecti
             )
         )
         objects.append(to_object(fit, inst.color, occluded, occ))
-    return ViewDetections(detections, objects, rejected)
+    return ViewDetections(detections, objects, rejected, cloud.board_z)
 
 
 def _target_index(objects: list[SceneObject], detections: list[Detection], config: Config, image) -> int:
@@ -229,8 +230,12 @@ def assemble(seen: ViewDetections, config: Config, t0: float, target_image=None)
 def perceive(frame: Frame, config: Config, target_image=None) -> Perceived:
     """One frame to a scene; `target_image` (a `TargetImage` or an RGB array) names the target
     by its look instead of the configured rule."""
+    from shelfpick.perception.handle_space import rule_out_hidden_handles
+
     t0 = time.perf_counter()
-    return assemble(detect(frame, config), config, t0, target_image)
+    seen = detect(frame, config)
+    seen = rule_out_hidden_handles(seen, [(frame, seen.board_z)], config.perception.hidden_handle)
+    return assemble(seen, config, t0, target_image)
 
 
 def perceive_views(frames: list[Frame], config: Config, target_image=None) -> Perceived:
@@ -239,12 +244,16 @@ def perceive_views(frames: list[Frame], config: Config, target_image=None) -> Pe
     the view that pinned it down best. `target_image` as for `perceive`: the closed loop passes
     the simulator's target texture here."""
     from shelfpick.perception.fuse import fuse_views
+    from shelfpick.perception.handle_space import rule_out_hidden_handles
 
     if not frames:
         raise PerceptionError("no frames to perceive")
     t0 = time.perf_counter()
     views = [detect(f, config, view=i) for i, f in enumerate(frames)]
-    return assemble(fuse_views(views, config.perception.fuse), config, t0, target_image)
+    fused = fuse_views(views, config.perception.fuse)
+    # a handle no view saw may yet be ruled out by what the views saw through, in all of them
+    looked = [(f, v.board_z) for f, v in zip(frames, views)]
+    return assemble(rule_out_hidden_handles(fused, looked, config.perception.hidden_handle), config, t0, target_image)
 
 
 def yaw_error(shape: str, a: float, b: float) -> float:

@@ -881,6 +881,34 @@ class OcclusionConfig(_Strict):
     sigma_xy: float = Field(ge=0)
 
 
+class HiddenHandleConfig(_Strict):
+    enabled: bool
+    step_deg: float = Field(gt=0, le=90)
+    inner: float = Field(ge=0)
+    reach: float = Field(gt=0)
+    radial_samples: int = Field(ge=1)
+    z_low: float = Field(ge=0, le=1)
+    z_high: float = Field(ge=0, le=1)
+    height_samples: int = Field(ge=1)
+    margin: float = Field(gt=0)
+    min_free_points: int = Field(ge=1)
+    evidence_inner: float = Field(ge=0)
+    evidence_reach: float = Field(gt=0)
+    evidence_halfangle_deg: float = Field(gt=0, le=180)
+    evidence_clear: float = Field(ge=0)
+    evidence_min_points: int = Field(ge=1)
+    evidence_sigma_yaw: float = Field(gt=0)
+    median_px: int = Field(ge=1)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> HiddenHandleConfig:
+        if self.reach < self.inner:
+            raise ValueError(f"reach {self.reach} is inside inner {self.inner}")
+        if self.z_high < self.z_low:
+            raise ValueError(f"z_high {self.z_high} is below z_low {self.z_low}")
+        return self
+
+
 class LayoutConfig(_Strict):
     step: float = Field(gt=0)
     max_iterations: int = Field(gt=0)
@@ -919,6 +947,7 @@ class PerceptionConfig(_Strict):
     max_fit_points: int = Field(ge=10)
     fit: FitConfig
     occlusion: OcclusionConfig
+    hidden_handle: HiddenHandleConfig
     layout: LayoutConfig
     fuse: FuseConfig
     calibration: CalibrationViewConfig

@@ -115,19 +115,15 @@ hidden_handle:                    # a cup whose handle no fit found, seen again 
   margin: 0.015                   # m: a reading this much farther than a point saw through it (depth noise is
                                   # 0.01 z^2: 4 mm at 0.6 m, where the shelf's middle is)
   min_free_points: 3              # points of a direction one view saw through before the direction is ruled out
-  evidence_inner: 0.008           # m past the wall: a round object (a cup whose handle no fit found, or a cylinder)
-  evidence_reach: 0.035           # with points in a handle's place from here to here, on no other object found, ...
-  evidence_halfangle_deg: 25.0    # ... within this of one direction (compact, as fit.handle_max_halfangle), ...
-  evidence_clear: 0.005           # (m: points this near another object's footprint are that object's)
-  evidence_min_points: 150        # ... at least this many, ...
-  evidence_max_width: 0.012       # ... and no wider across that direction than this (m), has its handle there.
-                                  # Measured on the printed bench at N = 8 (30 scenes; not the N = 10 it is judged
-                                  # on): of the cups, those whose handle a view saw read 101-1342 points, 1.8-8.1 mm
-                                  # wide, their direction 5-8 deg off; those with the handle hidden 12-14 points; of
-                                  # the 60 cans fitted round, 56 read under 111; four read 228-1817, three of them
-                                  # 15-23 mm wide (a neighbour's face its fit fell short of), one 3.1 mm
+  evidence_inner: 0.008           # m past the wall: a cup whose handle no fit found, with points in a handle's place
+  evidence_reach: 0.035           # from here to here, on no other object found, has its handle there (its yaw)
+  evidence_halfangle_deg: 25.0    # one view's points within this of one direction (compact, as fit.handle_max_halfangle)
+  evidence_clear: 0.005           # m: points this near another object's footprint are that object's
+  evidence_min_points: 150        # points needed. Measured on the printed bench at N = 8 (30 scenes; not the N = 10
+                                  # it is judged on): cups whose handle pixels a view saw but no fit found read
+                                  # 158-772, direction 4-8 deg off; cups with the handle hidden 12-14; cans mostly
+                                  # under 111 but four 228-1817 (a neighbour or the back wall), so cans are left alone
   evidence_sigma_yaw: 0.2         # rad: yaw sigma of a handle found so
-  evidence_width_quantile: 0.05   # the points' width across their direction: between these quantiles
   median_px: 5                    # the depth median-filtered over this many pixels for it, as cloud.median_px (3 or 5)
 layout:
   step: 0.001                     # m: overlapping detections are pushed apart this much per round

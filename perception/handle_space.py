@@ -115,10 +115,9 @@ def _window_points(frame: Frame, board_z: float, lo: np.ndarray, hi: np.ndarray,
 
 def handle_seen_anywhere(
     obj: SceneObject, others: list[SceneObject], views: list[tuple[Frame, float]], hc: HiddenHandleConfig
-) -> tuple[int, float, float]:
+) -> tuple[int, float]:
     """(the most points one view read in a handle's place beside the round object `obj`, their
-    direction, their width across it: the spread between the `evidence_width_quantile` and
-    1 - it): points from `evidence_inner` to `evidence_reach` past the wall, between `z_low`
+    direction): points from `evidence_inner` to `evidence_reach` past the wall, between `z_low`
     and `z_high` of its height, within `evidence_halfangle` of one direction, and on none of
     `others` (within `evidence_clear` of their footprints).
 
@@ -130,7 +129,7 @@ def handle_seen_anywhere(
     lo = np.array([obj.x - outer, obj.y - outer, hc.z_low * h])
     hi = np.array([obj.x + outer, obj.y + outer, hc.z_high * h])
     pieces = [p for o in others for p in footprint(o)]
-    best, best_dir, best_width = 0, 0.0, 0.0
+    best, best_dir = 0, 0.0
     halfangle = math.radians(hc.evidence_halfangle_deg)
     centres = np.deg2rad(np.arange(0.0, 360.0, hc.step_deg))
     for frame, board_z in views:
@@ -149,48 +148,39 @@ def handle_seen_anywhere(
         counts = (gap <= halfangle).sum(axis=1)
         k = int(np.argmax(counts))
         if counts[k] > best:
-            near = gap[k] <= halfangle
+            near = phi[gap[k] <= halfangle]
             best = int(counts[k])
-            best_dir = math.atan2(float(np.sin(phi[near]).mean()), float(np.cos(phi[near]).mean()))
-            # across the direction: a handle is a bar, a neighbour's face seen there is wide
-            lateral = -(p[near, 0] - obj.x) * math.sin(best_dir) + (p[near, 1] - obj.y) * math.cos(best_dir)
-            lo_q, hi_q = np.quantile(lateral, [hc.evidence_width_quantile, 1.0 - hc.evidence_width_quantile])
-            best_width = float(hi_q - lo_q)
-    return best, best_dir, best_width
+            best_dir = math.atan2(float(np.sin(near).mean()), float(np.cos(near).mean()))
+    return best, best_dir
 
 
 def rule_out_hidden_handles(
     seen: ViewDetections, views: list[tuple[Frame, float]], hc: HiddenHandleConfig
 ) -> ViewDetections:
-    """`seen` with what the depth images say of the handles no fit found. A round object with
-    `evidence_min_points` in a handle's place beside it (`handle_seen_anywhere`), spread across
-    their direction no wider than `evidence_max_width` (a handle is a bar; a neighbour's face
-    whose fit fell short of it is wide), has its handle there: it is a cup, its yaw their
-    direction, not the network's guess. Otherwise a cup whose handle no fit found, for which
-    every direction is ruled out (`open_directions`), is the cylinder its views show. The
-    others are unchanged. Off when `hc.enabled` is false."""
+    """`seen` with what the depth images say of the handles no fit found. A cup whose handle no
+    fit found with `evidence_min_points` in a handle's place beside it (`handle_seen_anywhere`)
+    has its handle there: its yaw is their direction, not the network's guess. Otherwise, when
+    every direction is ruled out (`open_directions`), it is the cylinder its views show. The
+    others are unchanged, cylinders too: beside a can the points in a handle's place are a
+    neighbour's or the back wall's as often as not (see the config). Off when `hc.enabled` is
+    false."""
     if not hc.enabled:
         return seen
     detections, objects = list(seen.detections), list(seen.objects)
     for i, (det, obj) in enumerate(zip(detections, objects)):
-        if obj.shape == "box" or (obj.shape == "cup" and det.fit.handle_seen):
-            continue
-        if obj.radius is None or obj.height is None:
+        if obj.shape != "cup" or det.fit.handle_seen or obj.radius is None or obj.height is None:
             continue
         sigma = obj.pose_sigma
-        count, direction, width = handle_seen_anywhere(obj, objects[:i] + objects[i + 1 :], views, hc)
-        if count >= hc.evidence_min_points and width <= hc.evidence_max_width:
-            fit = dataclasses.replace(
-                det.fit, shape="cup", yaw=direction, sigma_yaw=hc.evidence_sigma_yaw, handle_seen=True
-            )
+        count, direction = handle_seen_anywhere(obj, objects[:i] + objects[i + 1 :], views, hc)
+        if count >= hc.evidence_min_points:
+            fit = dataclasses.replace(det.fit, yaw=direction, sigma_yaw=hc.evidence_sigma_yaw, handle_seen=True)
             detections[i] = dataclasses.replace(det, fit=fit)
             objects[i] = obj.moved(
-                shape="cup",
                 yaw=direction,
                 pose_sigma=None if sigma is None else dataclasses.replace(sigma, yaw=hc.evidence_sigma_yaw),
             )
             continue
-        if obj.shape != "cup" or open_directions(obj.x, obj.y, obj.radius, obj.height, views, hc).any():
+        if open_directions(obj.x, obj.y, obj.radius, obj.height, views, hc).any():
             continue
         fit = dataclasses.replace(det.fit, shape="cylinder", sigma_yaw=UNKNOWN_YAW_SIGMA, handle_seen=True)
         detections[i] = dataclasses.replace(det, fit=fit)

@@ -898,8 +898,6 @@ class HiddenHandleConfig(_Strict):
     evidence_clear: float = Field(ge=0)
     evidence_min_points: int = Field(ge=1)
     evidence_sigma_yaw: float = Field(gt=0)
-    evidence_width_quantile: float = Field(ge=0, lt=0.5)
-    evidence_max_width: float = Field(gt=0)
     median_px: int = Field(ge=1)
 
     @model_validator(mode="after")

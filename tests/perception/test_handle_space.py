@@ -114,9 +114,8 @@ PATCH_POINTS = 21 * 50
 
 def test_points_in_a_handles_place_are_counted_with_their_direction():
     cyl = SceneObject("?", "cylinder", 0.0, Y, 0.0, radius=R, height=H)
-    count, direction, width = handle_seen_anywhere(cyl, [], [(_handle_patch_frame(), 0.0)], HC)
+    count, direction = handle_seen_anywhere(cyl, [], [(_handle_patch_frame(), 0.0)], HC)
     assert count == PATCH_POINTS
-    assert width == pytest.approx(0.0, abs=1e-5)  # the patch is one plane through the handle's line
     assert direction == pytest.approx(0.0, abs=1e-5)
     # the same points on a neighbour's footprint are the neighbour's
     neighbour = SceneObject("?", "box", 0.05, Y, 0.0, size=(0.03, 0.03, 0.1))
@@ -136,24 +135,8 @@ def test_a_cup_with_a_handle_in_the_depth_points_it_there():
     assert out.objects == [cup_] and not out.detections[0].fit.handle_seen
 
 
-def test_a_cylinder_with_a_handle_in_the_depth_is_a_cup():
+def test_a_cylinder_is_not_made_a_cup_by_points_beside_it():
     fit = ShapeFit("cylinder", 0.0, Y, 0.0, None, R, H, 0.001, 0.4, 0.001, 1.8)
-    cyl = SceneObject(
-        "?", "cylinder", 0.0, Y, 0.0, radius=R, height=H, pose_sigma=PoseSigma(0.001, 0.001, 1.8, (0.002,))
-    )
-    hc = HC.model_copy(update={"evidence_min_points": PATCH_POINTS})
-    out = rule_out_hidden_handles(ViewDetections([Detection(None, fit)], [cyl], []), [(_handle_patch_frame(), 0.0)], hc)
-    assert out.objects[0].shape == "cup" and out.objects[0].yaw == pytest.approx(0.0, abs=1e-5)
-    assert out.detections[0].fit.shape == "cup" and out.detections[0].fit.handle_seen
-    # a face slanting away across the same pixels (depth 0.585 m at column 350 to 0.614 m at
-    # column 379: its points spread 3 cm along y, across their direction) is a neighbour's
-    frame = _handle_patch_frame()
-    depth = frame.depth_mm.copy()
-    depth[205:276, 350:380] = 585 + np.arange(30)
-    slanted = Frame(frame.rgb, depth, K, frame.world_from_camera, 0)
-    hc = hc.model_copy(update={"evidence_min_points": 1})
-    _, _, width = handle_seen_anywhere(cyl, [], [(slanted, 0.0)], hc)
-    assert width > hc.evidence_max_width
-    assert rule_out_hidden_handles(ViewDetections([Detection(None, fit)], [cyl], []), [(slanted, 0.0)], hc).objects == [
-        cyl
-    ]
+    cyl = SceneObject("?", "cylinder", 0.0, Y, 0.0, radius=R, height=H)
+    out = rule_out_hidden_handles(ViewDetections([Detection(None, fit)], [cyl], []), [(_handle_patch_frame(), 0.0)], HC)
+    assert out.objects == [cyl]

@@ -122,7 +122,7 @@ hidden_handle:                    # a cup whose handle no fit found, seen again 
   evidence_min_points: 150        # points needed. Measured on the printed bench at N = 8 (30 scenes; not the N = 10
                                   # it is judged on): cups whose handle pixels a view saw but no fit found read
                                   # 158-772, direction 4-8 deg off; cups with the handle hidden 12-14; cans mostly
-                                  # under 111 but four 228-1817 (a neighbour or the back wall), so cans are left alone
+                                  # under 111 but four 228-1817 (mostly a neighbour whose fit fell short), so cans are left alone
   evidence_sigma_yaw: 0.2         # rad: yaw sigma of a handle found so
   median_px: 5                    # the depth median-filtered over this many pixels for it, as cloud.median_px (3 or 5)
 layout:

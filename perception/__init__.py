@@ -46,6 +46,9 @@ _HOME = {
     "merged_box": "fuse",
     "same_object": "fuse",
     "hidden_handle": "fuse",
+    "handle_seen_anywhere": "handle_space",
+    "open_directions": "handle_space",
+    "rule_out_hidden_handles": "handle_space",
     "LookTracker": "track",
     "noisy_scene": "noise",
     # the steps on the way

@@ -1,7 +1,15 @@
-"""Where a cup's handle could stand that no view saw: the directions around a round object that
-the depth images leave open.
+"""A cup's handle that no fit found, looked for again in every view's depth image, after the
+views are fused: where it is, and where it cannot be.
 
-A cup whose handle no fit found is a cup because the network said so (`cup_confidence`); the
+The fits look for a handle among their own instance's points; a handle whose pixels the
+network's votes gave to another instance, or to none, or that a fit placed wrongly, is still in
+the depth images. Points in a handle's place beside the wall (`handle_seen_anywhere`), enough
+of them and on no other object found, are the handle: the cup's yaw is their direction, not
+the network's guess. Only cups are looked at so: beside a can in clutter the points in a
+handle's place are too often the edge of a neighbour whose fit fell short of it (docs/results.md).
+
+Where it cannot be (`open_directions`: the directions around the body the depth images leave
+open): a cup whose handle no fit found is a cup because the network said so (`cup_confidence`); the
 simulator's cups are solid (a cylinder and a handle box), so from the front a cup whose handle
 points back looks exactly like a can. What the views do tell is where the handle is not: a
 camera that reads a surface farther away than a point beside the object has seen through that

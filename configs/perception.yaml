@@ -124,6 +124,8 @@ hidden_handle:                    # a cup whose handle no fit found, seen again 
                                   # 158-772, direction 4-8 deg off; cups with the handle hidden 12-14; cans mostly
                                   # under 111 but four 228-1817 (mostly a neighbour whose fit fell short), so cans are left alone
   evidence_sigma_yaw: 0.2         # rad: yaw sigma of a handle found so
+  evidence_half_width: 0.005      # m: a view sees the handle's face towards it, its middle this far behind (half the
+                                  # simulator's 8-12 mm; on N = 8 the faces' own direction was 5-8 deg off, all one way)
   median_px: 5                    # the depth median-filtered over this many pixels for it, as cloud.median_px (3 or 5)
 layout:
   step: 0.001                     # m: overlapping detections are pushed apart this much per round

@@ -156,9 +156,15 @@ def handle_seen_anywhere(
         counts = (gap <= halfangle).sum(axis=1)
         k = int(np.argmax(counts))
         if counts[k] > best:
-            near = phi[gap[k] <= halfangle]
+            near = gap[k] <= halfangle
             best = int(counts[k])
-            best_dir = math.atan2(float(np.sin(near).mean()), float(np.cos(near).mean()))
+            seen_dir = math.atan2(float(np.sin(phi[near]).mean()), float(np.cos(phi[near]).mean()))
+            # the points are the handle's face towards this camera; its middle line is half a
+            # handle's width behind them, away from the camera's side of it
+            cam = frame.world_from_camera[:3, 3]
+            side = -(cam[0] - obj.x) * math.sin(seen_dir) + (cam[1] - obj.y) * math.cos(seen_dir)
+            reach = float(np.hypot(p[near, 0] - obj.x, p[near, 1] - obj.y).mean())
+            best_dir = seen_dir - math.copysign(math.atan2(hc.evidence_half_width, reach), side)
     return best, best_dir
 
 

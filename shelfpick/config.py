@@ -898,6 +898,7 @@ class HiddenHandleConfig(_Strict):
     evidence_clear: float = Field(ge=0)
     evidence_min_points: int = Field(ge=1)
     evidence_sigma_yaw: float = Field(gt=0)
+    evidence_half_width: float = Field(ge=0)
     median_px: int = Field(ge=1)
 
     @model_validator(mode="after")

@@ -110,13 +110,18 @@ def _handle_patch_frame() -> Frame:
 # (column 379), z from 0.3 h = 0.0303 to 0.8 h = 0.0808 (rows 259 up to 210); the 5 x 5 median
 # takes pixels off the patch's corners only, all outside these
 PATCH_POINTS = 21 * 50
+# their direction: the patch is the handle's face towards the camera (at y = 0.6); its middle
+# line is `evidence_half_width` behind it, at y = 0.605, and the points reach 0.049 m out on
+# average (columns 359-379): the handle points atan(0.005 / 0.049) to the +y side of +x
+PATCH_DIRECTION = math.atan2(0.005, 0.049)
 
 
 def test_points_in_a_handles_place_are_counted_with_their_direction():
     cyl = SceneObject("?", "cylinder", 0.0, Y, 0.0, radius=R, height=H)
     count, direction = handle_seen_anywhere(cyl, [], [(_handle_patch_frame(), 0.0)], HC)
     assert count == PATCH_POINTS
-    assert direction == pytest.approx(0.0, abs=1e-5)
+    assert HC.evidence_half_width == 0.005
+    assert direction == pytest.approx(PATCH_DIRECTION, abs=1e-5)
     # the same points on a neighbour's footprint are the neighbour's
     neighbour = SceneObject("?", "box", 0.05, Y, 0.0, size=(0.03, 0.03, 0.1))
     assert handle_seen_anywhere(cyl, [neighbour], [(_handle_patch_frame(), 0.0)], HC)[0] == 0
@@ -126,7 +131,7 @@ def test_a_cup_with_a_handle_in_the_depth_points_it_there():
     det, cup_ = _cup()  # its yaw guessed at 1 rad
     hc = HC.model_copy(update={"evidence_min_points": PATCH_POINTS})
     out = rule_out_hidden_handles(ViewDetections([det], [cup_], []), [(_handle_patch_frame(), 0.0)], hc)
-    assert out.objects[0].shape == "cup" and out.objects[0].yaw == pytest.approx(0.0, abs=1e-5)
+    assert out.objects[0].shape == "cup" and out.objects[0].yaw == pytest.approx(PATCH_DIRECTION, abs=1e-5)
     assert out.detections[0].fit.handle_seen and out.objects[0].pose_sigma.yaw == hc.evidence_sigma_yaw
     # one point fewer than asked for: the guess stands, and the far wall everywhere else does
     # not leave the handle nowhere to be (the patch's own direction stays open)

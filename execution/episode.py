@@ -31,7 +31,8 @@ from shelfpick.execution.worlds import SharedWorld, TwinWorld
 from shelfpick.frame import Frame
 from shelfpick.perception.scene_build import make_valid
 from shelfpick.perception.track import LookTracker
-from shelfpick.planning.policies import Policy, make_policy
+from shelfpick.planning.plan import PlanResult
+from shelfpick.planning.policies import Hooks, Policy, make_policy
 from shelfpick.scene import Scene
 
 
@@ -267,15 +268,21 @@ class _Loop:
     def begin(self, belief: Scene, after: str | None = None) -> None:
         """A plan-once policy's plan, on `belief`: at the start, or again `after` a step found
         no grasp for the plan's next object where it now stands."""
-        with self.world.planning(belief, follow_arm=False) as hooks:
-            t0 = time.perf_counter()
-            plan = self.policy.begin(belief, hooks)
-            assert plan is not None
-            self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
-            self.result.motion_time_s += plan.motion_time_s
+        plan = self.timed_plan(belief, self.policy.begin)
         if not plan.valid:
             again = f" (planned again after {after})" if after else ""
             raise EpisodeFailure(f"no plan: {plan.reason}{again}", no_plan=True)
+
+    def timed_plan(self, belief: Scene, make: Callable[[Scene, Hooks], PlanResult | None]) -> PlanResult:
+        """A plan-once policy's plan on `belief` (`make`: its `begin` or `replan`), its search
+        time and its motion checks' time each counted where the episode reports them."""
+        with self.world.planning(belief, follow_arm=False) as hooks:
+            t0 = time.perf_counter()
+            plan = make(belief, hooks)
+            assert plan is not None
+            self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
+            self.result.motion_time_s += plan.motion_time_s
+        return plan
 
     def replan_if_moved(self, belief: Scene, after: str) -> Scene:
         """The belief the rest of the episode acts on after removing `after`: `belief` (the
@@ -288,12 +295,7 @@ class _Loop:
         moved = moved_objects(belief, now, tol.max_shift, tol.max_turn_deg)
         if not moved:
             return belief
-        with self.world.planning(now, follow_arm=False) as hooks:
-            t0 = time.perf_counter()
-            plan = self.policy.replan(now, hooks)
-            assert plan is not None
-            self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
-            self.result.motion_time_s += plan.motion_time_s
+        plan = self.timed_plan(now, self.policy.replan)
         if plan.valid:
             self.result.replans.append(ReplanReport(after, moved, list(plan.sequence)))
         else:

@@ -57,19 +57,26 @@ def handle_points(x: float, y: float, radius: float, height: float, hc: HiddenHa
     return np.stack([x + c * rr, y + s * rr, np.broadcast_to(zz, (len(angles), len(zz)))], axis=-1)
 
 
+def _to_image(frame: Frame, board_z: float, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixel coordinates (u, v, not rounded) and camera depth z of board-frame points (N x 3);
+    u and v are only meaningful where z > 0 (in front of the camera)."""
+    cam_from_world = np.linalg.inv(frame.world_from_camera)
+    cam = (points + np.array([0.0, 0.0, board_z])) @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
+    k = frame.intrinsics
+    z = cam[:, 2]
+    safe_z = np.where(z > 0.0, z, 1.0)
+    return k.fx * cam[:, 0] / safe_z + k.cx, k.fy * cam[:, 1] / safe_z + k.cy, z
+
+
 def seen_through(frame: Frame, board_z: float, points: np.ndarray, margin: float) -> np.ndarray:
     """Per point (board frame, any leading shape), whether the frame read a surface more than
     `margin` farther along the point's pixel than the point: the camera saw past it. A point
     outside the image, behind the camera or on a pixel without depth was not seen through."""
-    flat = points.reshape(-1, 3) + np.array([0.0, 0.0, board_z])
-    cam_from_world = np.linalg.inv(frame.world_from_camera)
-    cam = flat @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
+    flat = points.reshape(-1, 3)
+    uf, vf, z = _to_image(frame, board_z, flat)
     k = frame.intrinsics
-    z = cam[:, 2]
     ahead = z > 0.0
-    safe_z = np.where(ahead, z, 1.0)
-    u = np.round(k.fx * cam[:, 0] / safe_z + k.cx).astype(np.int64)
-    v = np.round(k.fy * cam[:, 1] / safe_z + k.cy).astype(np.int64)
+    u, v = np.round(uf).astype(np.int64), np.round(vf).astype(np.int64)
     inside = ahead & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
     read = np.zeros(len(flat))
     read[inside] = frame.depth_m[v[inside], u[inside]]
@@ -96,12 +103,10 @@ def _window_points(frame: Frame, board_z: float, lo: np.ndarray, hi: np.ndarray,
     `median_px` pixels first, as the cloud's is (stereo noise is independent from pixel to
     pixel: unfiltered, a can's wall scatters hundreds of points a handle's distance out)."""
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    cam_from_world = np.linalg.inv(frame.world_from_camera)
-    cam = (corners + np.array([0.0, 0.0, board_z])) @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
+    u, v, depth_along = _to_image(frame, board_z, corners)
     k = frame.intrinsics
-    if (cam[:, 2] <= 0.0).any():
+    if (depth_along <= 0.0).any():
         return np.empty((0, 3))
-    u, v = k.fx * cam[:, 0] / cam[:, 2] + k.cx, k.fy * cam[:, 1] / cam[:, 2] + k.cy
     u0, u1 = max(0, int(math.floor(u.min()))), min(k.width, int(math.ceil(u.max())) + 1)
     v0, v1 = max(0, int(math.floor(v.min()))), min(k.height, int(math.ceil(v.max())) + 1)
     if u0 >= u1 or v0 >= v1:

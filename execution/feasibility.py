@@ -217,13 +217,14 @@ class MotionFeasibility:
         """Why the arm can never take q, whatever is removed, or None: no graspable direction
         of q within the arm-reach map (decided without planning a motion), or no motion for
         it with the shelf otherwise empty."""
-        beyond = self._beyond_map(model, q)
+        beyond = self.beyond_reach(model, q)
         if beyond is not None:
             return beyond
         why = self(model, 1 << q, q)
         return why if never_removable(why) else None
 
-    def _beyond_map(self, model: GraspModel, q: int) -> str | None:
+    def beyond_reach(self, model: GraspModel, q: int) -> str | None:
+        """Why the arm can never take q by the arm-reach map alone (no motion planned), or None."""
         reach = arm_reach(model, self.config)
         bins = model.graspable_bins[q]
         if reach is None or not bins or reach[q, bins].any():
@@ -232,7 +233,7 @@ class MotionFeasibility:
 
     def _answer(self, model: GraspModel, remaining: int, q: int) -> str | None:
         oid = model.ids[q]
-        beyond = self._beyond_map(model, q)
+        beyond = self.beyond_reach(model, q)
         if beyond is not None:
             return Refusal(beyond, unreachable=True)
         gone = frozenset(model.ids[i] for i in range(model.n) if not remaining >> i & 1)

@@ -84,10 +84,15 @@ def first_refusal(model: GraspModel, sequence: list[int], feasible: Feasibility)
 @runtime_checkable
 class ReachCheck(Protocol):
     """A hook that can also tell, once per object, that the arm can never take it (a robot's
-    reach), so that a planner reports such a target infeasible before it plans anything."""
+    reach), so that a planner reports such a target infeasible rather than searching on."""
 
     def unreachable(self, model: GraspModel, q: int) -> str | None:
         """Why the arm can never take q whatever is removed, or None."""
+        ...
+
+    def beyond_reach(self, model: GraspModel, q: int) -> str | None:
+        """`unreachable`'s answer where it is known without planning a motion (a reach map),
+        else None."""
         ...
 
 
@@ -96,6 +101,39 @@ def target_unreachable(model: GraspModel, feasible: Feasibility | None) -> str |
     if isinstance(feasible, ReachCheck):
         return feasible.unreachable(model, model.target)
     return None
+
+
+class TargetUnreachable(Exception):
+    """The hook found, inside a search, that the arm can never take the target."""
+
+
+class WatchedTarget:
+    """The hook as a search sees it, ending the search (`TargetUnreachable`) the first time it
+    refuses the target as never removable.
+
+    Why not ask first: whether the arm can take the target from an otherwise empty shelf costs a
+    grasp's motion plan, and a target the hook accepts in any state is known to be reachable
+    without it (a motion free among more objects is free among fewer). The hook answers that
+    question anyway the first time it refuses the target (a refusal's explanation), so asking
+    it only then costs nothing where a plan is found and finds an unreachable target as soon
+    as the eager question did."""
+
+    def __init__(self, hook: Feasibility):
+        self.hook = hook
+
+    @property
+    def motion_time_s(self) -> float:
+        return self.hook.motion_time_s
+
+    @motion_time_s.setter
+    def motion_time_s(self, value: float) -> None:
+        self.hook.motion_time_s = value
+
+    def __call__(self, model: GraspModel, remaining: int, q: int) -> str | None:
+        why = self.hook(model, remaining, q)
+        if q == model.target and never_removable(why):
+            raise TargetUnreachable(why)
+        return why
 
 
 def check_sequence(model: GraspModel, sequence: list[int], feasible: Feasibility) -> str | None:

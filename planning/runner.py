@@ -15,7 +15,13 @@ from shelfpick.config import Config
 from shelfpick.errors import InputError
 from shelfpick.planning.algorithms.optimal import plan_optimal
 from shelfpick.planning.algorithms.registry import ALGORITHMS
-from shelfpick.planning.feasibility import Feasibility, ModelFeasibility, target_unreachable
+from shelfpick.planning.feasibility import (
+    Feasibility,
+    ModelFeasibility,
+    ReachCheck,
+    TargetUnreachable,
+    WatchedTarget,
+)
 from shelfpick.planning.model import GraspModel
 from shelfpick.planning.plan import PlanResult, SearchOutcome
 from shelfpick.scene import Scene
@@ -30,6 +36,32 @@ def check_algorithm(name: str) -> str:
 def reference_optimum(model: GraspModel, config: Config) -> SearchOutcome:
     """K* under the model alone (no hook), for judging other planners' K."""
     return plan_optimal(model, ModelFeasibility(), config.planner)
+
+
+def _search_reachable(model: GraspModel, algorithm: str, feasible: Feasibility, config: Config) -> SearchOutcome:
+    """The algorithm's search, or, when the arm can never take the target whatever comes out
+    first, an outcome proven infeasible that says why.
+
+    That is known from the reach map before any search; else the search runs with the target
+    watched (`WatchedTarget`), and a search that ends without a plan asks the hook once more
+    (its answer kept from the search where the search met it). A plan found needs no such
+    question: the target's motion in its last state is free with fewer objects too."""
+    search = ALGORITHMS[algorithm]
+    if not isinstance(feasible, ReachCheck):
+        return search(model, feasible, config.planner)
+    beyond = feasible.beyond_reach(model, model.target)
+    if beyond is None:
+        try:
+            outcome = search(model, WatchedTarget(feasible), config.planner)
+        except TargetUnreachable:
+            outcome = None
+        if outcome is not None and outcome.sequence is not None:
+            return outcome
+        beyond = feasible.unreachable(model, model.target)
+        if beyond is None:
+            assert outcome is not None  # the hook kept its answer: the target is not unreachable
+            return outcome
+    return SearchOutcome(None, 0, f"the arm cannot reach the target: {beyond}", proven_infeasible=True)
 
 
 def plan_scene(
@@ -49,12 +81,7 @@ def plan_scene(
     motion_before = feasible.motion_time_s
     start = time.perf_counter()
     model = GraspModel(scene, config, obstacles, also_reach)
-    # a target the arm can never take, whatever comes out first: infeasible before any search
-    beyond = target_unreachable(model, feasible)
-    if beyond is not None:
-        outcome = SearchOutcome(None, 0, f"the arm cannot reach the target: {beyond}", proven_infeasible=True)
-    else:
-        outcome = ALGORITHMS[algorithm](model, feasible, config.planner)
+    outcome = _search_reachable(model, algorithm, feasible, config)
     elapsed = time.perf_counter() - start
 
     lb = model.lower_bound()

@@ -109,6 +109,51 @@ def test_an_unreachable_target_is_infeasible_at_once(straight):
     assert len(hook.asked) == 1  # asked once, with the shelf otherwise empty
 
 
+class ReachingArm(ArmRule):
+    """ArmRule that also answers the reach questions (`ReachCheck`), as the simulated arm does:
+    `unreachable` asks itself with the shelf otherwise empty, `beyond_reach` answers for the
+    objects in `beyond` without asking anything."""
+
+    def __init__(self, *args, beyond: set[str] = frozenset(), **kwargs):
+        super().__init__(*args, **kwargs)
+        self.beyond = beyond
+
+    def beyond_reach(self, model, q):
+        return f"{model.ids[q]!r} is beyond the map" if model.ids[q] in self.beyond else None
+
+    def unreachable(self, model, q):
+        why = self.beyond_reach(model, q) or self(model, 1 << q, q)
+        return why if why is None or "cannot reach" in why or "beyond" in why else None
+
+
+ALGOS = ["local", "global", "global-heuristic", "optimal"]
+
+
+@pytest.mark.parametrize("algo", ["local", "global", "global-heuristic"])  # optimal asks it to prune
+def test_a_plan_found_needs_no_empty_shelf_question(straight, algo):
+    hook = ReachingArm({"t": {"n"}})
+    r = plan_scene(neighbour_scene(), algo, straight, feasible=hook)
+    assert r.valid and r.sequence == ["n", "t"]
+    assert ("t", frozenset({"t"})) not in hook.asked  # the target was taken among more objects
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_a_target_found_unreachable_in_the_search_ends_it_infeasible(straight, algo):
+    hook = ReachingArm({"n": {"far"}}, never={"t"})
+    r = plan_scene(neighbour_scene(), algo, straight, feasible=hook)
+    assert r.status == "infeasible" and not r.valid, r.reason
+    assert r.reason == "the arm cannot reach the target: the arm cannot reach 't'"
+    assert all(oid == "t" for oid, _ in hook.asked)  # nothing else was asked about once it was known
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_a_target_beyond_the_reach_map_is_infeasible_before_any_question(straight, algo):
+    hook = ReachingArm({}, beyond={"t"})
+    r = plan_scene(neighbour_scene(), algo, straight, feasible=hook)
+    assert r.status == "infeasible" and r.reason == "the arm cannot reach the target: 't' is beyond the map"
+    assert hook.asked == []
+
+
 def test_the_memo_refuses_again_without_asking(straight):
     m = GraspModel(neighbour_scene(), straight)
     hook = ArmRule({"t": {"n"}}, never={"far"})

@@ -16,10 +16,13 @@ system-packages:
 	@missing=""; for p in $(SYSTEM_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; fi
 
+# The last step compiles the closed-form IK's kernels into execution/__pycache__ (numba's
+# on-disk cache, about 10 s once), so no later process compiles them.
 $(VENV)/.installed: pyproject.toml | system-packages
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[dev]'
+	$(BIN)/python -c "from shelfpick.execution.panda_ik import compile_kernels; compile_kernels()"
 	touch $@
 
 demo: setup

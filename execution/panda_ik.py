@@ -14,10 +14,19 @@ follows from where O2 lies in frame 4 and q1..q3 are the ZYZ angles of the shoul
 Up to eight answers per q7; each is checked by forward kinematics.
 
 Everything here is in the arm's base frame (panda_link0) and about the flange (panda_link8).
+
+Why compiled (numba, IEEE arithmetic, no fastmath): the arrays are small (a q7 sweep is 120
+pairs, a line a few dozen waypoints), so vectorised numpy spent nearly all of a call's 1.2 ms
+in per-call overhead; one loop per pair computes the same formulas, in the same order, in
+microseconds. The machine code is cached beside this module (`cache=True`), so it is compiled
+once per machine, not per process (docs/planning-world.md, "Compiled closed-form IK").
 """
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 # (a_{i-1}, d_i, alpha_{i-1}) of joints 1..7, then the flange
@@ -37,65 +46,214 @@ FORE = (0.384, 0.0825)  # O4 to the wrist point O6
 HAND = 0.088  # O6 to joint 7's axis
 
 
-def _link(a: float, d: float, alpha: float, q: np.ndarray) -> np.ndarray:
-    """(m, 4, 4) transforms Rx(alpha) Tx(a) Rz(q) Tz(d) for the angles q (m,)."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    c, s = np.cos(q), np.sin(q)
-    t = np.zeros((len(q), 4, 4))
-    t[:, 0, 0], t[:, 0, 1], t[:, 0, 3] = c, -s, a
-    t[:, 1, 0], t[:, 1, 1], t[:, 1, 2], t[:, 1, 3] = s * ca, c * ca, -sa, -sa * d
-    t[:, 2, 0], t[:, 2, 1], t[:, 2, 2], t[:, 2, 3] = s * sa, c * sa, ca, ca * d
-    t[:, 3, 3] = 1.0
-    return t
-
-
 # the chain's constant parts, joints 1..7 then the flange (a fixed joint at 0)
 _A = np.array([a for a, _, _ in DH] + [0.0])
 _D = np.array([d for _, d, _ in DH] + [FLANGE_D])
 _CA = np.array([np.cos(alpha) for _, _, alpha in DH] + [1.0])
 _SA = np.array([np.sin(alpha) for _, _, alpha in DH] + [0.0])
+# the same, one row (a, d, cos alpha, sin alpha) per link: a link passed as its row, not its
+# index, keeps `_link` one compiled function (numba compiles one per literal integer argument)
+_CHAIN = np.stack((_A, _D, _CA, _SA), axis=1)
+_L24 = UPPER[0] ** 2 + UPPER[1] ** 2
+_L46 = FORE[0] ** 2 + FORE[1] ** 2
+_Q4_OFFSET = float(np.arctan2(-UPPER[0], -UPPER[1]))  # where O2 lies in frame 4 at q4 = 0
+# the four (t root, q6 branch) answers: the root's sign, and whether q6 is pi - arcsin
+_ROOT_SIGN = (1.0, 1.0, -1.0, -1.0)
+_MIRRORED = (False, True, False, True)
+_WRAP_SLACK = 1e-12  # how far above a joint's upper limit an angle may round and still count as at it
+# branches per pair: (t root, q6 branch) times the shoulder's two signs
+BRANCHES = 8
 
 
-def flange_fk(q: np.ndarray) -> np.ndarray:
-    """Flange poses (m, 4, 4) of configurations q (m, 7), or (4, 4) of one configuration (7,).
-
-    All eight links of all configurations are built at once and multiplied pairwise (three
-    batched products instead of eight): the same chain as `_link` joint by joint, the
-    products grouped differently (a rounding apart, far below the checks' 1e-9)."""
-    q = np.asarray(q, float)
-    one = q.ndim == 1
-    qs = np.atleast_2d(q)
-    angles = np.concatenate((qs, np.zeros((len(qs), 1))), axis=1)
-    c, s = np.cos(angles), np.sin(angles)
-    t = np.zeros((len(qs), 8, 4, 4))
-    t[..., 0, 0], t[..., 0, 1], t[..., 0, 3] = c, -s, _A
-    t[..., 1, 0], t[..., 1, 1], t[..., 1, 2], t[..., 1, 3] = s * _CA, c * _CA, -_SA, -_SA * _D
-    t[..., 2, 0], t[..., 2, 1], t[..., 2, 2], t[..., 2, 3] = s * _SA, c * _SA, _CA, _CA * _D
-    t[..., 3, 3] = 1.0
-    while t.shape[1] > 1:
-        t = t[:, 0::2] @ t[:, 1::2]
-    t = t[:, 0]
-    return t[0] if one else t
+@numba.njit(cache=True)
+def _link(link: np.ndarray, q: float, out: np.ndarray) -> None:
+    """The transform Rx(alpha) Tx(a) Rz(q) Tz(d) of the link (a row of `_CHAIN`) into out (4, 4)."""
+    c, s = math.cos(q), math.sin(q)
+    a, d, ca, sa = link[0], link[1], link[2], link[3]
+    out[0, 0], out[0, 1], out[0, 2], out[0, 3] = c, -s, 0.0, a
+    out[1, 0], out[1, 1], out[1, 2], out[1, 3] = s * ca, c * ca, -sa, -sa * d
+    out[2, 0], out[2, 1], out[2, 2], out[2, 3] = s * sa, c * sa, ca, ca * d
+    out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
-def _wrap(q: np.ndarray, lo, hi) -> np.ndarray:
-    """The angle's representative in [lo, lo + 2 pi), NaN where that lies above hi (lo and hi
-    scalars, or one per column of q)."""
-    w = lo + np.mod(q - lo, 2 * np.pi)
-    return np.where(w <= hi + 1e-12, np.minimum(w, hi), np.nan)
+@numba.njit(cache=True)
+def _mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += a[i, k] * b[k, j]
+            out[i, j] = acc
 
 
-def _inv(t: np.ndarray) -> np.ndarray:
-    out = np.zeros_like(t)
-    rt = np.swapaxes(t[..., :3, :3], -1, -2)
-    out[..., :3, :3] = rt
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", rt, t[..., :3, 3])
-    out[..., 3, 3] = 1.0
+@numba.njit(cache=True)
+def _inv(t: np.ndarray, out: np.ndarray) -> None:
+    """The inverse of a rigid transform into out: R^T, -R^T o."""
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            out[i, j] = t[j, i]
+            acc += t[j, i] * t[j, 3]
+        out[i, 3] = -acc
+        out[3, i] = 0.0
+    out[3, 3] = 1.0
+
+
+@numba.njit(cache=True)
+def _fk(q: np.ndarray, links: np.ndarray, out: np.ndarray) -> None:
+    """The flange pose of configuration q (7,) into out (4, 4): the eight links multiplied
+    pairwise, ((01)(23))((45)(67)), as the vectorised version before grouped them (links is
+    scratch, (12, 4, 4))."""
+    for j in range(7):
+        _link(_CHAIN[j], q[j], links[j])
+    _link(_CHAIN[7], 0.0, links[7])
+    for j in range(4):
+        _mul(links[2 * j], links[2 * j + 1], links[8 + j])
+    _mul(links[8], links[9], links[0])
+    _mul(links[10], links[11], links[1])
+    _mul(links[0], links[1], out)
+
+
+@numba.njit(cache=True)
+def _fk_many(qs: np.ndarray) -> np.ndarray:
+    out = np.empty((len(qs), 4, 4))
+    links = np.empty((12, 4, 4))
+    for m in range(len(qs)):
+        _fk(qs[m], links, out[m])
     return out
 
 
-# joint 7's frame from the flange's (a fixed offset along the axis)
-_FLANGE_INV = _inv(_link(0.0, FLANGE_D, 0.0, np.zeros(1)))[0]
+def flange_fk(q: np.ndarray) -> np.ndarray:
+    """Flange poses (m, 4, 4) of configurations q (m, 7), or (4, 4) of one configuration (7,)."""
+    q = np.asarray(q, float)
+    out = _fk_many(np.array(np.atleast_2d(q), dtype=np.float64, order="C"))
+    return out[0] if q.ndim == 1 else out
+
+
+@numba.njit(cache=True)
+def _wrap(q: float, lo: float, hi: float) -> float:
+    """The angle's representative in [lo, lo + 2 pi), NaN where that lies above hi."""
+    w = lo + (q - lo) % (2 * math.pi)
+    if w <= hi + _WRAP_SLACK:
+        return min(w, hi)
+    return math.nan
+
+
+@numba.njit(cache=True)
+def _solve_pair(target: np.ndarray, q7: float, scratch: np.ndarray, out: np.ndarray) -> None:
+    """The eight candidate configurations of one (flange pose, q7) pair into out (8, 7), NaN
+    where a branch has no answer; not yet wrapped into the limits nor checked (scratch is
+    (8, 4, 4))."""
+    link, inv, t07, t06, t46, t04 = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
+    _link(_CHAIN[7], 0.0, link)
+    _inv(link, inv)
+    _mul(target, inv, t07)
+    _link(_CHAIN[6], q7, link)
+    _inv(link, inv)
+    _mul(t07, inv, t06)
+    # O2 seen from O6, in frame 6
+    p0 = p1 = p2 = 0.0
+    for j in range(3):
+        v = SHOULDER[j] - t06[j, 3]
+        p0 += t06[j, 0] * v
+        p1 += t06[j, 1] * v
+        p2 += t06[j, 2] * v
+    pp = p0 * p0 + p1 * p1 + p2 * p2
+    k = (_L46 + pp - _L24) / 2
+    # L46^2 t^2 + 2 d5 K t + K^2 - a5^2 |p|^2 = 0, t = O2's coordinate along joint 5's axis
+    d5, a5 = FORE
+    disc = (2 * d5 * k) ** 2 - 4 * _L46 * (k**2 - a5**2 * pp)
+    root = math.sqrt(disc) if disc >= 0 else math.nan
+    r = math.hypot(p0, p1)
+    phi = math.atan2(p1, p0)
+    for b in range(4):
+        t = (-2 * d5 * k + _ROOT_SIGN[b] * root) / (2 * _L46)
+        ratio = t / (r if r > 0 else 1.0) if abs(t) <= r else math.nan
+        if math.isnan(ratio):  # no answer on this (root, branch): both shoulder signs NaN
+            out[2 * b, :] = math.nan
+            out[2 * b + 1, :] = math.nan
+            continue
+        base = math.asin(ratio)
+        q6 = ((math.pi - base) if _MIRRORED[b] else base) - phi
+        c6, s6 = math.cos(q6), math.sin(q6)
+        px = c6 * p0 - s6 * p1
+        sigma = 1.0 if k + d5 * t >= 0 else -1.0
+        q5 = math.atan2(sigma * p2, sigma * px)
+        _link(_CHAIN[4], q5, link)
+        _link(_CHAIN[5], q6, scratch[6])
+        _mul(link, scratch[6], t46)
+        _inv(t46, inv)
+        _mul(t06, inv, t04)
+        u0 = u1 = 0.0
+        for j in range(3):
+            v = SHOULDER[j] - t04[j, 3]
+            u0 += t04[j, 0] * v
+            u1 += t04[j, 1] * v
+        q4 = _Q4_OFFSET - math.atan2(u1, u0)
+        # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
+        r34 = scratch[7]
+        _link(_CHAIN[3], q4, r34)
+        r02 = r12 = r20 = r21 = r22 = 0.0
+        for c in range(3):
+            r02 += t04[0, c] * r34[2, c]
+            r12 += t04[1, c] * r34[2, c]
+            r20 += t04[2, c] * r34[0, c]
+            r21 += t04[2, c] * r34[1, c]
+            r22 += t04[2, c] * r34[2, c]
+        sb = math.hypot(r02, r12)
+        for side in range(2):
+            sign_b = 1.0 if side == 0 else -1.0
+            row = out[2 * b + side]
+            row[0] = math.atan2(sign_b * r12, sign_b * r02)
+            row[1] = math.atan2(sign_b * sb, r22)
+            row[2] = math.atan2(sign_b * r21, -sign_b * r20)
+            row[3], row[4], row[5], row[6] = q4, q5, q6, q7
+
+
+@numba.njit(cache=True)
+def _ik_rows(
+    targets: np.ndarray, q7: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = len(q7)
+    cand = np.empty((BRANCHES, n, 7))
+    good = np.zeros((BRANCHES, n), dtype=np.bool_)
+    scratch = np.empty((8, 4, 4))
+    links = np.empty((12, 4, 4))
+    pose = np.empty((4, 4))
+    rows = np.empty((BRANCHES, 7))
+    for i in range(n):
+        q7i = _wrap(q7[i], lower[6], upper[6])
+        if math.isnan(q7i):
+            continue
+        _solve_pair(targets[i], q7i, scratch, rows)
+        for b in range(BRANCHES):
+            ok = True
+            for j in range(7):
+                cand[b, i, j] = _wrap(rows[b, j], lower[j], upper[j])
+                ok = ok and not math.isnan(cand[b, i, j])
+            if not ok:
+                continue
+            _fk(cand[b, i], links, pose)
+            within = True  # every entry within tol (a NaN is not)
+            for x in range(4):
+                for y in range(4):
+                    within = within and abs(pose[x, y] - targets[i, x, y]) <= tol
+            good[b, i] = within
+    count = 0
+    for b in range(BRANCHES):
+        for i in range(n):
+            count += good[b, i]
+    sols = np.empty((count, 7))
+    which = np.empty(count, dtype=np.int64)
+    branch = np.empty(count, dtype=np.int64)
+    m = 0
+    for b in range(BRANCHES):
+        for i in range(n):
+            if good[b, i]:
+                sols[m] = cand[b, i]
+                which[m], branch[m] = i, b
+                m += 1
+    return sols, which, branch
 
 
 def flange_ik(
@@ -123,63 +281,20 @@ def flange_ik_rows(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`flange_ik_batch`, with each configuration's branch (0-7: t root, q6 branch, shoulder
     sign) beside its pair index. The answers are listed branch by branch, pair by pair within
-    a branch, so two calls' answers merge into the one call's order over both (`PlanningWorld.ik`)."""
-    q7 = _wrap(np.asarray(q7, float), lower[6], upper[6])
-    keep = ~np.isnan(q7)
-    q7, targets, index = q7[keep], np.asarray(targets, float)[keep], np.flatnonzero(keep)
-    if len(q7) == 0:
-        return np.zeros((0, 7)), np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-    t07 = targets @ _FLANGE_INV
-    t06 = t07 @ _inv(_link(*DH[6], q7))
-    r6, o6 = t06[:, :3, :3], t06[:, :3, 3]
-    p = np.einsum("mji,mj->mi", r6, SHOULDER - o6)  # O2 seen from O6, in frame 6
-    l24 = UPPER[0] ** 2 + UPPER[1] ** 2
-    l46 = FORE[0] ** 2 + FORE[1] ** 2
-    pp = np.einsum("mi,mi->m", p, p)
-    k = (l46 + pp - l24) / 2
-    # L46^2 t^2 + 2 d5 K t + K^2 - a5^2 |p|^2 = 0, t = O2's coordinate along joint 5's axis
-    d5, a5 = FORE
-    disc = (2 * d5 * k) ** 2 - 4 * l46 * (k**2 - a5**2 * pp)
-    root = np.sqrt(np.where(disc >= 0, disc, np.nan))
-    r = np.hypot(p[:, 0], p[:, 1])
-    phi = np.arctan2(p[:, 1], p[:, 0])
-    # the four (t root, q6 branch) answers side by side, (4, m) rows flattened: one numpy call per
-    # step for all of them (the arrays are small; calls, not arithmetic, are what cost)
-    t = np.stack([(-2 * d5 * k + sign_t * root) / (2 * l46) for sign_t in (1.0, 1.0, -1.0, -1.0)])
-    ratio = np.where(np.abs(t) <= r, t / np.where(r > 0, r, 1.0), np.nan)
-    base = np.arcsin(ratio)
-    q6 = (np.stack([base[0], np.pi - base[1], base[2], np.pi - base[3]]) - phi).ravel()
-    t, p4, k4, t06_4 = t.ravel(), np.tile(p, (4, 1)), np.tile(k, 4), np.tile(t06, (4, 1, 1))
-    c6, s6 = np.cos(q6), np.sin(q6)
-    px = c6 * p4[:, 0] - s6 * p4[:, 1]
-    sigma = np.where(k4 + d5 * t >= 0, 1.0, -1.0)
-    q5 = np.arctan2(sigma * p4[:, 2], sigma * px)
-    t46 = _link(*DH[4], q5) @ _link(*DH[5], q6)
-    t04 = t06_4 @ _inv(t46)
-    u = np.einsum("mji,mj->mi", t04[:, :3, :3], SHOULDER - t04[:, :3, 3])
-    q4 = np.arctan2(-UPPER[0], -UPPER[1]) - np.arctan2(u[:, 1], u[:, 0])
-    # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
-    r34 = _link(*DH[3], q4)[:, :3, :3]
-    r03 = t04[:, :3, :3] @ np.swapaxes(r34, 1, 2)
-    sb = np.hypot(r03[:, 0, 2], r03[:, 1, 2])
-    q7_4 = np.tile(q7, 4)
-    sols = []
-    for sign_b in (1.0, -1.0):
-        q2 = np.arctan2(sign_b * sb, r03[:, 2, 2])
-        q1 = np.arctan2(sign_b * r03[:, 1, 2], sign_b * r03[:, 0, 2])
-        q3 = np.arctan2(sign_b * r03[:, 2, 1], -sign_b * r03[:, 2, 0])
-        sols.append(np.stack([q1, q2, q3, q4, q5, q6, q7_4], axis=1).reshape(4, len(q7), 7))
-    # in the order (t root, q6 branch, shoulder sign), each block one row per target
-    sols = list(np.stack(sols, axis=1).reshape(8, len(q7), 7))
-    cand = np.concatenate(sols)
-    which = np.tile(index, len(sols))
-    branch = np.repeat(np.arange(len(sols)), len(index))
-    cand = _wrap(cand, np.asarray(lower, float), np.asarray(upper, float))  # every joint at once, element by element
-    ok = ~np.isnan(cand).any(axis=1)
-    cand, which, branch = cand[ok], which[ok], branch[ok]
-    if len(cand) == 0:
-        return cand, which, branch
-    goal = np.asarray(targets)[np.searchsorted(index, which)]
-    err = np.abs(flange_fk(cand) - goal).reshape(len(cand), -1).max(axis=1)
-    good = err <= tol
-    return cand[good], which[good], branch[good]
+    a branch, so two calls' answers merge into the one call's order over both (`PlanningWorld.ik`).
+
+    Every argument is copied to a writable C-ordered float array first: the compiled kernel is
+    then one specialisation, compiled once (a broadcast or read-only array would be another)."""
+    q7 = np.array(q7, dtype=np.float64, ndmin=1)
+    targets = np.array(np.broadcast_to(targets, (len(q7), 4, 4)), dtype=np.float64, order="C")
+    lower = np.array(lower, dtype=np.float64)
+    upper = np.array(upper, dtype=np.float64)
+    return _ik_rows(targets, q7, lower, upper, float(tol))
+
+
+def compile_kernels() -> None:
+    """Compiles the kernels now, or loads them from the on-disk cache, instead of at the first
+    IK call: `make setup` runs it, so a fresh clone's first plan and its test processes load
+    the machine code instead of each compiling it (about 10 s; docs/planning-world.md)."""
+    flange_ik_rows(np.eye(4)[None], np.zeros(1), np.full(7, -np.pi), np.full(7, np.pi))
+    flange_fk(np.zeros(7))

@@ -32,7 +32,7 @@ from shelfpick.execution.episode import run_episode
 from shelfpick.execution.grasping import plan_grasp
 from shelfpick.execution.ik import continued_ik, solve_ik
 from shelfpick.execution.motion import MotionError, PlanStats, cartesian_line, horizontal_grasp
-from shelfpick.execution.panda_ik import flange_fk, flange_ik
+from shelfpick.execution.panda_ik import flange_fk, flange_ik, flange_ik_rows
 from shelfpick.execution.planning_world import planning_world
 from shelfpick.execution.world import SimWorld
 from shelfpick.scene import PoseSigma
@@ -73,6 +73,33 @@ def test_hand_worked_flange_at_zero():
     t = flange_fk(np.zeros(7))
     assert t[:3, 3] == pytest.approx([0.088, 0.0, 0.333 + 0.316 + 0.384 - 0.107], abs=1e-12)
     assert t[:3, 2] == pytest.approx([0.0, 0.0, -1.0], abs=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(ARM, st.one_of(st.just(0.0), st.floats(-1.0, 1.0, allow_nan=False))), min_size=1, max_size=6))
+def test_a_batch_of_poses_answers_pair_by_pair_in_branch_order(world, pairs):
+    """The compiled kernel over distinct (flange pose, q7) pairs in one call, q7 the pose's own
+    or moved by up to 1 rad (past its limits too): each answer reaches its own pair's pose by
+    Pinocchio's model of the URDF (forward kinematics independent of the kernel's), the rows
+    come branch by branch and pair by pair within a branch, the shoulder's sign is the
+    branch's, and each pair's rows are those of a call on it alone, bit for bit (what
+    `PlanningWorld.ik` merges and `line_ik` splits)."""
+    pw = planning_world(world)
+    targets = np.array([flange_fk(q) for q, _ in pairs])
+    q7 = np.array([q[6] + move for q, move in pairs])
+    sols, which, branch = flange_ik_rows(targets, q7, LOWER, UPPER)
+    assert len(sols) >= sum(move == 0.0 for _, move in pairs)
+    key = branch * len(pairs) + which
+    assert np.all(np.diff(key) > 0)
+    assert np.all(sols[branch % 2 == 0, 1] >= 0.0) and np.all(sols[branch % 2 == 1, 1] <= 0.0)
+    for s, i in zip(sols, which):
+        pw.pinch_pose(s)  # Pinocchio's forward kinematics at s
+        flange = (pw.base.inverse() * pin.updateFramePlacement(pw.model, pw.data, pw.flange_frame)).homogeneous
+        assert np.abs(flange - targets[i]).max() <= 1e-9
+    for i in range(len(pairs)):
+        alone, alone_which, alone_branch = flange_ik_rows(targets[i : i + 1], q7[i : i + 1], LOWER, UPPER)
+        assert np.array_equal(sols[which == i], alone) and np.array_equal(branch[which == i], alone_branch)
+        assert np.all(alone_which == 0)
 
 
 @pytest.fixture(scope="module")

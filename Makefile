@@ -20,6 +20,7 @@ $(VENV)/.installed: pyproject.toml | system-packages
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[dev]'
+	$(BIN)/python -c 'from shelfpick.execution import line_newton; line_newton.warm()'  # numba compiles once, here
 	touch $@
 
 demo: setup

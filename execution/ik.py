@@ -12,10 +12,10 @@ from functools import lru_cache
 
 import numpy as np
 import pybullet as pb
-from scipy.linalg import lapack
 
 from shelfpick.config import MotionConfig
 from shelfpick.execution.collision import compiled
+from shelfpick.execution.line_newton import bounded_step
 from shelfpick.execution.world import SimWorld
 
 
@@ -93,39 +93,6 @@ def _jacobian(world: SimWorld, q: np.ndarray, pose_at_q, step: float) -> np.ndar
     return jac
 
 
-def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """x with a x = b, by LAPACK's dgesv (LU with partial pivoting), the routine np.linalg.solve
-    calls: the same answer to the bit (20 000 of 20 000 random damped 6x6 systems) at a quarter
-    of the cost, which on these small systems is numpy's per-call checks."""
-    _, _, x, info = lapack.dgesv(a, b)
-    if info != 0:
-        raise np.linalg.LinAlgError("singular matrix")
-    return x
-
-
-def bounded_step(q, jac, err, damp, lower, upper) -> np.ndarray:
-    """A damped least-squares step that leaves a joint at its limit out of the solve instead of
-    clipping it, so the other joints make up for it (clipping alone stalls the step there)."""
-    # the first solve with every joint in it, as the loop below would make it (jac * all-ones is
-    # jac): most steps stay inside the limits and end here
-    new = q + jac.T @ _solve(jac @ jac.T + damp, err)
-    over = (new < lower) | (new > upper)
-    if not over.any():
-        return new
-    free = ~over
-    q = np.where(over, np.clip(new, lower, upper), q)
-    for _ in range(len(q) - 1):
-        J = jac * free
-        dq = J.T @ _solve(J @ J.T + damp, err)
-        new = q + dq
-        over = free & ((new < lower) | (new > upper))
-        if not over.any():
-            return new
-        free &= ~over
-        q = np.where(over, np.clip(new, lower, upper), q)
-    return np.clip(q, lower, upper)
-
-
 def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list | None = None) -> np.ndarray | None:
     """The configuration reaching the next waypoint of a straight line, by damped Newton
     steps from the previous waypoint's, or None when they do not converge.
@@ -148,10 +115,11 @@ def line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig, jac: list
         size = float(np.linalg.norm(err))
         if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
             return q
-        if held[0] is None or size > 0.1 * last:
-            held[0] = _jacobian(world, q, pose, motion.line_ik_fd_step)
+        kept = held[0]
+        if kept is None or size > 0.1 * last:
+            kept = held[0] = _jacobian(world, q, pose, motion.line_ik_fd_step)
         last = size
-        q = bounded_step(q, held[0], err, damp, r.lower, r.upper)
+        q = bounded_step(q, kept, err, damp, r.lower, r.upper)
         err, pose = _pose_error(world, q, pos, orn)
     if np.linalg.norm(err[:3]) <= tol_p and np.linalg.norm(err[3:]) <= tol_o:
         return q
@@ -176,43 +144,30 @@ def _damping(damping: float) -> np.ndarray:
 
 
 def _compiled_line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig) -> np.ndarray | None:
-    """`line_step` on Pinocchio's kinematics: the same damped, limit-aware Newton steps with
-    the exact Jacobian (no finite differences) and a double-precision rotation error.
+    """`line_step` in the planning world: the same damped, limit-aware Newton steps with the
+    exact Jacobian (no finite differences) and a double-precision rotation error, compiled
+    (`line_newton`).
 
     The rotation error is the world-axes rotation vector log(R_goal R^T), which the
     Jacobian's angular rows (world axes) move; the Jacobian is computed only where a step is
-    taken. Written out on the planning world's model in one loop: a plan's straight lines take
-    thousands of these steps, and the calls between them cost as much as the kinematics.
-    Lengths are compared as math.sqrt of the dot product, which is what np.linalg.norm
-    computes for a vector, without its checks."""
-    import pinocchio as pin
-
+    taken."""
+    from shelfpick.execution.line_newton import newton_line_step
     from shelfpick.execution.planning_world import planning_world
 
     pw, r = planning_world(world), world.robot
-    model, data, frame = pw.model, pw.data, pw.pinch_frame
-    aligned = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    rot = _rotation(tuple(float(v) for v in orn))
-    tol_p, tol_o = motion.line_ik_position_tol, motion.line_ik_orientation_tol
-    damp = _damping(motion.line_ik_damping)
-    goal = np.asarray(pos)
-    q = np.asarray(q_prev, float).copy()
-    full = np.zeros(model.nq)  # the arm's joints first in the model, the fingers at 0 after them
-    n = len(q)
-    for k in range(motion.line_ik_iterations + 1):
-        full[:n] = q
-        pin.forwardKinematics(model, data, full)
-        m = pin.updateFramePlacement(model, data, frame)
-        dp = goal - m.translation
-        dw = pin.log3(rot @ m.rotation.T)
-        if math.sqrt(dp.dot(dp)) <= tol_p and math.sqrt(dw.dot(dw)) <= tol_o:
-            return q
-        if k == motion.line_ik_iterations:
-            return None
-        pin.computeJointJacobians(model, data, full)
-        jac = pin.getFrameJacobian(model, data, frame, aligned)[:, :n]
-        q = bounded_step(q, jac, np.concatenate((dp, dw)), damp, r.lower, r.upper)
-    return None
+    return newton_line_step(
+        q_prev,
+        pos,
+        _rotation(tuple(float(v) for v in orn)),
+        pw.base_matrix,
+        pw.pinch_in_flange_matrix,
+        r.lower,
+        r.upper,
+        motion.line_ik_iterations,
+        motion.line_ik_position_tol,
+        motion.line_ik_orientation_tol,
+        _damping(motion.line_ik_damping),
+    )
 
 
 def _reaches(world: SimWorld, q, pos, orn, motion: MotionConfig, fraction: float = 1.0) -> bool:

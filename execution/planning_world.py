@@ -110,6 +110,9 @@ class PlanningWorld:
         self.flange_in_7 = self.model.frames[self.flange_frame].placement
         self.pinch_in_7 = self.model.frames[self.pinch_frame].placement
         self.pinch_in_flange = self.flange_in_7.inverse() * self.pinch_in_7
+        # the same two as contiguous 4 x 4 arrays, as the compiled Newton steps take them
+        self.base_matrix = np.ascontiguousarray(base.homogeneous)
+        self.pinch_in_flange_matrix = np.ascontiguousarray(self.pinch_in_flange.homogeneous)
         # the arm's joints come first in the model's configuration, the fingers after them
         assert self.arm_idx == list(range(len(ARM_JOINTS)))
         self._no_fingers = np.zeros(self.model.nq - len(ARM_JOINTS))

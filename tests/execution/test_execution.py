@@ -521,7 +521,7 @@ def test_a_step_leaves_a_joint_at_its_limit_out_instead_of_stalling():
     """x moves with joints 0 and 1 alike; joint 0 stands at its upper limit. Clipping the plain
     least-squares step would move each by half and reach half-way; leaving joint 0 out of the
     solve moves joint 1 by the whole 1 cm."""
-    from shelfpick.execution.ik import bounded_step
+    from shelfpick.execution.line_newton import bounded_step
 
     jac = np.zeros((6, 7))
     jac[0, 0] = jac[0, 1] = 1.0

@@ -559,3 +559,76 @@ def test_a_lines_fallback_ik_answers_as_the_whole_sweep(world, compiled_config, 
     assert (whole is None) == (window is None)
     if whole is not None:
         assert np.array_equal(whole, window)
+
+
+def test_log3_on_hand_worked_rotations():
+    from scipy.spatial.transform import Rotation
+
+    from shelfpick.execution.line_newton import log3
+
+    assert np.allclose(log3(np.eye(3)), 0.0, atol=1e-15)
+    # a quarter turn about z, a tiny turn about x, and half turns (the axis's sign is free there)
+    for vec in ([0, 0, math.pi / 2], [1e-7, 0, 0], [0.3, -0.2, 0.1], [0, math.pi, 0], [math.pi, 0, 0]):
+        got = log3(Rotation.from_rotvec(vec).as_matrix())
+        if abs(np.linalg.norm(vec) - math.pi) < 1e-9:
+            got = got if np.dot(got, vec) > 0 else -got
+        assert got == pytest.approx(vec, abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(ARM, st.tuples(*(st.floats(-0.004, 0.004) for _ in range(3))))
+def test_compiled_newton_steps_reach_a_waypoint_pinocchio_agrees_with(world, q, shift):
+    """The compiled kinematics is Pinocchio's model (pinch pose to 1e-9), and a line's Newton
+    steps from q to a point a few millimetres off, the tool's orientation kept, end within the
+    line tolerances by Pinocchio's forward kinematics, inside the joint limits."""
+    from shelfpick.execution.line_newton import newton_line_step, pinch_matrix
+
+    pw, r = planning_world(world), world.robot
+    q = np.clip(q, r.lower, r.upper)
+    p, o = pw.pinch_pose(q)
+    pinch = pinch_matrix(q, pw.base_matrix, pw.pinch_in_flange_matrix)
+    assert np.abs(pinch[:3, 3] - p).max() < 1e-9
+    assert np.abs(pinch[:3, :3] - pin.Quaternion(o[3], *o[:3]).toRotationMatrix()).max() < 1e-9
+    goal = p + np.array(shift)
+    rot = pin.Quaternion(o[3], *o[:3]).toRotationMatrix()
+    step = newton_line_step(
+        q, goal, rot, pw.base_matrix, pw.pinch_in_flange_matrix, r.lower, r.upper, 8, 1e-6, 1e-5, 1e-4 * np.eye(6)
+    )
+    if step is None:  # near a singularity or a limit the steps may not get there: never a wrong answer
+        return
+    reached, turned = pw.pinch_pose(step)
+    assert np.linalg.norm(reached - goal) <= 1e-6
+    r_err = pin.Quaternion(turned[3], *turned[:3]).toRotationMatrix() @ rot.T
+    assert np.linalg.norm(pin.log3(r_err)) <= 1e-5
+    assert np.all(step >= r.lower) and np.all(step <= r.upper)
+
+
+def test_compiled_newton_steps_follow_a_line_from_home(world):
+    """From home, twenty 5 mm waypoints straight ahead with the tool's orientation kept: every
+    one is reached (most of them without leaving the fixed iterations) within the tolerances."""
+    from shelfpick.execution.line_newton import newton_line_step
+
+    pw, r = planning_world(world), world.robot
+    motion = world.config.sim.motion
+    q = np.array(world.config.sim.robot.home)
+    p, o = pw.pinch_pose(q)
+    rot = pin.Quaternion(o[3], *o[:3]).toRotationMatrix()
+    damp = motion.line_ik_damping**2 * np.eye(6)
+    for k in range(1, 21):
+        goal = p + np.array([0.0, -0.005 * k, 0.0])
+        q = newton_line_step(
+            q,
+            goal,
+            rot,
+            pw.base_matrix,
+            pw.pinch_in_flange_matrix,
+            r.lower,
+            r.upper,
+            motion.line_ik_iterations,
+            motion.line_ik_position_tol,
+            motion.line_ik_orientation_tol,
+            damp,
+        )
+        assert q is not None, k
+        reached, _ = pw.pinch_pose(q)
+        assert np.linalg.norm(reached - goal) <= motion.line_ik_position_tol

@@ -95,27 +95,41 @@ def bounds(piece: Piece) -> tuple[float, float, float, float]:
 
 
 def _point_rect_distance(px: float, py: float, rect: Rect) -> float:
-    ex, ey = rect.axes()
-    d = np.array([px - rect.cx, py - rect.cy])
-    lx, ly = abs(float(d @ ex)) - rect.hx, abs(float(d @ ey)) - rect.hy
+    c, s = math.cos(rect.yaw), math.sin(rect.yaw)
+    dx, dy = px - rect.cx, py - rect.cy
+    lx, ly = abs(dx * c + dy * s) - rect.hx, abs(dx * -s + dy * c) - rect.hy
     return math.hypot(max(lx, 0.0), max(ly, 0.0))
 
 
-def _segment_point_distance(a: Vector, b: Vector, p: Vector) -> float:
-    ab = b - a
-    t = float(np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0))
-    return float(np.linalg.norm(a + t * ab - p))
+def _corner_points(r: Rect) -> list[tuple[float, float]]:
+    """`Rect.corners` as plain floats, in its order: the rectangle-to-rectangle distance works
+    on 4 x 4 corner-edge pairs, where numpy's per-call cost was nearly all of its time."""
+    c, s = math.cos(r.yaw), math.sin(r.yaw)
+    out = []
+    for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+        ax, ay = sx * r.hx, sy * r.hy
+        out.append((r.cx + ax * c + ay * -s, r.cy + ax * s + ay * c))
+    return out
+
+
+def _segment_point_distance(a: tuple[float, float], b: tuple[float, float], p: tuple[float, float]) -> float:
+    abx, aby = b[0] - a[0], b[1] - a[1]
+    t = min(max(((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / (abx * abx + aby * aby), 0.0), 1.0)
+    dx, dy = a[0] + t * abx - p[0], a[1] + t * aby - p[1]
+    return math.sqrt(dx * dx + dy * dy)
 
 
 def _rects_overlap(a: Rect, b: Rect, eps: float) -> bool:
-    """Separating-axis test; projections must overlap by more than eps on every axis."""
-    ca, cb = np.array([a.cx, a.cy]), np.array([b.cx, b.cy])
-    ax, ay = a.axes()
-    bx, by = b.axes()
-    for axis in (ax, ay, bx, by):
-        ra = a.hx * abs(ax @ axis) + a.hy * abs(ay @ axis)
-        rb = b.hx * abs(bx @ axis) + b.hy * abs(by @ axis)
-        if abs((cb - ca) @ axis) >= ra + rb - eps:
+    """Separating-axis test; projections must overlap by more than eps on every axis (in plain
+    floats: four 2-vectors' dot products, where numpy's calls cost more than the arithmetic)."""
+    dx, dy = b.cx - a.cx, b.cy - a.cy
+    ca, sa = math.cos(a.yaw), math.sin(a.yaw)
+    cb, sb = math.cos(b.yaw), math.sin(b.yaw)
+    ax, ay, bx, by = (ca, sa), (-sa, ca), (cb, sb), (-sb, cb)
+    for u, v in (ax, ay, bx, by):
+        ra = a.hx * abs(ax[0] * u + ax[1] * v) + a.hy * abs(ay[0] * u + ay[1] * v)
+        rb = b.hx * abs(bx[0] * u + bx[1] * v) + b.hy * abs(by[0] * u + by[1] * v)
+        if abs(dx * u + dy * v) >= ra + rb - eps:
             return False
     return True
 
@@ -131,8 +145,8 @@ def distance(a: Piece, b: Piece) -> float:
     if _rects_overlap(a, b, 0.0):
         return 0.0
     best = math.inf
-    for p, q in ((a, b), (b, a)):
-        corners, other = p.corners(), q.corners()
+    ca, cb = _corner_points(a), _corner_points(b)
+    for corners, other in ((ca, cb), (cb, ca)):
         for c in corners:
             for i in range(4):
                 best = min(best, _segment_point_distance(other[i], other[(i + 1) % 4], c))

@@ -239,13 +239,14 @@ class CollisionChecker:
                 return k
         return len(qs)
 
-    def describe(self, q) -> str:
-        """What configuration q touches, for error messages."""
+    def describe(self, q, hits: list[tuple[int, int, float]] | None = None) -> str:
+        """What configuration q touches, for error messages; `hits`: its `collisions(q)` where
+        the caller has them already."""
         q = np.asarray(q)
         r = self.world.robot
         if np.any(q < r.lower) or np.any(q > r.upper):
             return "the joint limits"
-        names = sorted({self._name(b, link) for b, link, _ in self.collisions(q)})
+        names = sorted({self._name(b, link) for b, link, _ in (self.collisions(q) if hits is None else hits)})
         return ", ".join(names) or "nothing"
 
     def _name(self, body: int, link: int) -> str:

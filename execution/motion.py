@@ -77,8 +77,9 @@ class LineBlockedError(MotionError):
 
 def _blocked(world: SimWorld, checker: CollisionChecker, q, reached: list, steps: int) -> LineBlockedError:
     static = set(world.static.values())
-    shelf = all(b in static for b, _, _ in checker.collisions(q))
-    return LineBlockedError(f"straight segment collides with {checker.describe(q)}", reached, steps, shelf)
+    hits = checker.collisions(q)
+    shelf = all(b in static for b, _, _ in hits)
+    return LineBlockedError(f"straight segment collides with {checker.describe(q, hits)}", reached, steps, shelf)
 
 
 def horizontal_grasp(phi: float, flip: bool = False) -> np.ndarray:

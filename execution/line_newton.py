@@ -17,10 +17,7 @@ import math
 import numba
 import numpy as np
 
-from shelfpick.execution.panda_ik import DH, FLANGE_D
-
-# joints 1..7 as (a_{i-1}, d_i, cos alpha_{i-1}, sin alpha_{i-1})
-_CHAIN = np.array([(a, d, math.cos(alpha), math.sin(alpha)) for a, d, alpha in DH])
+from shelfpick.execution.panda_ik import CHAIN
 
 
 @numba.njit(cache=True)
@@ -38,25 +35,25 @@ def _times(a, b):  # pragma: no cover - compiled
 @numba.njit(cache=True)
 def _pinch_frames(q, base, tool, chain):  # pragma: no cover - compiled
     """Each joint's axis and a point on it (world frame), and the pinch point's pose (4 x 4):
-    base, the seven links Rx(alpha) Tx(a) Rz(q) Tz(d), the flange, then `tool` (pinch in flange)."""
+    base, the seven links Rx(alpha) Tx(a) Rz(q) Tz(d), the flange (the chain's eighth row, at
+    0), then `tool` (pinch in flange)."""
     t = base
     axes = np.empty((7, 3))
     points = np.empty((7, 3))
     link = np.zeros((4, 4))
     link[3, 3] = 1.0
-    for i in range(7):
+    for i in range(8):
         a, d, ca, sa = chain[i, 0], chain[i, 1], chain[i, 2], chain[i, 3]
-        c, s = math.cos(q[i]), math.sin(q[i])
+        c, s = (math.cos(q[i]), math.sin(q[i])) if i < 7 else (1.0, 0.0)
         link[0, 0], link[0, 1], link[0, 2], link[0, 3] = c, -s, 0.0, a
         link[1, 0], link[1, 1], link[1, 2], link[1, 3] = s * ca, c * ca, -sa, -sa * d
         link[2, 0], link[2, 1], link[2, 2], link[2, 3] = s * sa, c * sa, ca, ca * d
         t = _times(t, link)
-        for k in range(3):
-            axes[i, k] = t[k, 2]
-            points[i, k] = t[k, 3]
-    flange = np.eye(4)
-    flange[2, 3] = FLANGE_D
-    return axes, points, _times(_times(t, flange), tool)
+        if i < 7:
+            for k in range(3):
+                axes[i, k] = t[k, 2]
+                points[i, k] = t[k, 3]
+    return axes, points, _times(t, tool)
 
 
 @numba.njit(cache=True)
@@ -191,7 +188,7 @@ def newton_line_step(
         np.ascontiguousarray(rot, np.float64),
         base,
         tool,
-        _CHAIN,
+        CHAIN,
         lower,
         upper,
         int(iterations),
@@ -222,12 +219,12 @@ def bounded_step(
 def pinch_matrix(q: np.ndarray, base: np.ndarray, tool: np.ndarray) -> np.ndarray:
     """The pinch point's pose (4 x 4, world frame) at arm configuration q, by the compiled chain
     the Newton steps use."""
-    return _pinch_frames(np.asarray(q, np.float64), base, tool, _CHAIN)[2]
+    return _pinch_frames(np.asarray(q, np.float64), base, tool, CHAIN)[2]
 
 
-def warm() -> None:
-    """Compile every kernel here now (numba compiles on first call, some seconds, and keeps the
-    machine code on disk): `make setup` calls it, so the first plan does not pay for it."""
+def compile_kernels() -> None:
+    """Compiles the kernels now, or loads them from the on-disk cache (`panda_ik.compile_kernels`
+    says why `make setup` runs it)."""
     eye, q = np.eye(4), np.zeros(7)
     limit = np.full(7, np.pi)
     newton_line_step(q, np.zeros(3), np.eye(3), eye, eye, -limit, limit, 1, 1e-6, 1e-5, np.eye(6))

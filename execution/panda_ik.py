@@ -51,9 +51,10 @@ _A = np.array([a for a, _, _ in DH] + [0.0])
 _D = np.array([d for _, d, _ in DH] + [FLANGE_D])
 _CA = np.array([np.cos(alpha) for _, _, alpha in DH] + [1.0])
 _SA = np.array([np.sin(alpha) for _, _, alpha in DH] + [0.0])
-# the same, one row (a, d, cos alpha, sin alpha) per link: a link passed as its row, not its
-# index, keeps `_link` one compiled function (numba compiles one per literal integer argument)
-_CHAIN = np.stack((_A, _D, _CA, _SA), axis=1)
+# the same, one row (a, d, cos alpha, sin alpha) per link, joints 1..7 then the flange: a link
+# passed as its row, not its index, keeps `_link` one compiled function (numba compiles one per
+# literal integer argument); the line's Newton steps (`line_newton`) walk the same rows
+CHAIN = np.stack((_A, _D, _CA, _SA), axis=1)
 _L24 = UPPER[0] ** 2 + UPPER[1] ** 2
 _L46 = FORE[0] ** 2 + FORE[1] ** 2
 _Q4_OFFSET = float(np.arctan2(-UPPER[0], -UPPER[1]))  # where O2 lies in frame 4 at q4 = 0
@@ -67,7 +68,7 @@ BRANCHES = 8
 
 @numba.njit(cache=True)
 def _link(link: np.ndarray, q: float, out: np.ndarray) -> None:
-    """The transform Rx(alpha) Tx(a) Rz(q) Tz(d) of the link (a row of `_CHAIN`) into out (4, 4)."""
+    """The transform Rx(alpha) Tx(a) Rz(q) Tz(d) of the link (a row of `CHAIN`) into out (4, 4)."""
     c, s = math.cos(q), math.sin(q)
     a, d, ca, sa = link[0], link[1], link[2], link[3]
     out[0, 0], out[0, 1], out[0, 2], out[0, 3] = c, -s, 0.0, a
@@ -105,8 +106,8 @@ def _fk(q: np.ndarray, links: np.ndarray, out: np.ndarray) -> None:
     pairwise, ((01)(23))((45)(67)), as the vectorised version before grouped them (links is
     scratch, (12, 4, 4))."""
     for j in range(7):
-        _link(_CHAIN[j], q[j], links[j])
-    _link(_CHAIN[7], 0.0, links[7])
+        _link(CHAIN[j], q[j], links[j])
+    _link(CHAIN[7], 0.0, links[7])
     for j in range(4):
         _mul(links[2 * j], links[2 * j + 1], links[8 + j])
     _mul(links[8], links[9], links[0])
@@ -145,10 +146,10 @@ def _solve_pair(target: np.ndarray, q7: float, scratch: np.ndarray, out: np.ndar
     where a branch has no answer; not yet wrapped into the limits nor checked (scratch is
     (8, 4, 4))."""
     link, inv, t07, t06, t46, t04 = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
-    _link(_CHAIN[7], 0.0, link)
+    _link(CHAIN[7], 0.0, link)
     _inv(link, inv)
     _mul(target, inv, t07)
-    _link(_CHAIN[6], q7, link)
+    _link(CHAIN[6], q7, link)
     _inv(link, inv)
     _mul(t07, inv, t06)
     # O2 seen from O6, in frame 6
@@ -179,8 +180,8 @@ def _solve_pair(target: np.ndarray, q7: float, scratch: np.ndarray, out: np.ndar
         px = c6 * p0 - s6 * p1
         sigma = 1.0 if k + d5 * t >= 0 else -1.0
         q5 = math.atan2(sigma * p2, sigma * px)
-        _link(_CHAIN[4], q5, link)
-        _link(_CHAIN[5], q6, scratch[6])
+        _link(CHAIN[4], q5, link)
+        _link(CHAIN[5], q6, scratch[6])
         _mul(link, scratch[6], t46)
         _inv(t46, inv)
         _mul(t06, inv, t04)
@@ -192,7 +193,7 @@ def _solve_pair(target: np.ndarray, q7: float, scratch: np.ndarray, out: np.ndar
         q4 = _Q4_OFFSET - math.atan2(u1, u0)
         # R03 = R04 Rz(-q4) Rx(-pi/2) = Rz(q1) Ry(q2) Rz(q3)
         r34 = scratch[7]
-        _link(_CHAIN[3], q4, r34)
+        _link(CHAIN[3], q4, r34)
         r02 = r12 = r20 = r21 = r22 = 0.0
         for c in range(3):
             r02 += t04[0, c] * r34[2, c]

@@ -151,6 +151,12 @@ replan:                             # a plan-once algorithm (global, optimal, ..
                                     # decides on every look, profits from an object nudged or freed); false: plan once
   max_shift: 0.003                  # m: moved, when this much farther in the plane than the plan had it ...
   max_turn_deg: 3.0                 # ... or turned this much (a cylinder's turn shows nowhere and does not count)
+  shorter: true                     # with enabled: after a removal that moved nothing beyond the tolerance, plan again
+                                    # on the poses as they are all the same, and take the new plan only when it removes
+                                    # strictly fewer than what is left of the plan followed (that one was checked by the
+                                    # arm when made and still stands); K then never grows against planning once, and
+                                    # shrinks where the shelf as it is allows a shorter plan. false: plan again only on
+                                    # a move beyond the tolerance
 render:
   width: 480
   height: 360

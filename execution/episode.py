@@ -23,7 +23,7 @@ from shelfpick.config import Config
 from shelfpick.errors import PerceptionError
 from shelfpick.execution.drift import moved_objects
 from shelfpick.execution.gif import GifRecorder
-from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
+from shelfpick.execution.motion import MotionError, PlanStats, ompl_queries, rewind_ompl, seed_ompl
 from shelfpick.execution.perceivers import Perceiver
 from shelfpick.execution.removal import EpisodeFailure, execute_removal
 from shelfpick.execution.world import SimWorld
@@ -32,7 +32,7 @@ from shelfpick.frame import Frame
 from shelfpick.perception.scene_build import make_valid
 from shelfpick.perception.track import LookTracker
 from shelfpick.planning.plan import PlanResult
-from shelfpick.planning.policies import Hooks, Policy, make_policy
+from shelfpick.planning.policies import Hooks, Policy, Replanned, make_policy
 from shelfpick.scene import Scene
 
 
@@ -49,12 +49,15 @@ class StepReport:
 
 @dataclass
 class ReplanReport:
-    """A plan-once policy's plan made again after a removal that moved objects."""
+    """A plan-once policy's plan made again after a removal: one that moved objects, or any
+    with `sim.replan.shorter`."""
 
-    after: str  # the removal that moved them
-    moved: list[str]  # the objects beyond the tolerance (`sim.replan`)
-    plan: list[str] | None  # the new plan's removals, the target last; None: no valid plan, the old one kept
+    after: str  # the removal made before it
+    moved: list[str]  # the objects beyond the tolerance (`sim.replan`); none: planned again for a shorter plan
+    plan: list[str] | None  # the new plan's removals, the target last; None: no valid plan
     reason: str = ""  # why there was no valid plan
+    adopted: bool = False  # it replaced the rest of the plan followed; else that rest was kept
+    left: int = 0  # removals left of the plan followed, the target included
 
 
 @dataclass
@@ -74,7 +77,7 @@ class EpisodeResult:
     tub_inner: list[float] = field(default_factory=list)  # x0, x1, y0, y1 of the drop-off tub
     perception_time_s: float = 0.0  # closed loop only: time spent perceiving
     no_plan: bool = False  # failed for want of a plan, not of an action
-    replans: list[ReplanReport] = field(default_factory=list)  # plan-once only: plans made again on moved objects
+    replans: list[ReplanReport] = field(default_factory=list)  # plan-once only: plans made again after removals
 
     @property
     def k(self) -> int:
@@ -269,38 +272,58 @@ class _Loop:
         """A plan-once policy's plan, on `belief`: at the start, or again `after` a step found
         no grasp for the plan's next object where it now stands."""
         plan = self.timed_plan(belief, self.policy.begin)
+        assert plan is not None, "a plan-once policy plans at the start"
         if not plan.valid:
             again = f" (planned again after {after})" if after else ""
             raise EpisodeFailure(f"no plan: {plan.reason}{again}", no_plan=True)
 
-    def timed_plan(self, belief: Scene, make: Callable[[Scene, Hooks], PlanResult | None]) -> PlanResult:
+    def timed_plan(self, belief: Scene, make: Callable[[Scene, Hooks], PlanResult | None]) -> PlanResult | None:
         """A plan-once policy's plan on `belief` (`make`: its `begin` or `replan`), its search
-        time and its motion checks' time each counted where the episode reports them."""
+        time and its motion checks' time each counted where the episode reports them; None
+        where `make` made none."""
         with self.world.planning(belief, follow_arm=False) as hooks:
             t0 = time.perf_counter()
             plan = make(belief, hooks)
-            assert plan is not None
-            self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
-            self.result.motion_time_s += plan.motion_time_s
+            if plan is not None:
+                self.result.planning_time_s += time.perf_counter() - t0 - plan.motion_time_s
+                self.result.motion_time_s += plan.motion_time_s
         return plan
 
     def replan_if_moved(self, belief: Scene, after: str) -> Scene:
         """The belief the rest of the episode acts on after removing `after`: `belief` (the
-        plan's own poses) while nothing moved beyond the tolerance, else the shelf as it is now
-        with the policy's plan made again on it, where that gives a valid plan."""
+        plan's own poses) while the plan followed stands, else the shelf as it is now with the
+        policy's plan made again on it. A removal that moved an object beyond the tolerance
+        makes any valid new plan stand; with `sim.replan.shorter` one made after any other
+        removal stands only when it removes fewer than the rest of the plan followed."""
         tol = self.config.sim.replan
         now = self.world.watch(self.present) if tol.enabled else None
         if now is None:
             return belief
         moved = moved_objects(belief, now, tol.max_shift, tol.max_turn_deg)
-        if not moved:
+        if not (moved or tol.shorter):
             return belief
-        plan = self.timed_plan(now, self.policy.replan)
-        if plan.valid:
-            self.result.replans.append(ReplanReport(after, moved, list(plan.sequence)))
-        else:
-            self.result.replans.append(ReplanReport(after, moved, None, plan.reason or ""))
-        return now if plan.valid else belief
+        shorter = not moved
+        made: list[Replanned | None] = []
+
+        def replan(scene: Scene, hooks: Hooks) -> PlanResult | None:
+            made.append(self.policy.replan(scene, hooks, shorter=shorter))
+            return None if made[0] is None else made[0].plan
+
+        mark = ompl_queries()
+        self.timed_plan(now, replan)
+        again = made[0]
+        if shorter and (again is None or not again.adopted):
+            # the plan followed goes on as if no plan had been made again: its grasps draw the
+            # motion planner's seeds they would have drawn, with no answer of the hook's kept
+            rewind_ompl(mark)
+            self.world.forget()
+        if again is None:
+            return belief
+        plan = again.plan
+        sequence = list(plan.sequence) if plan.valid else None
+        report = ReplanReport(after, moved, sequence, plan.reason or "", again.adopted, again.left)
+        self.result.replans.append(report)
+        return now if again.adopted else belief
 
     def step(self, belief: Scene | None) -> tuple[Scene, str, str]:
         """Decide one removal (looking again where the policy may), plan its grasp, carry it

@@ -40,6 +40,17 @@ def seed_ompl(seed: int) -> None:
     _STREAM["seed"], _STREAM["query"] = int(seed), 0
 
 
+def ompl_queries() -> int:
+    """How many OMPL queries the episode's stream has seeded so far (a mark for `rewind_ompl`)."""
+    return _STREAM["query"]
+
+
+def rewind_ompl(mark: int) -> None:
+    """Seed the next queries as if none had run since `mark`: checks whose answers were not
+    taken (a plan made again and not adopted) then leave the rest of the episode as it was."""
+    _STREAM["query"] = mark
+
+
 def _reseed() -> None:
     k = _STREAM["query"]
     _STREAM["query"] += 1

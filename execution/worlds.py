@@ -79,6 +79,12 @@ class SharedWorld:
         self._poses = poses
         yield self.hooks
 
+    def forget(self) -> None:
+        """Drop the hook's answers, as the next planning would on any other poses: a plan made
+        again and not adopted then leaves nothing behind for the plan followed."""
+        self.hook.forget()
+        self._poses = {}
+
     def plan_grasp(
         self, hooks: WorldHooks, decision: Decision, policy: Policy, belief: Scene, present: list[str], stats: PlanStats
     ) -> tuple[GraspMotion, np.random.Generator]:
@@ -129,6 +135,10 @@ class TwinWorld:
     def watch(self, present: list[str]) -> Scene | None:
         """None: a plan-once policy acting on perception keeps to its one look (another would
         cost a perception, and its noise alone would read as objects moved)."""
+        return None
+
+    def forget(self) -> None:
+        """Nothing to drop: every planning builds its world and hook afresh."""
         return None
 
     @contextmanager

@@ -28,6 +28,7 @@ _EXPORTS = {
     "Decision": "policies",
     "Hooks": "policies",
     "Policy": "policies",
+    "Replanned": "policies",
     "check_algorithm": "policies",
     "make_policy": "policies",
     "plan_with": "policies",

@@ -71,6 +71,16 @@ class Decision:
     gone: tuple[str, ...] | None = None
 
 
+@dataclass
+class Replanned:
+    """A plan-once policy's plan made again after removals, and whether it replaced the rest
+    of the plan it was following."""
+
+    plan: PlanResult
+    adopted: bool
+    left: int  # removals left of the plan followed when this one was made, the target included
+
+
 class Policy(Protocol):
     """One algorithm's behaviour in the loop; a fresh policy per episode (it may hold state)."""
 
@@ -93,9 +103,10 @@ class Policy(Protocol):
         """The next removal on the current belief."""
         ...
 
-    def replan(self, belief: Scene, hooks: Hooks) -> PlanResult | None:
+    def replan(self, belief: Scene, hooks: Hooks, shorter: bool = False) -> Replanned | None:
         """A plan-once policy's plan made again on `belief` (the shelf after some removals),
-        taken in place of the rest of its plan when it is valid; None for the online ones."""
+        taken in place of the rest of its plan when it is valid and, with `shorter`, removes
+        fewer than that rest; None where no plan was made (the online ones)."""
         ...
 
     def grasp_model(self, belief: Scene, oid: str) -> GraspModel:
@@ -125,7 +136,7 @@ class _Base:
     def begin(self, belief: Scene, hooks: Hooks) -> PlanResult | None:
         return None
 
-    def replan(self, belief: Scene, hooks: Hooks) -> PlanResult | None:
+    def replan(self, belief: Scene, hooks: Hooks, shorter: bool = False) -> Replanned | None:
         return None
 
     def grasp_model(self, belief: Scene, oid: str) -> GraspModel:
@@ -151,14 +162,23 @@ class PlanOnce(_Base):
         self.planned_on = None
         return plan
 
-    def replan(self, belief: Scene, hooks: Hooks) -> PlanResult:
+    def replan(self, belief: Scene, hooks: Hooks, shorter: bool = False) -> Replanned | None:
         """Without a valid plan from here, the rest of the old plan stands: it was valid on
-        the scene it was made on, and the arm may still carry it out."""
+        the scene it was made on, and the arm may still carry it out. With `shorter` it
+        stands too unless the new plan removes strictly fewer: the hook's answers in
+        borderline states differ by fractions of a millimetre, and a plan made again on
+        every small shift takes the worse ones as readily as the better (4200671578 at
+        N = 13, docs/results.md); where only the target is left, nothing is shorter and no
+        plan is made (None)."""
+        left = len(self.queue)
+        if shorter and left <= 1:
+            return None
         plan = plan_scene(belief, self.name, self.config, feasible=hooks.hook(), reference=False)
-        if plan.valid:
+        adopted = plan.valid and (not shorter or len(plan.sequence) < left)
+        if adopted:
             self.queue = list(plan.sequence)
             self.planned_on = belief.ids
-        return plan
+        return Replanned(plan, adopted, left)
 
     def decide(self, belief: Scene, hooks: Hooks) -> Decision:
         # none of the hook's checks run here: the plan was checked when it was made

@@ -507,6 +507,7 @@ class ReplanConfig(_Strict):
     enabled: bool
     max_shift: float = Field(gt=0)
     max_turn_deg: float = Field(gt=0)
+    shorter: bool  # with `enabled`: plan again after every removal, taken only when it removes fewer
 
 
 class RenderConfig(_Strict):

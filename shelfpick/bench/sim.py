@@ -58,7 +58,9 @@ def _episode(args) -> dict:
         # removals chosen with the hook, and how many of them the arm then carried out
         "steps_tried": len(r.steps),
         "steps_ok": sum(s.outcome in ("removed", "retrieved") for s in r.steps),
-        "replans": len(r.replans),  # plan-once: plans made again after a removal moved objects (sim.replan)
+        # plan-once: plans made again after removals (sim.replan), and those that replaced the plan
+        "replans": len(r.replans),
+        "replans_adopted": sum(p.adopted for p in r.replans),
     }
 
 

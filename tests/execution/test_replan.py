@@ -150,9 +150,18 @@ def test_a_plan_once_algorithm_plans_again_when_a_removal_moved_a_neighbour(tmp_
         assert r.replans == []
 
 
-def test_where_nothing_moved_the_episode_is_the_same_with_re_planning_on_or_off(tmp_path):
-    on = run_episode(_two_blockers(), "global", cfg_with(tmp_path, sim={"replan": {"enabled": True}}), seed=0)
+@pytest.mark.parametrize("shorter", [False, True])
+def test_where_nothing_moved_the_episode_is_the_same_with_re_planning_on_or_off(tmp_path, shorter):
+    """Nothing moved, so nothing is planned again on a move; with `shorter` the plan made again
+    after a removes as many (b, then the target) and is not taken, and the episode goes on
+    exactly as the one planned once, to the last body's pose."""
+    on_cfg = cfg_with(tmp_path, sim={"replan": {"enabled": True, "shorter": shorter}})
+    on = run_episode(_two_blockers(), "global", on_cfg, seed=0)
     off = run_episode(_two_blockers(), "global", cfg_with(tmp_path, sim={"replan": {"enabled": False}}), seed=0)
-    assert on.success and on.replans == []
+    assert on.success
+    if shorter:
+        assert on.replans == [episode.ReplanReport("a", [], ["b", "t"], "", adopted=False, left=2)]
+    else:
+        assert on.replans == []
     assert [(s.object, s.outcome) for s in on.steps] == [(s.object, s.outcome) for s in off.steps]
     assert on.final_positions == off.final_positions

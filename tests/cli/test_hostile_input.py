@@ -134,8 +134,9 @@ def test_other_commands_read_scenes_within_bounds(tmp_path, command):
         (b"planner:\n  optimal:\n    max_nodes: true\n", "planner.optimal.max_nodes: a boolean is not a number"),
         (b"pipeline:\n  noise:\n    xy: .nan\n", "pipeline.noise.xy: Input should be a finite number"),
         (b"pipeline:\n  noise:\n    size: 1000000000.0\n", "pipeline.noise.size"),
+        (b"sim:\n  replan:\n    shorter: sometimes\n", "sim.replan.shorter: Input should be a valid boolean"),
     ],
-    ids=["deep", "binary", "duplicate", "bool", "nan", "huge-noise"],
+    ids=["deep", "binary", "duplicate", "bool", "nan", "huge-noise", "replan-shorter"],
 )
 def test_bad_config_files_are_messages(tmp_path, good, content, message):
     cfg = tmp_path / "c.yaml"

@@ -7,6 +7,8 @@ import math
 
 import pybullet as pb
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from shelfpick.execution import episode
 from shelfpick.execution.drift import moved_objects, turn
@@ -92,16 +94,82 @@ def test_a_plan_made_again_replaces_the_rest_of_the_plan_only_when_it_is_valid(c
     left = scene.without(["a"])
     plan_scene = policies.plan_scene
     monkeypatch.setattr(policies, "plan_scene", lambda *a, **k: PlanResult("global", "t", [], False, "failed", "none"))
-    assert not policy.replan(left, hooks).valid
+    again = policy.replan(left, hooks)
+    assert not again.plan.valid and not again.adopted
     kept = policy.decide(left, hooks)
     assert (kept.object, kept.gone) == ("b", None)  # the old plan goes on
     monkeypatch.setattr(policies, "plan_scene", plan_scene)
     # b knocked to the shelf's front corner: nothing stands between the target and the front
     knocked = _shelf(left.get("t"), cyl("b", 0.22, 0.06, r=0.03, h=0.12))
-    assert policy.replan(knocked, hooks).sequence == ["t"]
+    again = policy.replan(knocked, hooks)
+    assert (again.plan.sequence, again.adopted, again.left) == (["t"], True, 1)
     again = policy.decide(knocked, hooks)
     # the new plan's model has nothing gone yet: its hook answered under that state
     assert (again.object, again.gone) == ("t", ())
+
+
+def test_a_shorter_plan_made_again_is_taken_and_one_as_long_is_not(config):
+    """The target behind a and b: after a, the rest of the plan is b, then the target (2). On
+    the shelf as it stands the model plans b, the target again (as long: kept, the old plan's
+    state goes on); with b pushed off the target's way, the target alone (shorter: taken)."""
+    from shelfpick.planning import policies
+
+    scene, hooks = _two_blockers(), _ModelHooks()
+    policy = policies.make_policy("global", config)
+    policy.begin(scene, hooks)
+    assert policy.decide(scene, hooks).object == "a"
+    left = scene.without(["a"])
+    same = policy.replan(left, hooks, shorter=True)
+    assert (same.plan.sequence, same.adopted, same.left) == (["b", "t"], False, 2)
+    kept = policy.decide(left, hooks)
+    assert (kept.object, kept.gone) == ("b", None)
+    # now only the target is left of the plan: nothing can be shorter, and nothing is planned
+    assert policy.replan(left.without(["b"]), hooks, shorter=True) is None
+
+    policy = policies.make_policy("global", config)
+    policy.begin(scene, hooks)
+    policy.decide(scene, hooks)
+    knocked = _shelf(left.get("t"), cyl("b", 0.22, 0.06, r=0.03, h=0.12))
+    fewer = policy.replan(knocked, hooks, shorter=True)
+    assert (fewer.plan.sequence, fewer.adopted, fewer.left) == (["t"], True, 2)
+    assert (policy.decide(knocked, hooks).object, policy.queue) == ("t", [])
+
+
+@settings(max_examples=60)
+@given(
+    left=st.integers(min_value=1, max_value=6),
+    new=st.integers(min_value=1, max_value=8),
+    valid=st.booleans(),
+    shorter=st.booleans(),
+)
+def test_the_rest_of_the_plan_is_replaced_exactly_when_the_rule_says(config, left, new, valid, shorter):
+    """Whatever plans the search returns: a valid one replaces the rest of the plan, and with
+    `shorter` only one removing strictly fewer; what is followed next is the plan that stands.
+    So with `shorter` the removals still to come never grow."""
+    from shelfpick.planning import policies
+    from shelfpick.planning.plan import PlanResult
+
+    old = [f"o{i}" for i in range(left - 1)] + ["t"]
+    made = [f"n{i}" for i in range(new - 1)] + ["t"] if valid else []
+    with pytest.MonkeyPatch.context() as mp:
+        answers = iter([old, made])
+
+        def search(scene, *args, **kwargs):
+            seq = next(answers)
+            return PlanResult("global", "t", seq, bool(seq), "ok" if seq else "failed")
+
+        mp.setattr(policies, "plan_scene", search)
+        policy = policies.make_policy("global", config)
+        policy.begin(_two_blockers(), _ModelHooks())
+        again = policy.replan(_two_blockers(), _ModelHooks(), shorter=shorter)
+    if shorter and left == 1:
+        assert again is None and policy.queue == old
+        return
+    assert again is not None and again.left == left
+    assert again.adopted == (valid and (not shorter or new < left))
+    assert policy.queue == (made if again.adopted else old)
+    if shorter:
+        assert len(policy.queue) <= left
 
 
 # -- in an episode -------------------------------------------------------------------------------
@@ -131,20 +199,30 @@ def _push_b_aside_after_a(monkeypatch):
     monkeypatch.setattr(episode, "execute_removal", knocking)
 
 
-@pytest.mark.parametrize("enabled", [True, False])
-def test_a_plan_once_algorithm_plans_again_when_a_removal_moved_a_neighbour(tmp_path, monkeypatch, enabled):
+@pytest.mark.parametrize(
+    ("replan", "moved"),
+    [
+        ({"enabled": True}, ["b"]),
+        # b's move within a tolerance this wide: planned again only because of `shorter`
+        ({"enabled": True, "shorter": True, "max_shift": 0.5, "max_turn_deg": 90.0}, []),
+        ({"enabled": False}, None),
+    ],
+    ids=["moved", "shorter", "off"],
+)
+def test_a_plan_once_algorithm_plans_again_when_a_removal_moved_a_neighbour(tmp_path, monkeypatch, replan, moved):
     """With `sim.replan` the plan is made again by the same algorithm on the shelf as it now
     is, the removal done kept: b is out of the way and the target comes next (K = 1). Without
     it, the paper's plan once: b is taken out where it now stands (K = 2)."""
     _push_b_aside_after_a(monkeypatch)
     # the judge holds b to its start, and the test, not the arm, moved it
-    cfg = cfg_with(tmp_path, sim={"replan": {"enabled": enabled}, "judge": {"max_shift": 0.5}})
+    cfg = cfg_with(tmp_path, sim={"replan": replan, "judge": {"max_shift": 0.5}})
     r = run_episode(_two_blockers(), "optimal", cfg, seed=0)
     assert r.success, r.cause
-    if enabled:
+    if moved is not None:
         assert [s.object for s in r.steps] == ["a", "t"]
         assert len(r.replans) == 1
-        assert (r.replans[0].after, r.replans[0].moved, r.replans[0].plan) == ("a", ["b"], ["t"])
+        got = r.replans[0]
+        assert (got.after, got.moved, got.plan, got.adopted, got.left) == ("a", moved, ["t"], True, 2)
     else:
         assert [s.object for s in r.steps] == ["a", "b", "t"]
         assert r.replans == []

@@ -126,6 +126,12 @@ def run(
     config: Config,
     progress: bool = True,
 ) -> MotionBench:
+    from shelfpick.execution import line_newton, panda_ik
+
+    # numba loads its compiled kernels at their first call in a process (0.3-0.5 s): not a
+    # grasp's cost, so done before any timing
+    panda_ik.compile_kernels()
+    line_newton.compile_kernels()
     rows: list[dict] = []
     bar = tqdm(
         total=len(worlds) * instances * (1 + len(plan_ns)), desc="bench motion", unit="scene", disable=not progress

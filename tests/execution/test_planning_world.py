@@ -624,38 +624,26 @@ def test_compiled_newton_steps_reach_a_waypoint_pinocchio_agrees_with(world, q, 
     if step is None:  # near a singularity or a limit the steps may not get there: never a wrong answer
         return
     reached, turned = pw.pinch_pose(step)
-    assert np.linalg.norm(reached - goal) <= 1e-6
+    # within the tolerances by the compiled chain, which is Pinocchio's to 1e-9 (above)
+    assert np.linalg.norm(reached - goal) <= 1e-6 + 1e-9
     r_err = pin.Quaternion(turned[3], *turned[:3]).toRotationMatrix() @ rot.T
-    assert np.linalg.norm(pin.log3(r_err)) <= 1e-5
+    assert np.linalg.norm(pin.log3(r_err)) <= 1e-5 + 1e-9
     assert np.all(step >= r.lower) and np.all(step <= r.upper)
 
 
 def test_compiled_newton_steps_follow_a_line_from_home(world):
-    """From home, twenty 5 mm waypoints straight ahead with the tool's orientation kept: every
-    one is reached (most of them without leaving the fixed iterations) within the tolerances."""
-    from shelfpick.execution.line_newton import newton_line_step
+    """From home, twenty 5 mm waypoints straight ahead with the tool's orientation kept, each by
+    the line's Newton steps from the one before (`ik.line_step` in the compiled world): every
+    one is reached within the line tolerances."""
+    from shelfpick.execution.ik import line_step
 
-    pw, r = planning_world(world), world.robot
+    pw = planning_world(world)
     motion = world.config.sim.motion
     q = np.array(world.config.sim.robot.home)
     p, o = pw.pinch_pose(q)
-    rot = pin.Quaternion(o[3], *o[:3]).toRotationMatrix()
-    damp = motion.line_ik_damping**2 * np.eye(6)
     for k in range(1, 21):
         goal = p + np.array([0.0, -0.005 * k, 0.0])
-        q = newton_line_step(
-            q,
-            goal,
-            rot,
-            pw.base_matrix,
-            pw.pinch_in_flange_matrix,
-            r.lower,
-            r.upper,
-            motion.line_ik_iterations,
-            motion.line_ik_position_tol,
-            motion.line_ik_orientation_tol,
-            damp,
-        )
+        q = line_step(world, q, goal, o, motion)
         assert q is not None, k
         reached, _ = pw.pinch_pose(q)
         assert np.linalg.norm(reached - goal) <= motion.line_ik_position_tol

@@ -234,20 +234,25 @@ def closed_form_ik(
 
     pw = planning_world(world)
     r = world.robot
-    refs = [np.asarray(s_, float) for s_ in (seeds or [])]
-    while rng is not None and len(refs) < motion.ik_attempts:
-        refs.append(rng.uniform(r.lower, r.upper))
-    if not refs:
+    given = [np.asarray(s_, float) for s_ in (seeds or [])]
+    draws = max(0, motion.ik_attempts - len(given))
+    if rng is not None and draws:
+        # one call for every random seed: the same numbers, in the same order, as one call per seed
+        given += list(rng.uniform(r.lower, r.upper, size=(draws, len(r.lower))))
+    refs = np.array(given)
+    if len(refs) == 0:
         return None
     sweep = q7_sweep(r.lower[6], r.upper[6], motion.ik_q7_step)
-    sols = pw.ik(pos, orn, sweep, np.array([q[6] for q in refs]))
+    sols = pw.ik(pos, orn, sweep, refs[:, 6].copy())
     if len(sols) == 0:
         return None
-    tried = np.zeros(len(sols), dtype=bool)
-    for ref in refs:
-        dist = np.where(tried, np.inf, np.linalg.norm(sols - ref, axis=1))
-        k = int(np.argmin(dist))
-        if not np.isfinite(dist[k]):
+    # each seed's solutions nearest first (ties: the lower index, as argmin takes), all at once;
+    # a seed then takes the first it has not seen tried
+    order = np.argsort(np.linalg.norm(sols[None, :, :] - refs[:, None, :], axis=2), axis=1, kind="stable").tolist()
+    tried = [False] * len(sols)
+    for row in order:
+        k = next((k for k in row if not tried[k]), None)
+        if k is None:
             return None
         tried[k] = True
         if accept is None or accept(sols[k]):

@@ -165,6 +165,16 @@ def _newton(q_prev, goal, rot, base, tool, chain, lower, upper, iterations, tol_
     return False, q
 
 
+def _plain(x) -> np.ndarray:
+    """x as a writable C-ordered float64 array: numba compiles (some seconds) and caches one
+    version per array type, and a read-only array (the kept tool rotations, the damping) is
+    another type, which `compile_kernels` would not have compiled ahead."""
+    out = np.asarray(x, np.float64)
+    if out.flags.writeable and out.flags.c_contiguous:
+        return out
+    return np.array(out, dtype=np.float64, order="C")
+
+
 def newton_line_step(
     q_prev: np.ndarray,
     goal: np.ndarray,
@@ -183,18 +193,18 @@ def newton_line_step(
     not get within the tolerances. `base`: the arm base's pose in the world; `tool`: the pinch
     point in the flange's frame (4 x 4 each); `damp`: the damping matrix (6 x 6)."""
     ok, q = _newton(
-        np.asarray(q_prev, np.float64),
-        np.asarray(goal, np.float64),
-        np.ascontiguousarray(rot, np.float64),
-        base,
-        tool,
+        _plain(q_prev),
+        _plain(goal),
+        _plain(rot),
+        _plain(base),
+        _plain(tool),
         CHAIN,
-        lower,
-        upper,
+        _plain(lower),
+        _plain(upper),
         int(iterations),
         float(tol_p),
         float(tol_o),
-        np.ascontiguousarray(damp, np.float64),
+        _plain(damp),
     )
     return q if ok else None
 
@@ -205,21 +215,13 @@ def bounded_step(
     """One limit-aware damped least-squares step from q for the pose error `err` (6: position,
     rotation vector) with Jacobian `jac` (6 x 7): what the iterative solvers of both motion
     worlds step with."""
-    f = np.float64
-    return _bounded_step(
-        np.asarray(q, f),
-        np.ascontiguousarray(jac, f),
-        np.asarray(err, f),
-        np.ascontiguousarray(damp, f),
-        np.asarray(lower, f),
-        np.asarray(upper, f),
-    )
+    return _bounded_step(_plain(q), _plain(jac), _plain(err), _plain(damp), _plain(lower), _plain(upper))
 
 
 def pinch_matrix(q: np.ndarray, base: np.ndarray, tool: np.ndarray) -> np.ndarray:
     """The pinch point's pose (4 x 4, world frame) at arm configuration q, by the compiled chain
     the Newton steps use."""
-    return _pinch_frames(np.asarray(q, np.float64), base, tool, CHAIN)[2]
+    return _pinch_frames(_plain(q), _plain(base), _plain(tool), CHAIN)[2]
 
 
 def compile_kernels() -> None:

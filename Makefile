@@ -22,7 +22,7 @@ $(VENV)/.installed: pyproject.toml | system-packages
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[dev]'
-	$(BIN)/python -c "from shelfpick.execution import line_newton, panda_ik; panda_ik.compile_kernels(); line_newton.compile_kernels()"
+	$(BIN)/python -c "from shelfpick.execution import line_newton; line_newton.compile_kernels()"
 	touch $@
 
 demo: setup

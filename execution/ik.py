@@ -15,7 +15,7 @@ import pybullet as pb
 
 from shelfpick.config import MotionConfig
 from shelfpick.execution.collision import compiled
-from shelfpick.execution.line_newton import bounded_step
+from shelfpick.execution.line_newton import bounded_step, newton_line_step
 from shelfpick.execution.world import SimWorld
 
 
@@ -151,7 +151,6 @@ def _compiled_line_step(world: SimWorld, q_prev, pos, orn, motion: MotionConfig)
     The rotation error is the world-axes rotation vector log(R_goal R^T), which the
     Jacobian's angular rows (world axes) move; the Jacobian is computed only where a step is
     taken."""
-    from shelfpick.execution.line_newton import newton_line_step
     from shelfpick.execution.planning_world import planning_world
 
     pw, r = planning_world(world), world.robot

@@ -126,11 +126,10 @@ def run(
     config: Config,
     progress: bool = True,
 ) -> MotionBench:
-    from shelfpick.execution import line_newton, panda_ik
+    from shelfpick.execution import line_newton
 
     # numba loads its compiled kernels at their first call in a process (0.3-0.5 s): not a
     # grasp's cost, so done before any timing
-    panda_ik.compile_kernels()
     line_newton.compile_kernels()
     rows: list[dict] = []
     bar = tqdm(

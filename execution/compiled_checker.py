@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from shelfpick.execution.broad_phase import SLACK, Packed, first_in_reach
 from shelfpick.execution.collision import CollisionChecker, Held
 from shelfpick.execution.planning_world import PlanningWorld, hand_placement, planning_world
 from shelfpick.execution.world import SimWorld
@@ -38,6 +39,7 @@ class CompiledChecker(CollisionChecker):
         self._lower, self._upper = world.robot.lower, world.robot.upper
         self._lo, self._hi = self._lower.tolist(), self._upper.tolist()
         self._buf = np.concatenate((np.zeros(len(self._lo)), self._tail))
+        self._row = self._buf[None, : len(self._lo)]  # the arm's part of the buffer, as one row
         # the rules make the pairs and thresholds, worked out once per world for each set of rules
         # (a grasp makes about ten checkers, few of them with new rules); the world's one
         # GeometryData is switched to them when this checker is used (`_take`)
@@ -63,6 +65,53 @@ class CompiledChecker(CollisionChecker):
             at = hand_placement(pw, held.offset_pos, held.offset_orn)
             self._held_geoms = [(g, at * local) for g, local in zip(entry.held, entry.local)]
         self._riding = frozenset(g for g, _ in self._held_geoms)
+        reach = pw.reach_pairs.get(key)
+        if reach is None:
+            reach = pw.reach_pairs[key] = self._reach_pairs(pw)
+        pairs, grow, self._moving = reach
+        self._bound = Packed(pw.boxes, self._anchored(pw), pairs, grow, self._moving)
+
+    def _reach_pairs(self, pw: PlanningWorld) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """This checker's pairs as `first_in_reach` bounds them: each pair's moving shape first (a
+        pair of two standing shapes, the arm's base against the shelf, keeps its order), each
+        threshold with the bound's slack, and the moving shapes among them."""
+        anchor = pw.boxes.anchor
+        pairs = np.zeros((len(self.thresholds), 2), dtype=np.int64)
+        for row, k in enumerate(self.thresholds):
+            a, b = pw.pair_ends[k]
+            pairs[row] = (b, a) if anchor[a] == 0 and anchor[b] > 0 else (a, b)
+        grow = np.fromiter(self.thresholds.values(), dtype=float, count=len(self.thresholds)) + SLACK
+        moving = np.unique(pairs[anchor[pairs] > 0]).astype(np.int64)
+        return pairs, grow, moving
+
+    def _anchored(self, pw: PlanningWorld) -> np.ndarray:
+        """Each moving shape's pose in the frame of the arm joint it rides on, with this
+        checker's fingers and hold (fixed for its life): the part of its placement no
+        configuration of the arm changes."""
+        objects = pw.geom.geometryObjects
+        local = np.zeros((len(objects), 4, 4))
+        held = dict(self._held_geoms)
+        fingers = [g for g in self._moving.tolist() if g in pw.boxes.on_fingers]
+        if fingers:
+            pin.forwardKinematics(pw.model, pw.data, self._buf)
+        for g in self._moving.tolist():
+            at = held.get(g, objects[g].placement)
+            if g in pw.boxes.on_fingers:
+                parent = objects[g].parentJoint
+                at = pw.data.oMi[7].actInv(pw.data.oMi[parent]) * at
+            local[g] = at.homogeneous
+        return local
+
+    def first_unproven(self, qs, start: int = 0) -> int:
+        """The first row of qs from `start` on that the boxes do not prove free (the row count
+        when they prove every one): `broad_phase.first_in_reach` with this checker's pairs."""
+        return self._unproven(np.ascontiguousarray(qs, dtype=float), start)
+
+    def _unproven(self, qs: np.ndarray, start: int) -> int:
+        pw, bound = self.pw, self._bound
+        if bound.version != pw.version:
+            bound.refresh(pw.boxes.standing(pw.geom, pw.version), pw.version)
+        return first_in_reach(qs, start, bound.floats, bound.ints)
 
     def _thresholds(self, pw: PlanningWorld) -> dict[int, float]:
         """Pair index -> the distance below which that pair is a collision."""
@@ -124,6 +173,14 @@ class CompiledChecker(CollisionChecker):
         if self.pw.user is not self:
             self._take()
         self.checks += 1
+        if self._unproven(self._row, 0) == 1:  # the boxes prove it free
+            return True
+        return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, buf, True)
+
+    def exact_free(self, q) -> bool:
+        """`free` by the exact check alone, without the boxes' proof: what the proof must agree
+        with (tests/execution/test_planning_world.py)."""
+        buf = self._pose(np.asarray(q, float))
         return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, buf, True)
 
     def free_segment(self, a, b, max_step: float) -> bool:
@@ -135,25 +192,33 @@ class CompiledChecker(CollisionChecker):
         return self.first_blocked(qs) == len(qs)
 
     def first_blocked(self, qs: np.ndarray) -> int:
-        """`CollisionChecker.first_blocked`: limits for all rows in numpy, then one call into
-        C++ per configuration, each written into the checker's one query buffer (the fingers'
-        part stays), the model made this checker's once: OMPL's edges are mostly a few
-        configurations long, so what a call costs besides the checks counts."""
+        """`CollisionChecker.first_blocked`: limits for all rows in numpy, then the rows the
+        boxes prove free passed over (`broad_phase`), and each other one checked exactly by one
+        call into C++, written into the checker's one query buffer (the fingers' part stays),
+        the model made this checker's once: OMPL's edges are mostly a few configurations long,
+        so what a call costs besides the checks counts. The answer is the exact check's."""
         qs = np.asarray(qs, float)
         if len(qs) == 0:
             return 0
-        inside = np.all((qs >= self._lower) & (qs <= self._upper), axis=1).tolist()
+        outside = np.flatnonzero(~np.all((qs >= self._lower) & (qs <= self._upper), axis=1))
+        end = int(outside[0]) if len(outside) else len(qs)  # the first row past a limit is blocked
         if self.pw.user is not self:
             self._take()
         model, data, manager, buf, n = self.pw.model, self.pw.data, self.manager, self._buf, len(self._lo)
-        for k, ok in enumerate(inside):
-            self.checks += 1
-            if not ok:
-                return k
-            buf[:n] = qs[k]
+        rows = np.ascontiguousarray(qs[:end])
+        k = 0
+        while True:
+            # rows the boxes prove free are passed over; the first they do not is checked exactly
+            k = self._unproven(rows, k)
+            if k == end:
+                break
+            buf[:n] = rows[k]
             if pin.computeCollisions(model, data, manager, buf, True):
+                self.checks += k + 1
                 return k
-        return len(qs)
+            k += 1
+        self.checks += min(end + 1, len(qs))
+        return end
 
     def collisions(self, q) -> list[tuple[int, int, float]]:
         """(PyBullet body, PyBullet link or -1 for the held object, distance) of every pair

@@ -17,7 +17,7 @@ import math
 import numba
 import numpy as np
 
-from shelfpick.execution import panda_ik
+from shelfpick.execution import broad_phase, panda_ik
 from shelfpick.execution.panda_ik import CHAIN
 
 
@@ -226,10 +226,11 @@ def pinch_matrix(q: np.ndarray, base: np.ndarray, tool: np.ndarray) -> np.ndarra
 
 
 def compile_kernels() -> None:
-    """Compiles the planning world's numba kernels, these and the closed-form IK's
-    (`panda_ik.compile_kernels`, which says why `make setup` runs it), or loads them from the
+    """Compiles the planning world's numba kernels, these, the closed-form IK's
+    (`panda_ik.compile_kernels`, which says why `make setup` runs it) and the broad phase's, or loads them from the
     on-disk cache: the one call for everything compiled."""
     panda_ik.compile_kernels()
+    broad_phase.compile_kernels()
     eye, q = np.eye(4), np.zeros(7)
     limit = np.full(7, np.pi)
     newton_line_step(q, np.zeros(3), np.eye(3), eye, eye, -limit, limit, 1, 1e-6, 1e-5, np.eye(6))

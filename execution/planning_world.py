@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 
+from shelfpick.execution.broad_phase import WorldBoxes
 from shelfpick.execution.panda_ik import flange_ik_batch, flange_ik_rows
 from shelfpick.execution.robot_model import ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, PINCH_LINK, robot_urdf_path
 from shelfpick.execution.world import SimWorld
@@ -179,6 +180,7 @@ class PlanningWorld:
         self.pair_ends = np.array(ends, dtype=int).reshape(-1, 2)
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
+        self.version = 0  # counts the standing shapes' moves (`sync`), for `boxes.fixed`
         # the objects' copies riding on joint 7, and which of them are switched on now for the
         # checker that used the model last (`CompiledChecker._take`)
         self.held_geoms = [g for e in self.bodies.values() for g in e.held]
@@ -189,6 +191,10 @@ class PlanningWorld:
         self.checker_pairs: dict[tuple, tuple] = {}
         self.gdata = pin.GeometryData(geom)
         self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
+        self.boxes = WorldBoxes(self.model, geom)
+        # a checker's rules -> the pairs `broad_phase.in_reach` bounds (moving shape first),
+        # their thresholds and the moving shapes among them
+        self.reach_pairs: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.rules: tuple | None = None
         self._ik_cache: OrderedDict[tuple, object] = OrderedDict()
         # straight lines' kinematics, as far as each is known (`KnownLine`, motion.cartesian_line)
@@ -284,6 +290,7 @@ class PlanningWorld:
             if self._poses.get(b) == pose:
                 continue
             self._poses[b] = pose
+            self.version += 1
             at = _se3(*pose)
             for g, local in zip(e.standing, e.local):
                 self.geom.geometryObjects[g].placement = at * local

@@ -173,7 +173,7 @@ class WorldBoxes:
     the joint each moving one is anchored to, the arm's joint placements, and the shapes' boxes
     as the world last synced them."""
 
-    def __init__(self, model, geom):
+    def __init__(self, model, geom, robot_geoms: int):
         objects = geom.geometryObjects
         n = len(objects)
         self.centre, self.half = np.zeros((n, 3)), np.zeros((n, 3))
@@ -188,6 +188,13 @@ class WorldBoxes:
         self.anchor = np.minimum(parent, 7)
         self.on_fingers = [g for g in range(n) if parent[g] > 7]
         self.placements = np.array([model.jointPlacements[j].homogeneous for j in range(1, 8)])
+        # the robot's shapes' placements on their joints, which never change (the fingers' are
+        # on their own joints, whose values each checker fixes)
+        self.parent = parent
+        self.robot_placement = {g: objects[g].placement for g in range(n) if parent[g] > 0 and g < robot_geoms}
+        self.robot_local = np.zeros((n, 4, 4))
+        for g, at in self.robot_placement.items():
+            self.robot_local[g] = at.homogeneous
         self._standing: tuple[int, np.ndarray] | None = None
 
     def standing(self, geom, version: int) -> np.ndarray:

@@ -76,30 +76,28 @@ class CompiledChecker(CollisionChecker):
         pair of two standing shapes, the arm's base against the shelf, keeps its order), each
         threshold with the bound's slack, and the moving shapes among them."""
         anchor = pw.boxes.anchor
-        pairs = np.zeros((len(self.thresholds), 2), dtype=np.int64)
-        for row, k in enumerate(self.thresholds):
-            a, b = pw.pair_ends[k]
-            pairs[row] = (b, a) if anchor[a] == 0 and anchor[b] > 0 else (a, b)
-        grow = np.fromiter(self.thresholds.values(), dtype=float, count=len(self.thresholds)) + SLACK
+        count = len(self.thresholds)
+        pairs = pw.pair_ends[np.fromiter(self.thresholds, dtype=np.int64, count=count)].astype(np.int64)
+        turn = (anchor[pairs[:, 0]] == 0) & (anchor[pairs[:, 1]] > 0)
+        pairs[turn] = pairs[turn][:, ::-1]
+        grow = np.fromiter(self.thresholds.values(), dtype=float, count=count) + SLACK
         moving = np.unique(pairs[anchor[pairs] > 0]).astype(np.int64)
-        return pairs, grow, moving
+        return np.ascontiguousarray(pairs), grow, moving
 
     def _anchored(self, pw: PlanningWorld) -> np.ndarray:
         """Each moving shape's pose in the frame of the arm joint it rides on, with this
         checker's fingers and hold (fixed for its life): the part of its placement no
         configuration of the arm changes."""
-        objects = pw.geom.geometryObjects
-        local = np.zeros((len(objects), 4, 4))
-        held = dict(self._held_geoms)
-        fingers = [g for g in self._moving.tolist() if g in pw.boxes.on_fingers]
+        boxes = pw.boxes
+        local = boxes.robot_local.copy()
+        for g, at in self._held_geoms:
+            local[g] = at.homogeneous
+        fingers = [g for g in boxes.on_fingers if g in set(self._moving.tolist())]
         if fingers:
             pin.forwardKinematics(pw.model, pw.data, self._buf)
-        for g in self._moving.tolist():
-            at = held.get(g, objects[g].placement)
-            if g in pw.boxes.on_fingers:
-                parent = objects[g].parentJoint
-                at = pw.data.oMi[7].actInv(pw.data.oMi[parent]) * at
-            local[g] = at.homogeneous
+            seven = pw.data.oMi[7]
+            for g in fingers:
+                local[g] = (seven.actInv(pw.data.oMi[int(boxes.parent[g])]) * boxes.robot_placement[g]).homogeneous
         return local
 
     def first_unproven(self, qs, start: int = 0) -> int:

@@ -191,7 +191,7 @@ class PlanningWorld:
         self.checker_pairs: dict[tuple, tuple] = {}
         self.gdata = pin.GeometryData(geom)
         self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
-        self.boxes = WorldBoxes(self.model, geom)
+        self.boxes = WorldBoxes(self.model, geom, len(self.robot_geoms))
         # a checker's rules -> the pairs `broad_phase.in_reach` bounds (moving shape first),
         # their thresholds and the moving shapes among them
         self.reach_pairs: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}

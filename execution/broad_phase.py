@@ -187,6 +187,9 @@ class WorldBoxes:
         # the fingers' joints hang from joint 7 and stand still within one checker's queries
         self.anchor = np.minimum(parent, 7)
         self.on_fingers = [g for g in range(n) if parent[g] > 7]
+        kinds = {model.joints[j].shortname() for j in range(1, 8)}
+        if kinds != {"JointModelRZ"}:  # `_frames` turns every arm joint about its z axis
+            raise ValueError(f"the box bound needs seven revolute joints about z, the robot model has {sorted(kinds)}")
         self.placements = np.array([model.jointPlacements[j].homogeneous for j in range(1, 8)])
         # the robot's shapes' placements on their joints, which never change (the fingers' are
         # on their own joints, whose values each checker fixes)

@@ -148,12 +148,15 @@ def classify_and_fit(
         rd = fit_round(points, camera_xyz, cfg, refine=False)
     except FitError:
         return box
-    min_radius, max_radius, min_arc = cfg.min_radius, cfg.max_radius, cfg.min_arc
-    if not (min_radius <= rd.radius <= max_radius and rd.arc >= min_arc):
+    # against a box that completed an extent from the prior, a circle measured from less wall is
+    # still a candidate (it must then beat the box clearly, below)
+    arc_floor = min(cfg.min_arc, cfg.guessed_arc) if guessed_extent(box, cfg) else cfg.min_arc
+    min_radius, max_radius = cfg.min_radius, cfg.max_radius
+    if not (min_radius <= rd.radius <= max_radius and rd.arc >= arc_floor):
         return box
     body = round_with_handle(rd, cfg)
     rd = body.wall
-    if not (min_radius <= rd.radius <= max_radius and rd.arc >= min_arc):
+    if not (min_radius <= rd.radius <= max_radius and rd.arc >= arc_floor):
         return box
     handle_box = None
     if body.handle_idx is not None:
@@ -164,9 +167,19 @@ def classify_and_fit(
     # no cup: the points out of the wall stay scored as they stand (they are there, whatever
     # they are), but the body is called the cylinder it is
     shape = rnd if cup or rnd.shape != "cup" else cylinder_from_round(rd, cfg.residual_trim)
-    if family == "round":
-        return shape
     p, cam = prepare_points(points, camera_xyz, cfg.min_points)
     round_score = _depth_residual(p, cam, rnd, cfg.residual_trim, handle_box)
     box_score = _depth_residual(p, cam, box, cfg.residual_trim)
+    if rd.arc < cfg.min_arc:
+        # a short wall: believed only when it explains the depths clearly better than the box
+        return shape if round_score <= cfg.guessed_round_ratio * box_score else box
+    if family == "round":
+        overruled = shape.shape == "cylinder" and round_score > cfg.round_family_max_ratio * box_score
+        return box if overruled else shape
     return shape if round_score <= cfg.round_residual_ratio * box_score else box
+
+
+def guessed_extent(box: ShapeFit, cfg: FitConfig) -> bool:
+    """Whether the box fit took an extent from the prior (fit_box gives such an extent at least
+    the prior's σ, `prior_depth_sigma`): it did not close its outline."""
+    return cfg.prior_depth_sigma > 0.0 and max(box.sigma_extent) >= cfg.prior_depth_sigma

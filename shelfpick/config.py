@@ -880,6 +880,9 @@ class FitConfig(_Strict):
     unseen_handle_sigma_yaw: float = Field(ge=0)
     min_arc: float = Field(gt=0, le=2 * math.pi)
     round_residual_ratio: float = Field(gt=0)
+    guessed_arc: float = Field(gt=0, le=2 * math.pi)
+    guessed_round_ratio: float = Field(gt=0)
+    round_family_max_ratio: float = Field(gt=0)
     edge_loss_px: float = Field(ge=0)
 
 

@@ -49,6 +49,9 @@ FIT = FitConfig(
     unseen_handle_sigma_yaw=math.radians(60.0),
     min_arc=math.radians(90.0),
     round_residual_ratio=1.0,
+    guessed_arc=math.radians(90.0),
+    guessed_round_ratio=0.85,
+    round_family_max_ratio=1.5,
     edge_loss_px=0.0,
 )
 

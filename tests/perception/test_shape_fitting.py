@@ -622,3 +622,44 @@ def test_a_top_cut_short_by_an_occluder_only_bounds_the_depth():
     assert told.size[0] == pytest.approx(0.08, abs=0.004) and told.sigma_xy > blind.sigma_xy
     with pytest.raises(ValueError, match="one flag per point"):
         fit_box(pts, CAMERA, FIT, pixel_angle=PIXEL_RAD, occluded=flags[:-1])
+
+
+def wall_arc(rng, x, y, r, h, half_arc_deg, noise):
+    """Points on `half_arc_deg` to either side of a cylinder's wall facing the camera, nothing
+    of its top: what is left of a can half hidden behind its neighbours."""
+    phi = math.atan2(CAMERA[1] - y, CAMERA[0] - x) + np.radians(rng.uniform(-half_arc_deg, half_arc_deg, 1500))
+    rho = r + rng.normal(0.0, noise, len(phi))
+    return np.column_stack([x + rho * np.cos(phi), y + rho * np.sin(phi), rng.uniform(0.0, h, len(phi))])
+
+
+def test_a_cylinder_with_55_degrees_of_wall_seen_is_round_against_a_box_that_guessed_its_depth():
+    """55° of a can's wall and no top (a can 40 % visible between neighbours): the box fit
+    measures the width and takes the depth from the prior; the circle is measured and explains
+    the depths far better, so from `guessed_arc` (40°) it stands; below `min_arc` alone (the rule
+    off) the box is returned."""
+    pts = wall_arc(np.random.default_rng(21), 0.05, 0.2, 0.033, 0.12, 27.5, 0.001)
+    box = fit_box(pts, CAMERA, FIT, pixel_angle=PIXEL_RAD)
+    assert max(box.sigma_extent) >= FIT.prior_depth_sigma  # the box guessed an extent
+    on = fit_with(min_arc=math.radians(75.0), guessed_arc=math.radians(40.0))
+    fit = classify_and_fit(pts, CAMERA, on, pixel_angle=PIXEL_RAD)
+    assert fit.shape == "cylinder" and abs(fit.radius - 0.033) < 0.003
+    assert classify_and_fit(pts, CAMERA, fit_with(min_arc=math.radians(75.0)), pixel_angle=PIXEL_RAD).shape == "box"
+    # nor does the short wall make a flat face round: a box seen face-on stays a box
+    slab, _ = render(box_obj(0.05, 0.2, 0.0, 0.08, 0.05, 0.12), np.random.default_rng(21), sigma=0.001)
+    assert classify_and_fit(slab, CAMERA, on, pixel_angle=PIXEL_RAD).shape == "box"
+
+
+def test_a_box_the_network_calls_round_is_a_box_when_the_cylinder_explains_its_depths_far_worse():
+    """A 50 × 48 mm box seen across a corner: a circle of 3 cm through its two faces covers 160°
+    of "wall", so with the network sure it is round (family "round", no cup) the cylinder was
+    taken; its depth residual is more than `round_family_max_ratio` × the box's, so the box is."""
+    obj = box_obj(0.05, 0.2, 0.6, 0.05, 0.048, 0.13)
+    pts, _ = render(obj, np.random.default_rng(2), sigma=0.002)
+    cfg = fit_with(min_arc=math.radians(75.0))
+    fit = classify_and_fit(pts, CAMERA, cfg, pixel_angle=PIXEL_RAD, family="round", cup=False)
+    assert fit.shape == "box" and abs(fit.size[2] - 0.13) < 0.003
+    loose = fit_with(min_arc=math.radians(75.0), round_family_max_ratio=1e3)
+    assert classify_and_fit(pts, CAMERA, loose, pixel_angle=PIXEL_RAD, family="round", cup=False).shape == "cylinder"
+    # a cylinder the network calls round stays one
+    can, _ = render(cyl_obj(0.05, 0.2, 0.03, 0.12), np.random.default_rng(2), sigma=0.002)
+    assert classify_and_fit(can, CAMERA, cfg, pixel_angle=PIXEL_RAD, family="round", cup=False).shape == "cylinder"

@@ -159,13 +159,14 @@ fit:                              # perception/shape_fit.py, fit_common.py, box_
                                   # cut by an occluder that fitted 15 times better than the box)
   round_residual_ratio: 1.0       # a round fit wins over the box when its along-ray residual is at most this x the box's
   # partly hidden objects (perception/classify.py): against a box that guessed an extent (its σ the prior's),
-  # a round fit that measured its circle is believed from guessed_arc of wall when its along-ray residual is
-  # at most guessed_round_ratio x the box's (printed N = 8 and 10, 60 scenes: the views fitted so were cans
-  # or cups 0.45-0.80 x, and a box 0.98 x); a round fit the network is sure of stands only while it is at most
-  # round_family_max_ratio x the box's (boxes the network called round 1.8-5.3 x, round ones at most 1.13 x)
-  guessed_arc: 0.698              # rad (40°): the narrowest wall of a can 36 % visible was 55°
+  # a round fit is a candidate from guessed_arc of wall, and under min_arc it wins when its along-ray residual is
+  # at most guessed_round_ratio x the box's. Printed N = 5/8/10 (90 scenes; views with 40-75° of wall against
+  # such a box): cans and cups 0.14-2.26 x (23 of 27 under 0.85), boxes 0.95-2.91 x
+  guessed_arc: 0.698              # rad (40°); the boxes' flat faces are kept out by max_radius
   guessed_round_ratio: 0.85
-  round_family_max_ratio: 1.5
+  round_family_max_ratio: 1.5     # the network's round (hybrid) does not stand for a cylinder fit whose along-ray
+                                  # residual is more than this x the box's (same 90 scenes, cylinder fits the
+                                  # network called round: boxes 1.76-5.28 x, cans and cups at most 0.86 x of 328)
   edge_loss_px: 1.5               # pixels a box's silhouette ends short of its edges; span ends move out by as
                                   # much at the object's range (measured extents read 1.9 mm short, median,
                                   # without it; -0.2 mm with 1.5, on 60 stored two-tripod frames)

@@ -129,14 +129,26 @@ def classify_and_fit(
     wrong: measured orthogonally, a box's corners catch the silhouette points of a noisy
     cylinder and the two tie at 5 mm of noise.
 
+    Partly hidden objects: where the box took an extent from the prior (`guessed_extent`), it
+    did not close its outline, while a circle through the wall it saw is measured; so the round
+    fit is a candidate from `guessed_arc` of wall, and one under `min_arc` wins only when its
+    depth residual is at most `guessed_round_ratio` × the box's (a clear margin: a flat face is
+    a circle too, of huge radius, and `max_radius` rules it out). That is a can seen through a
+    gap between its neighbours, whose one face's width a box measures and whose depth it guesses.
+
     `cfg` is the perception `fit` section, all of which it reads: what fit_box and fit_cup read,
-    plus min_radius and max_radius (m), min_arc (rad) and round_residual_ratio (≤ 1 favours
-    boxes on a tie, which at a few mm of noise small boxes seen face-on and thin cylinders can
-    be). pixel_angle and occluded go to the box, as fit_box.
+    plus min_radius and max_radius (m), min_arc and guessed_arc (rad), round_residual_ratio (≤ 1
+    favours boxes on a tie, which at a few mm of noise small boxes seen face-on and thin
+    cylinders can be), guessed_round_ratio and round_family_max_ratio. pixel_angle and occluded go to the box, as fit_box.
 
     `family` ("box" or "round"), when another source (the learned detector's class) is sure of
     it, decides instead of the residuals: "box" fits the box alone, "round" takes the round fit
-    whenever one passes the radius and arc rules (the box otherwise). `cup` False (another
+    whenever one passes the radius and arc rules (the box otherwise; under `min_arc` as above),
+    unless it is a cylinder whose depth residual is more than `round_family_max_ratio` × the
+    box's: a box seen across a corner fits a circle over 160° of "wall" that misses its faces
+    by millimetres, and the network's round on partly hidden boxes is not sure enough to stand
+    against that (a cup's handle seen is round evidence of its own, so cups are not overruled).
+    `cup` False (another
     source is sure the object is no cup) returns the cylinder where the cup would be: points
     standing out of the wall are then a neighbour's, or a print's edge, not a handle. They still
     count in the choice against the box as the handle's solid they fitted.

@@ -164,9 +164,10 @@ fit:                              # perception/shape_fit.py, fit_common.py, box_
   # such a box): cans and cups 0.14-2.26 x (23 of 27 under 0.85), boxes 0.95-2.91 x
   guessed_arc: 0.698              # rad (40°); the boxes' flat faces are kept out by max_radius
   guessed_round_ratio: 0.85
-  round_family_max_ratio: 1.5     # the network's round (hybrid) does not stand for a cylinder fit whose along-ray
-                                  # residual is more than this x the box's (same 90 scenes, cylinder fits the
-                                  # network called round: boxes 1.76-5.28 x, cans and cups at most 0.86 x of 328)
+  round_family_max_ratio: 1.5     # the network's round (hybrid) does not stand for a round fit whose along-ray
+                                  # residual is more than this x the box's (same 90 scenes, round fits the network
+                                  # called round: boxes 1.76-5.28 x (7); of 536 cans and cups all but 1 under 1.14 x,
+                                  # and that one a cup's fit 6.6 cm off, 22 x, its fused shape the other view's)
   edge_loss_px: 1.5               # pixels a box's silhouette ends short of its edges; span ends move out by as
                                   # much at the object's range (measured extents read 1.9 mm short, median,
                                   # without it; -0.2 mm with 1.5, on 60 stored two-tripod frames)

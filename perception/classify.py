@@ -144,10 +144,10 @@ def classify_and_fit(
     `family` ("box" or "round"), when another source (the learned detector's class) is sure of
     it, decides instead of the residuals: "box" fits the box alone, "round" takes the round fit
     whenever one passes the radius and arc rules (the box otherwise; under `min_arc` as above),
-    unless it is a cylinder whose depth residual is more than `round_family_max_ratio` × the
-    box's: a box seen across a corner fits a circle over 160° of "wall" that misses its faces
-    by millimetres, and the network's round on partly hidden boxes is not sure enough to stand
-    against that (a cup's handle seen is round evidence of its own, so cups are not overruled).
+    unless its depth residual is more than `round_family_max_ratio` × the box's: a box seen
+    across a corner fits a circle over 160° of "wall" that misses its faces by millimetres (its
+    far corner often standing out as a "handle"), and the network's round on such boxes is not
+    sure enough to stand against that.
     `cup` False (another
     source is sure the object is no cup) returns the cylinder where the cup would be: points
     standing out of the wall are then a neighbour's, or a print's edge, not a handle. They still
@@ -186,8 +186,7 @@ def classify_and_fit(
         # a short wall: believed only when it explains the depths clearly better than the box
         return shape if round_score <= cfg.guessed_round_ratio * box_score else box
     if family == "round":
-        overruled = shape.shape == "cylinder" and round_score > cfg.round_family_max_ratio * box_score
-        return box if overruled else shape
+        return box if round_score > cfg.round_family_max_ratio * box_score else shape
     return shape if round_score <= cfg.round_residual_ratio * box_score else box
 
 

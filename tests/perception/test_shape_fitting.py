@@ -651,15 +651,17 @@ def test_a_cylinder_with_55_degrees_of_wall_seen_is_round_against_a_box_that_gue
 
 def test_a_box_the_network_calls_round_is_a_box_when_the_cylinder_explains_its_depths_far_worse():
     """A 50 × 48 mm box seen across a corner: a circle of 3 cm through its two faces covers 160°
-    of "wall", so with the network sure it is round (family "round", no cup) the cylinder was
-    taken; its depth residual is more than `round_family_max_ratio` × the box's, so the box is."""
+    of "wall" (its far corner a "handle"), so with the network sure it is round (family
+    "round") the round fit was taken, a cup, or with the network sure it is no cup a cylinder;
+    its depth residual is more than `round_family_max_ratio` × the box's, so the box is."""
     obj = box_obj(0.05, 0.2, 0.6, 0.05, 0.048, 0.13)
     pts, _ = render(obj, np.random.default_rng(2), sigma=0.002)
     cfg = fit_with(min_arc=math.radians(75.0))
-    fit = classify_and_fit(pts, CAMERA, cfg, pixel_angle=PIXEL_RAD, family="round", cup=False)
-    assert fit.shape == "box" and abs(fit.size[2] - 0.13) < 0.003
     loose = fit_with(min_arc=math.radians(75.0), round_family_max_ratio=1e3)
-    assert classify_and_fit(pts, CAMERA, loose, pixel_angle=PIXEL_RAD, family="round", cup=False).shape == "cylinder"
+    for cup, round_shape in ((True, "cup"), (False, "cylinder")):
+        fit = classify_and_fit(pts, CAMERA, cfg, pixel_angle=PIXEL_RAD, family="round", cup=cup)
+        assert fit.shape == "box" and abs(fit.size[2] - 0.13) < 0.003
+        assert classify_and_fit(pts, CAMERA, loose, pixel_angle=PIXEL_RAD, family="round", cup=cup).shape == round_shape
     # a cylinder the network calls round stays one
     can, _ = render(cyl_obj(0.05, 0.2, 0.03, 0.12), np.random.default_rng(2), sigma=0.002)
     assert classify_and_fit(can, CAMERA, cfg, pixel_angle=PIXEL_RAD, family="round", cup=False).shape == "cylinder"

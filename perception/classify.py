@@ -145,9 +145,9 @@ def classify_and_fit(
     it, decides instead of the residuals: "box" fits the box alone, "round" takes the round fit
     whenever one passes the radius and arc rules (the box otherwise; under `min_arc` as above),
     unless its depth residual is more than `round_family_max_ratio` × the box's: a box seen
-    across a corner fits a circle over 160° of "wall" that misses its faces by millimetres (its
-    far corner often standing out as a "handle"), and the network's round on such boxes is not
-    sure enough to stand against that.
+    across a corner fits a circle over 120-170° of "wall" that misses its faces by millimetres
+    (its far corner often standing out as a "handle"), and the network's round on such boxes is
+    not sure enough to stand against that.
     `cup` False (another
     source is sure the object is no cup) returns the cylinder where the cup would be: points
     standing out of the wall are then a neighbour's, or a print's edge, not a handle. They still

@@ -129,14 +129,26 @@ def classify_and_fit(
     wrong: measured orthogonally, a box's corners catch the silhouette points of a noisy
     cylinder and the two tie at 5 mm of noise.
 
+    Partly hidden objects: where the box took an extent from the prior (`guessed_extent`), it
+    did not close its outline, while a circle through the wall it saw is measured; so the round
+    fit is a candidate from `guessed_arc` of wall, and one under `min_arc` wins only when its
+    depth residual is at most `guessed_round_ratio` × the box's (a clear margin: a flat face is
+    a circle too, of huge radius, and `max_radius` rules it out). That is a can seen through a
+    gap between its neighbours, whose one face's width a box measures and whose depth it guesses.
+
     `cfg` is the perception `fit` section, all of which it reads: what fit_box and fit_cup read,
-    plus min_radius and max_radius (m), min_arc (rad) and round_residual_ratio (≤ 1 favours
-    boxes on a tie, which at a few mm of noise small boxes seen face-on and thin cylinders can
-    be). pixel_angle and occluded go to the box, as fit_box.
+    plus min_radius and max_radius (m), min_arc and guessed_arc (rad), round_residual_ratio (≤ 1
+    favours boxes on a tie, which at a few mm of noise small boxes seen face-on and thin
+    cylinders can be), guessed_round_ratio and round_family_max_ratio. pixel_angle and occluded go to the box, as fit_box.
 
     `family` ("box" or "round"), when another source (the learned detector's class) is sure of
     it, decides instead of the residuals: "box" fits the box alone, "round" takes the round fit
-    whenever one passes the radius and arc rules (the box otherwise). `cup` False (another
+    whenever one passes the radius and arc rules (the box otherwise; under `min_arc` as above),
+    unless its depth residual is more than `round_family_max_ratio` × the box's: a box seen
+    across a corner fits a circle over 120-170° of "wall" that misses its faces by millimetres
+    (its far corner often standing out as a "handle"), and the network's round on such boxes is
+    not sure enough to stand against that.
+    `cup` False (another
     source is sure the object is no cup) returns the cylinder where the cup would be: points
     standing out of the wall are then a neighbour's, or a print's edge, not a handle. They still
     count in the choice against the box as the handle's solid they fitted.
@@ -148,12 +160,15 @@ def classify_and_fit(
         rd = fit_round(points, camera_xyz, cfg, refine=False)
     except FitError:
         return box
-    min_radius, max_radius, min_arc = cfg.min_radius, cfg.max_radius, cfg.min_arc
-    if not (min_radius <= rd.radius <= max_radius and rd.arc >= min_arc):
+    # against a box that completed an extent from the prior, a circle measured from less wall is
+    # still a candidate (it must then beat the box clearly, below)
+    arc_floor = min(cfg.min_arc, cfg.guessed_arc) if guessed_extent(box, cfg) else cfg.min_arc
+    min_radius, max_radius = cfg.min_radius, cfg.max_radius
+    if not (min_radius <= rd.radius <= max_radius and rd.arc >= arc_floor):
         return box
     body = round_with_handle(rd, cfg)
     rd = body.wall
-    if not (min_radius <= rd.radius <= max_radius and rd.arc >= min_arc):
+    if not (min_radius <= rd.radius <= max_radius and rd.arc >= arc_floor):
         return box
     handle_box = None
     if body.handle_idx is not None:
@@ -164,9 +179,18 @@ def classify_and_fit(
     # no cup: the points out of the wall stay scored as they stand (they are there, whatever
     # they are), but the body is called the cylinder it is
     shape = rnd if cup or rnd.shape != "cup" else cylinder_from_round(rd, cfg.residual_trim)
-    if family == "round":
-        return shape
     p, cam = prepare_points(points, camera_xyz, cfg.min_points)
     round_score = _depth_residual(p, cam, rnd, cfg.residual_trim, handle_box)
     box_score = _depth_residual(p, cam, box, cfg.residual_trim)
+    if rd.arc < cfg.min_arc:
+        # a short wall: believed only when it explains the depths clearly better than the box
+        return shape if round_score <= cfg.guessed_round_ratio * box_score else box
+    if family == "round":
+        return box if round_score > cfg.round_family_max_ratio * box_score else shape
     return shape if round_score <= cfg.round_residual_ratio * box_score else box
+
+
+def guessed_extent(box: ShapeFit, cfg: FitConfig) -> bool:
+    """Whether the box fit took an extent from the prior (fit_box gives such an extent at least
+    the prior's σ, `prior_depth_sigma`): it did not close its outline."""
+    return cfg.prior_depth_sigma > 0.0 and max(box.sigma_extent) >= cfg.prior_depth_sigma

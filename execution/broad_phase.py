@@ -6,9 +6,9 @@ judged (forward kinematics, every geometry's placement, the naive broad phase's 
 of the arm's convex hulls and their pairwise tests), and most configurations a motion plan asks
 about are free. Here each geometry is bounded by its local box (coal's, so it holds the whole
 shape), the arm's joints are posed by the same joint placements Pinocchio uses, and a pair is
-out of reach when a sphere round one box misses the other's world-aligned box, or, failing
-that, when the two boxes, the moving one grown by the pair's threshold, are apart along one of
-their fifteen separating axes. A configuration every checked pair of which is out of reach is
+out of reach when the two boxes' world-aligned bounds, the moving one's grown by the pair's
+threshold, do not overlap, or, failing that, when the two boxes, the moving one grown by the
+threshold, are apart along one of their fifteen separating axes. A configuration every checked pair of which is out of reach is
 free under any exact test of those pairs with those thresholds; one with a pair in reach is
 handed to the exact check, so the answers are the exact check's to the last configuration.
 """
@@ -104,7 +104,7 @@ def _apart(a, b, grow, rot, pos, half, m, am, t) -> bool:  # pragma: no cover - 
 
 @numba.njit(cache=True)
 def _first_in_reach(
-    qs, start, placements, anchor, local, centre, half, radius, moving, rot, pos, lo, hi, pairs, grow
+    qs, start, placements, anchor, local, centre, half, moving, rot, pos, lo, hi, pairs, grow
 ):  # pragma: no cover - compiled
     """`first_in_reach` on the unpacked arrays. rot, pos, lo and hi hold every shape's box
     (axes, centre, world-aligned bounds) as it stands; the moving shapes' rows are overwritten
@@ -121,18 +121,20 @@ def _first_in_reach(
                 lo[g, i] = pos[g, i] - e
                 hi[g, i] = pos[g, i] + e
         for k in range(pairs.shape[0]):
-            # the sphere round the first (moving) box against the second's world-aligned box,
-            # written out here: a call per pair with a dozen arrays costs more than the test
+            # the two boxes' world-aligned bounds, the first's grown by the threshold, written
+            # out here: a call per pair with a dozen arrays costs more than the test (they are
+            # tighter than a sphere round the box, and cut the separating-axis tests by a third)
             a, b = pairs[k, 0], pairs[k, 1]
-            r = radius[a] + grow[k]
-            s = 0.0
-            for i in range(3):
-                x = pos[a, i]
-                if x < lo[b, i]:
-                    s += (lo[b, i] - x) ** 2
-                elif x > hi[b, i]:
-                    s += (x - hi[b, i]) ** 2
-            if s <= r * r and not _apart(a, b, grow[k], rot, pos, half, m, am, t):
+            g = grow[k]
+            if (
+                lo[a, 0] - g <= hi[b, 0]
+                and lo[b, 0] <= hi[a, 0] + g
+                and lo[a, 1] - g <= hi[b, 1]
+                and lo[b, 1] <= hi[a, 1] + g
+                and lo[a, 2] - g <= hi[b, 2]
+                and lo[b, 2] <= hi[a, 2] + g
+                and not _apart(a, b, g, rot, pos, half, m, am, t)
+            ):
                 return row
     return n
 
@@ -149,7 +151,7 @@ def first_in_reach(qs, start, floats, ints):  # pragma: no cover - compiled
     anchor = ints[3 : 3 + g]
     moving = ints[3 + g : 3 + g + nm]
     pairs = ints[3 + g + nm : 3 + g + nm + 2 * k].reshape((k, 2))
-    sizes = (7 * 16, 16 * g, 3 * g, 3 * g, g, 9 * g, 3 * g, 3 * g, 3 * g)
+    sizes = (7 * 16, 16 * g, 3 * g, 3 * g, 9 * g, 3 * g, 3 * g, 3 * g)
     at = [0]
     for size in sizes:
         at.append(at[-1] + size)
@@ -157,15 +159,12 @@ def first_in_reach(qs, start, floats, ints):  # pragma: no cover - compiled
     local = floats[at[1] : at[2]].reshape((g, 4, 4))
     centre = floats[at[2] : at[3]].reshape((g, 3))
     half = floats[at[3] : at[4]].reshape((g, 3))
-    radius = floats[at[4] : at[5]]
-    rot = floats[at[5] : at[6]].reshape((g, 3, 3))
-    pos = floats[at[6] : at[7]].reshape((g, 3))
-    lo = floats[at[7] : at[8]].reshape((g, 3))
-    hi = floats[at[8] : at[9]].reshape((g, 3))
-    grow = floats[at[9] : at[9] + k]
-    return _first_in_reach(
-        qs, start, placements, anchor, local, centre, half, radius, moving, rot, pos, lo, hi, pairs, grow
-    )
+    rot = floats[at[4] : at[5]].reshape((g, 3, 3))
+    pos = floats[at[5] : at[6]].reshape((g, 3))
+    lo = floats[at[6] : at[7]].reshape((g, 3))
+    hi = floats[at[7] : at[8]].reshape((g, 3))
+    grow = floats[at[8] : at[8] + k]
+    return _first_in_reach(qs, start, placements, anchor, local, centre, half, moving, rot, pos, lo, hi, pairs, grow)
 
 
 class WorldBoxes:
@@ -182,7 +181,6 @@ class WorldBoxes:
             box = obj.geometry.aabb_local
             lo, hi = np.array(box.min_), np.array(box.max_)
             self.centre[g], self.half[g] = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        self.radius = np.linalg.norm(self.half, axis=1)
         parent = np.array([obj.parentJoint for obj in objects], dtype=np.int64)
         # the fingers' joints hang from joint 7 and stand still within one checker's queries
         self.anchor = np.minimum(parent, 7)
@@ -226,7 +224,7 @@ class Packed:
     def __init__(self, boxes: WorldBoxes, local: np.ndarray, pairs: np.ndarray, grow: np.ndarray, moving: np.ndarray):
         g, k = len(boxes.anchor), len(pairs)
         self.ints = np.concatenate(([g, k, len(moving)], boxes.anchor, moving, pairs.ravel())).astype(np.int64)
-        parts = [boxes.placements.ravel(), local.ravel(), boxes.centre.ravel(), boxes.half.ravel(), boxes.radius]
+        parts = [boxes.placements.ravel(), local.ravel(), boxes.centre.ravel(), boxes.half.ravel()]
         self._at = sum(len(p) for p in parts)  # where the standing boxes start
         self._size = 18 * g
         self.floats = np.concatenate([*parts, np.zeros(self._size), grow])
@@ -241,5 +239,5 @@ def compile_kernels() -> None:
     """Compiles the kernel (or loads it from numba's on-disk cache) on a one-shape world."""
     ints = np.array([1, 1, 1, 1, 0, 0, 0], dtype=np.int64)
     eye4, eye3 = np.eye(4).ravel(), np.eye(3).ravel()
-    floats = np.concatenate((np.tile(eye4, 8), np.zeros(3), np.ones(4), eye3, np.zeros(9), np.zeros(1)))
+    floats = np.concatenate((np.tile(eye4, 8), np.zeros(3), np.ones(3), eye3, np.zeros(9), np.zeros(1)))
     first_in_reach(np.zeros((1, 7)), 0, floats, ints)

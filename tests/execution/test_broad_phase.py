@@ -32,7 +32,6 @@ def _two_cubes(gap_x: float, grow: float) -> Packed:
         anchor=np.array([7, 0]),
         centre=centre,
         half=half,
-        radius=np.linalg.norm(half, axis=1),
     )
     poses = np.tile(np.eye(4), (2, 1, 1))
     poses[1, 0, 3] = gap_x + 2 * HALF
@@ -47,12 +46,11 @@ def test_cubes_a_decimetre_apart_are_proven_apart_only_under_a_decimetre(grow, p
     assert first_in_reach(np.zeros((1, 7)), 0, p.floats, p.ints) == (1 if proven else 0)
 
 
-@pytest.mark.parametrize(("grow", "proven"), [(0.06, True), (0.081, False)])
+@pytest.mark.parametrize(("grow", "proven"), [(0.078, True), (0.081, False)])
 def test_a_cube_turned_45_degrees_reaches_its_half_diagonal_out(grow, proven):
     """Turned 45° about z by joint 1, the moving cube's edge stands HALF * sqrt(2) = 70.7 mm
-    from its centre along x: the gap is 200 - 50 - 70.7 = 79.3 mm, and a threshold past it
-    is in reach. Under 200 - 50 - 86.6 = 63.4 mm (the sphere round the cube) it is proven
-    apart; between the two the bound, which grows the box itself, leaves it to the exact check."""
+    from its centre along x: the gap is 200 - 50 - 70.7 = 79.3 mm. Under it the pair is proven
+    apart (the turned cube's world-aligned bounds reach exactly its edge), past it in reach."""
     p = _two_cubes(0.1, grow)
     q = np.zeros((1, 7))
     q[0, 0] = math.pi / 4

@@ -92,7 +92,8 @@ class CompiledChecker(CollisionChecker):
         local = boxes.robot_local.copy()
         for g, at in self._held_geoms:
             local[g] = at.homogeneous
-        fingers = [g for g in boxes.on_fingers if g in set(self._moving.tolist())]
+        moving = set(self._moving.tolist())
+        fingers = [g for g in boxes.on_fingers if g in moving]
         if fingers:
             pin.forwardKinematics(pw.model, pw.data, self._buf)
             seven = pw.data.oMi[7]
@@ -177,7 +178,7 @@ class CompiledChecker(CollisionChecker):
 
     def exact_free(self, q) -> bool:
         """`free` by the exact check alone, without the boxes' proof: what the proof must agree
-        with (tests/execution/test_planning_world.py)."""
+        with (tests/execution/test_broad_phase.py)."""
         buf = self._pose(np.asarray(q, float))
         return not pin.computeCollisions(self.pw.model, self.pw.data, self.manager, buf, True)
 

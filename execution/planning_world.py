@@ -180,7 +180,7 @@ class PlanningWorld:
         self.pair_ends = np.array(ends, dtype=int).reshape(-1, 2)
         self.self_pairs = {(min(c_, f), max(c_, f)) for c_ in camera for f in self.finger_geoms}
         self._poses: dict[int, tuple] = {}
-        self.version = 0  # counts the standing shapes' moves (`sync`), for `boxes.fixed`
+        self.version = 0  # counts the standing shapes' moves (`sync`), for `boxes.standing`
         # the objects' copies riding on joint 7, and which of them are switched on now for the
         # checker that used the model last (`CompiledChecker._take`)
         self.held_geoms = [g for e in self.bodies.values() for g in e.held]
@@ -192,7 +192,7 @@ class PlanningWorld:
         self.gdata = pin.GeometryData(geom)
         self.manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, geom, self.gdata)
         self.boxes = WorldBoxes(self.model, geom, len(self.robot_geoms))
-        # a checker's rules -> the pairs `broad_phase.in_reach` bounds (moving shape first),
+        # a checker's rules -> the pairs `broad_phase.first_in_reach` bounds (moving shape first),
         # their thresholds and the moving shapes among them
         self.reach_pairs: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.rules: tuple | None = None

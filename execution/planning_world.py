@@ -7,7 +7,8 @@ only where bounding boxes overlap, so a margin above a millimetre or two means l
 Panda and the 2F-85 come from the same merged URDF PyBullet loads (the links' meshes as their
 convex hulls, as Bullet takes them), the shelf, walls, tub and objects as boxes and cylinders,
 and a query is forward kinematics plus one broad-phase pass in C++, each pair judged by its own
-distance threshold (coal's security margin): "closer than m" means what m says.
+distance threshold (coal's security margin): "closer than m" means what m says. A compiled box
+bound in front of it (`broad_phase`) answers the configurations it can prove free.
 
 One `PlanningWorld` serves a `SimWorld` for its whole life (`planning_world`): built on first
 use, it reads the bodies' poses from PyBullet whenever a checker is made (a removal, an object

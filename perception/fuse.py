@@ -370,6 +370,10 @@ def fuse_views(views: list[ViewDetections], fc: FuseConfig) -> ViewDetections:
             continue
         if match is None or not _better((det, obj), (detections[match], objects[match]), fc, extents_first=False):
             rejected.append(f"view {k}: an instance cut off by the image border")
+            if match is not None:
+                # its fit does not stand, but its colours are the object's: a pack at one
+                # image's edge may show its print there and only a sliver of its top elsewhere
+                detections[match] = _seen_by_both(detections[match], det)
             continue
         detections[match], objects[match] = _one_object((det, obj), (detections[match], objects[match]), fc)
     detections, objects = _drop_enclosed(detections, objects, rejected, fc)

@@ -406,6 +406,23 @@ def test_fusing_leaves_out_what_the_frame_cut_off_and_slivers_of_found_objects(c
     assert fuse_views([_view((a, 0.3), (cut, 0.9, True))], FC).objects == [a, cut]
 
 
+def test_a_fit_the_border_cut_off_lends_its_colours_to_the_object_it_saw(config):
+    """A pack at one image's edge shows its print there, and the other tripod only a sliver of
+    its top: the sliver's fit stands, and the target photo must still be matched against what
+    the edge view saw."""
+    FC = config.perception.fuse
+    from shelfpick.perception.fuse import fuse_views
+
+    top = _sig(box("?", 0.25, 0.36, 0.06, 0.06).moved(color=(0.9, 0.1, 0.9)), 0.002)
+    edge = _sig(box("?", 0.251, 0.361, 0.06, 0.06).moved(color=(0.1, 0.1, 0.9)), 0.002)
+    fused = fuse_views([_view((top, 0.5)), _view((edge, 0.25, True))], FC)
+    assert fused.objects == [top]
+    assert [k.histogram.tolist() for k in fused.detections[0].looks] == [
+        k.histogram.tolist() for k in _looks(top) + _looks(edge)
+    ]
+    assert fused.rejected == ["view 1: an instance cut off by the image border"]
+
+
 def test_a_handle_one_view_saw_survives_fusion_with_a_fuller_view_that_had_it_hidden(config):
     FC = config.perception.fuse
     from shelfpick.perception.fuse import fuse_views

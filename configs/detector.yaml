@@ -32,6 +32,8 @@ decode:
   split_gap: 0.01                 # m: two instances of one view, one's centre inside the other's predicted footprint,
                                   # whose fitted points come this close and that fit one shape together no worse than
                                   # apart are one object the votes split (perception/split_join.py); 0: never joined
+  split_fit_gain: 0.9             # ... and two touching ones whose union fits at most this times the better part's RMS,
+                                  # whatever their footprints (a box's top split from its walls); 0: only by footprints
   min_pixels: 80                  # full-resolution pixels an instance needs (as segment.min_pixels)
   colour_bin: 0.03                # chromaticity bin of an instance's dominant colour (what the target rule compares)
   cup_confidence: 0.5             # hybrid: a round fit without a handle seen becomes a cup when the network is more

@@ -423,7 +423,8 @@ def detect_learned(frame: Frame, config: Config, view: int = 0, refine: bool = F
     fitted: list[tuple[ShapeFit, np.ndarray] | None] = [None] * len(objects)
     if refine:
         fitted = [refit(obj, rejected) for obj in objects]
-        objects, fitted = join_split(objects, fitted, refit, config.detector.decode.split_gap)
+        dc = config.detector.decode
+        objects, fitted = join_split(objects, fitted, refit, dc.split_gap, dc.split_fit_gain)
     for obj, refined in zip(objects, fitted):
         inst = instance(obj)
         occluded = occluded_by(obj)[0]

@@ -8,7 +8,8 @@ measures a short box (51 × 36 mm for the front part there, 3.8 cm off the true 
 part a fit 12.8 mm RMS off its own points), and neither is the object: two detections matching
 nothing and an object missed.
 
-Two instances are one object split when all three hold:
+Two instances are one object split when all three hold (or, without the first, when the
+union fits at most `gain` times the better part's RMS: see below):
 - each instance's amodal box, as the network predicted it, takes in the other's centre (one
   centre inside the other's footprint): solids do not interpenetrate, so the centres of two
   different objects lie outside each other's footprints, while the two halves of a split object
@@ -22,6 +23,14 @@ Two instances are one object split when all three hold:
 On the printed benchmark the test pair joined fits 1.2 mm RMS (the parts 1.5 and 12.8 mm), its
 centre 4 mm from the truth; touching pairs of different objects had centres outside each other's
 footprints.
+
+The network's footprints are guesses from the instance's own pixels, and a part too small to
+show its object is guessed small: a box's top split from its walls (printed, N = 10, scene seed
+3318178152: a 95 × 40 mm box 38 % visible, the walls and the top each taken for a 57 mm can,
+their centres 38 mm apart) passes no footprint test. A union that fits better than either part
+alone is the stronger sign: the points of two objects fitted as one leave the better part's
+surface, which adds residual, while one object's walls and top are the faces of one box (there
+1.0 mm RMS against 1.2 and 6.0 mm apart).
 """
 
 from __future__ import annotations
@@ -55,13 +64,14 @@ def _touch(a: np.ndarray, b: np.ndarray, gap: float) -> bool:
 
 
 def join_split(
-    objects: list, fitted: list[tuple | None], refit: Callable[[Any], tuple | None], gap: float
+    objects: list, fitted: list[tuple | None], refit: Callable[[Any], tuple | None], gap: float, gain: float = 0.0
 ) -> tuple[list, list[tuple | None]]:
     """`objects` (one view's LearnedObjects) with every pair that is one object split (see the
     module) joined, and their fits: `fitted[i]` is (ShapeFit, points N×3) of objects[i] or None
     when it could not be fitted, `refit` fits an object the same way. The joined instance keeps
     the larger part's network pose and class (its votes were the object's majority) and takes
-    both parts' pixels. `gap` 0: nothing is joined."""
+    both parts' pixels. `gap` 0: nothing is joined. `gain`: a touching pair whose union fits at
+    most `gain` times the better part's RMS joins whatever the footprints say (0: never)."""
     objects, fitted = list(objects), list(fitted)
     if gap <= 0:
         return objects, fitted
@@ -74,14 +84,14 @@ def join_split(
                 fa, fb = fitted[i], fitted[j]
                 if fa is None or fb is None:
                     continue
-                if not (centre_inside(a, b.x, b.y) or centre_inside(b, a.x, a.y)):
-                    continue
-                if not _touch(fa[1], fb[1], gap):
+                inside = centre_inside(a, b.x, b.y) or centre_inside(b, a.x, a.y)
+                if not (inside or gain > 0) or not _touch(fa[1], fb[1], gap):
                     continue
                 big = a if len(a.pixels) >= len(b.pixels) else b
                 union = dataclasses.replace(big, pixels=np.concatenate([a.pixels, b.pixels]))
                 fu = refit(union)
-                if fu is None or fu[0].residual > max(fa[0].residual, fb[0].residual):
+                worse, better = sorted((fa[0].residual, fb[0].residual), reverse=True)
+                if fu is None or fu[0].residual > (worse if inside else gain * better):
                     continue
                 objects[i], fitted[i] = union, fu
                 del objects[j], fitted[j]

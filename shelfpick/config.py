@@ -1036,6 +1036,7 @@ class DetectorDecode(_Strict):
     handle_max_share: float = Field(ge=0)
     handle_cup_prob: float = Field(ge=0, le=1)
     split_gap: float = Field(ge=0)
+    split_fit_gain: float = Field(ge=0, le=1)
     min_pixels: int = Field(ge=1)
     colour_bin: float = Field(gt=0, le=0.5)
     class_confidence: float = Field(ge=0.5, le=1)

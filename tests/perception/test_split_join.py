@@ -18,7 +18,9 @@ from shelfpick.perception.split_join import centre_inside, join_split
 from tests.perception.test_shape_fitting import CAMERA, FIT, PIXEL_RAD, box_obj, centre_error, render
 
 BOX_PROBS = np.array([0.9, 0.05, 0.05])
+ROUND_PROBS = np.array([0.1, 0.8, 0.1])
 GAP = 0.01
+GAIN = 0.9
 YAW = math.radians(30.0)
 LONG = box_obj(0.05, 0.22, YAW, 0.112, 0.049, 0.126)
 
@@ -95,8 +97,32 @@ def test_two_boxes_side_by_side_stay_two():
         LearnedObject(BOX_PROBS, b["x"], b["y"], 0.0, size, np.stack([ib, 0 * ib], 1), 0.5),
     ]
     refit = fitter(pts)
-    objects, _ = join_split(parts, [refit(o) for o in parts], refit, GAP)
-    assert len(objects) == 2
+    fitted = [refit(o) for o in parts]
+    assert len(join_split(parts, fitted, refit, GAP)[0]) == 2
+    # nor by the fit alone: each part is a whole box already, so the union fits no better
+    assert len(join_split(parts, fitted, refit, GAP, GAIN)[0]) == 2
+
+
+def test_a_box_top_split_from_its_walls_is_joined_by_the_better_fit_alone():
+    # a 95 x 40 mm box seen obliquely, its top one instance and its walls another, each taken
+    # by the network for a 57 mm can: the centres (at each part's own points) lie outside each
+    # other's discs, and only the union's fit tells that they are one box
+    deep = box_obj(0.02, 0.25, math.radians(85.0), 0.095, 0.04, 0.12)
+    pts, _ = render(deep, np.random.default_rng(11), sigma=5e-4)
+    is_top = pts[:, 2] >= pts[:, 2].max() - 0.004
+    top, walls = np.nonzero(is_top)[0], np.nonzero(~is_top)[0]
+    parts = [
+        LearnedObject(ROUND_PROBS, *pts[i, :2].mean(0), 0.0, (0.057, 0.057, 0.12), np.stack([i, 0 * i], 1), 0.5)
+        for i in (walls, top)
+    ]
+    assert not any(centre_inside(a, b.x, b.y) for a, b in (parts, parts[::-1]))
+    refit = fitter(pts)
+    fitted = [refit(o) for o in parts]
+    assert len(join_split(parts, fitted, refit, GAP)[0]) == 2
+    objects, fits = join_split(parts, fitted, refit, GAP, GAIN)
+    assert len(objects) == 1 and len(objects[0].pixels) == len(pts)
+    assert fits[0][0].residual <= GAIN * min(f.residual for f, _ in fitted)
+    assert centre_error(fits[0][0], deep) < min(centre_error(f, deep) for f, _ in fitted)
 
 
 def test_parts_whose_union_fits_worse_stay_apart():

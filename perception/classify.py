@@ -129,7 +129,7 @@ def classify_and_fit(
     wrong: measured orthogonally, a box's corners catch the silhouette points of a noisy
     cylinder and the two tie at 5 mm of noise.
 
-    Partly hidden objects: where the box took an extent from the prior (`guessed_extent`), it
+    Partly hidden objects: where the box took an extent from the prior (`took_prior_extent`), it
     did not close its outline, while a circle through the wall it saw is measured; so the round
     fit is a candidate from `guessed_arc` of wall, and one under `min_arc` wins only when its
     depth residual is at most `guessed_round_ratio` × the box's (a clear margin: a flat face is
@@ -162,7 +162,7 @@ def classify_and_fit(
         return box
     # against a box that completed an extent from the prior, a circle measured from less wall is
     # still a candidate (it must then beat the box clearly, below)
-    arc_floor = min(cfg.min_arc, cfg.guessed_arc) if guessed_extent(box, cfg) else cfg.min_arc
+    arc_floor = min(cfg.min_arc, cfg.guessed_arc) if took_prior_extent(box, cfg) else cfg.min_arc
     min_radius, max_radius = cfg.min_radius, cfg.max_radius
     if not (min_radius <= rd.radius <= max_radius and rd.arc >= arc_floor):
         return box
@@ -190,7 +190,7 @@ def classify_and_fit(
     return shape if round_score <= cfg.round_residual_ratio * box_score else box
 
 
-def guessed_extent(box: ShapeFit, cfg: FitConfig) -> bool:
+def took_prior_extent(box: ShapeFit, cfg: FitConfig) -> bool:
     """Whether the box fit took an extent from the prior (fit_box gives such an extent at least
     the prior's σ, `prior_depth_sigma`): it did not close its outline."""
     return cfg.prior_depth_sigma > 0.0 and max(box.sigma_extent) >= cfg.prior_depth_sigma

@@ -16,7 +16,6 @@ import math
 import shutil
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from shelfpick.bench.plots import plot_vs_n, write_results
 from shelfpick.bench.stats import fmt, markdown_table, quantile
 from shelfpick.config import Config
 from shelfpick.datasets.bag_formats import BAG_FORMATS
+from shelfpick.eval.executors import process_pool
 from shelfpick.perception.perceive import yaw_error
 from shelfpick.planning.margin_plan import plan_with_margin
 
@@ -246,7 +246,7 @@ def run(
     detectors = detectors or [config.perception.detector]
     jobs = [(n, i, scene_seed(seed, n, i), config, fmt_bag, detectors) for n in ns for i in range(instances)]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with process_pool(workers) as pool:
         rows = [
             row
             for scene_rows in tqdm(

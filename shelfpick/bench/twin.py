@@ -12,7 +12,6 @@ identified: there a twin that succeeds says the robot would act on the real shel
 from __future__ import annotations
 
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from shelfpick.bench.planners import scene_seed
 from shelfpick.bench.plots import write_results
 from shelfpick.bench.stats import failure_causes, fmt, markdown_table, mean_std, quantile
 from shelfpick.config import Config
+from shelfpick.eval.executors import process_pool
 from shelfpick.eval.sweep import wilson
 
 
@@ -148,7 +148,7 @@ def run(
 ) -> TwinBench:
     jobs = [(n, i, scene_seed(seed, n, i), algo, config) for n in ns for i in range(instances)]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with process_pool(workers) as pool:
         rows = list(
             tqdm(pool.map(_scene, jobs), total=len(jobs), desc="bench twin", unit="scene", disable=not progress)
         )

@@ -15,6 +15,7 @@ import threading
 import traceback
 import typing
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from multiprocessing.connection import Connection, wait
 
 from shelfpick.errors import InputError
@@ -50,6 +51,16 @@ def sigint_held():
                 previous(signal.SIGINT, caught[-1])  # Python's own handler raises KeyboardInterrupt
             elif previous == signal.SIG_DFL:
                 signal.raise_signal(signal.SIGINT)
+
+
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of `workers` processes started fresh (spawned), not forked.
+
+    Why: a forked child inherits the parent's locks but not the threads that hold them. A
+    process that has run torch, OpenMP or numba has such threads (a test run's worker has run
+    them all), and a child that then takes one of those locks waits for ever: the suite hung
+    in a bench's pool that way. A spawned worker imports what it needs and holds nothing."""
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
 
 # s: how long a terminated episode process is waited for before it is killed (it takes milliseconds)

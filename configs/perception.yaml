@@ -150,6 +150,10 @@ fit:                              # perception/shape_fit.py, fit_common.py, box_
   prior_depth: 0.06               # m: a box's unseen depth when neither its top nor a second face is seen
   prior_depth_sigma: 0.02
   max_radius: 0.08                # a round fit larger than this is a flat face
+  ransac_restarts: 1              # a round fit's start whose first refit runs past max_radius is no wall (a cup's
+                                  # handle seen side-on, as many points as the body; printed N = 10, 163312383's
+                                  # o4: a 1.2 m circle); the start is drawn again this often from the points
+                                  # outside its band
   min_radius: 0.01                # a round fit thinner than this is a sliver of a box seen past an occluder
   handle_margin: 0.005            # m outside the wall where cup handle points start
   handle_min_points: 15

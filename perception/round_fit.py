@@ -253,7 +253,13 @@ class _RobustCircle:
 
 
 def _robust_circle(
-    xy: np.ndarray, cam_xy: np.ndarray, inlier_tol: float, max_radius: float, init=None, adaptive: bool = False
+    xy: np.ndarray,
+    cam_xy: np.ndarray,
+    inlier_tol: float,
+    max_radius: float,
+    init=None,
+    adaptive: bool = False,
+    restarts: int = 0,
 ) -> _RobustCircle:
     """Circle with outliers (a cup's handle, stray depth pixels) trimmed.
 
@@ -266,13 +272,24 @@ def _robust_circle(
     left out, gets the precision back.
     The noise sigma is estimated from the points inside the wall only (median |d| of d < 0):
     what stands out of a wall is all outside, and a scale over both sides would grow with it.
+    A start whose very first refinement runs past `max_radius` (the largest round object) is
+    no wall: a handle seen side-on is as many points as the body and a small circle through
+    its face outscores the body's, but the points in its band (handle and a strip of body) are
+    no one circle and pull the refit to a flat one. Up to `restarts` times the start is then
+    drawn again from the points outside that band, as sequential RANSAC drops a consensus set
+    it has explained (here: shown not to be a wall); the loop keeps every point. A first
+    refinement past the cap alone is kept: a can seen through a gap shows less than its width,
+    so the cap is under its radius and the refit towards it is right.
     """
     r_cap = _radius_cap(xy, cam_xy, inlier_tol, max_radius)
     c, r = _ransac_circle(xy, cam_xy, inlier_tol, r_cap) if init is None else init
     mask = np.zeros(len(xy), dtype=bool)
     JtJ = None
     band = inlier_tol
-    for _ in range(_ROBUST_ITERATIONS):
+    left = np.ones(len(xy), dtype=bool)  # the points a start may still be drawn from
+    iteration = 0
+    while iteration < _ROBUST_ITERATIONS:
+        iteration += 1
         d = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
         if adaptive:
             inner = d[d < 0.0]
@@ -291,6 +308,14 @@ def _robust_circle(
         c_new, r_new, _, JtJ_new = _circle_gn(xy[mask], c, r, max_iter=3, xtol=_FIT_XTOL)
         if r_new > r_cap and JtJ is not None:
             break  # running away (towards a flat wall or a handle): keep the last sound circle
+        if r_new > max_radius and restarts > 0:
+            left &= ~mask
+            if np.count_nonzero(left) >= ABSOLUTE_MIN_POINTS:
+                restarts -= 1
+                iteration -= 1
+                c, r = _ransac_circle(xy[left], cam_xy, inlier_tol, r_cap)
+                mask = np.zeros(len(xy), dtype=bool)
+                continue
         c, r, JtJ = c_new, r_new, JtJ_new
     d_all = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
     inner = d_all[d_all < 0.0]
@@ -370,12 +395,12 @@ def _round_from(p, cam, h0, side_idx, cfg: FitConfig, *, init=None, refine=True)
     sub = xy[:: max(1, len(xy) // _FIRST_PASS_POINTS)]
     if refine:
         if init is None:
-            start = _robust_circle(sub, cam[:2], tol, max_radius)
+            start = _robust_circle(sub, cam[:2], tol, max_radius, restarts=cfg.ransac_restarts)
             init = start.centre, start.radius
         # the inlier selection converges as well on a larger subsample; the final refinement
         # then uses every inlier
         sub = xy[:: max(1, len(xy) // _FINAL_PASS_POINTS)]
-        wall = _robust_circle(sub, cam[:2], tol, max_radius, init, adaptive=True)
+        wall = _robust_circle(sub, cam[:2], tol, max_radius, init, adaptive=True, restarts=cfg.ransac_restarts)
         c, r, noise, band = wall.centre, wall.radius, wall.noise, wall.band
         mask = np.abs(np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r) <= band
         if mask.sum() < ABSOLUTE_MIN_POINTS:
@@ -387,7 +412,7 @@ def _round_from(p, cam, h0, side_idx, cfg: FitConfig, *, init=None, refine=True)
         if math.hypot(*(c_ray - c)) <= 0.5 * r and abs(r_ray - r) <= 0.5 * r:
             c, r, d, JtJ = c_ray, r_ray, d_ray, JtJ_ray
     else:
-        wall = _robust_circle(sub, cam[:2], tol, max_radius, init)
+        wall = _robust_circle(sub, cam[:2], tol, max_radius, init, restarts=cfg.ransac_restarts)
         c, r, JtJ, noise = wall.centre, wall.radius, wall.jtj, wall.noise
         d = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1]) - r
         mask = np.abs(d) <= tol

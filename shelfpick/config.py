@@ -873,6 +873,7 @@ class FitConfig(_Strict):
     prior_depth: float = Field(gt=0)
     prior_depth_sigma: float = Field(ge=0)
     max_radius: float = Field(gt=0)
+    ransac_restarts: int = Field(ge=0)
     min_radius: float = Field(gt=0)
     handle_margin: float = Field(ge=0)
     handle_min_points: int = Field(ge=1)

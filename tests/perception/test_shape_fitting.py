@@ -42,6 +42,7 @@ FIT = FitConfig(
     prior_depth=0.06,
     prior_depth_sigma=0.02,
     max_radius=0.08,
+    ransac_restarts=1,
     min_radius=0.01,
     handle_margin=0.005,
     handle_min_points=15,
@@ -336,6 +337,28 @@ def test_cup_whose_handle_is_seen_side_on():
     assert fit.handle_seen
     assert abs(math.remainder(fit.yaw - yaw, 2 * math.pi)) < math.radians(5.0)
     assert centre_error(fit, obj) < 0.003
+
+
+def test_cup_whose_side_on_handle_is_as_many_points_as_its_body():
+    # a recorded view's shape (printed N = 10, scene seed 163312383): 165° of a 32 mm wall and as
+    # many points on the handle's side face, a strip 36-60 mm out from the axis, seen side-on.
+    # A circle through the strip and a little of the body scores best as a start, and its first
+    # refit runs away to a flat wall past max_radius; drawn again from the points outside that
+    # circle's band, the start is the body's
+    cam = np.array([0.183, -0.509, 0.34])
+    rng = np.random.default_rng(7)
+    n = 370
+    a = np.radians(rng.uniform(-150.0, 15.0, n))
+    rho = 0.032 + rng.normal(0.0, 0.0015, n)
+    wall = np.column_stack([rho * np.cos(a), rho * np.sin(a), rng.uniform(0.0, 0.10, n)])
+    strip = np.column_stack([rng.uniform(0.036, 0.060, n), rng.normal(0.004, 0.002, n), rng.uniform(0.02, 0.08, n)])
+    pts = np.vstack([wall, strip])
+    fit = fit_cup(pts, cam, FIT)
+    assert fit.handle_seen
+    assert abs(fit.radius - 0.032) < 0.002 and math.hypot(fit.x, fit.y) < 0.002
+    assert abs(fit.yaw) < math.radians(3.0)  # the strip points along +x
+    # without the second draw the run-away start stands
+    assert fit_cup(pts, cam, fit_with(ransac_restarts=0)).radius > FIT.max_radius
 
 
 def test_cup_whose_handle_is_hidden_says_so():

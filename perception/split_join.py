@@ -56,10 +56,21 @@ def centre_inside(obj, x: float, y: float) -> bool:
     return math.hypot(dx, dy) <= 0.5 * obj.size[0]
 
 
-def _touch(a: np.ndarray, b: np.ndarray, gap: float) -> bool:
+def _touch(a: np.ndarray, b: np.ndarray, gap: float, trees: dict | None = None) -> bool:
+    """Whether some point of `b` lies within `gap` of `a`'s. `trees`: search trees kept by the
+    array's id, each with its array (held, so that no other array can take that id meanwhile),
+    for a caller that asks of one array against many."""
     if not len(a) or not len(b):
         return False
-    d = cKDTree(a).query(b, k=1, distance_upper_bound=gap)[0]
+    # two point sets whose bounds lie more than `gap` apart on some axis cannot touch: most pairs
+    # of a view are that far apart, and the tree below costs a millisecond per pair
+    if np.any(a.min(axis=0) - b.max(axis=0) > gap) or np.any(b.min(axis=0) - a.max(axis=0) > gap):
+        return False
+    kept = None if trees is None else trees.get(id(a))
+    tree = kept[1] if kept is not None and kept[0] is a else cKDTree(a)
+    if trees is not None:
+        trees[id(a)] = (a, tree)
+    d = tree.query(b, k=1, distance_upper_bound=gap)[0]
     return bool(np.isfinite(d).any())
 
 
@@ -75,6 +86,7 @@ def join_split(
     objects, fitted = list(objects), list(fitted)
     if gap <= 0:
         return objects, fitted
+    trees: dict[int, tuple[np.ndarray, cKDTree]] = {}  # a fit's points and their tree, by the points' id
     joined = True
     while joined:
         joined = False
@@ -85,7 +97,7 @@ def join_split(
                 if fa is None or fb is None:
                     continue
                 inside = centre_inside(a, b.x, b.y) or centre_inside(b, a.x, a.y)
-                if not (inside or gain > 0) or not _touch(fa[1], fb[1], gap):
+                if not (inside or gain > 0) or not _touch(fa[1], fb[1], gap, trees):
                     continue
                 big = a if len(a.pixels) >= len(b.pixels) else b
                 union = dataclasses.replace(big, pixels=np.concatenate([a.pixels, b.pixels]))

@@ -8,9 +8,10 @@ about are free. Here each geometry is bounded by its local box (coal's, so it ho
 shape), the arm's joints are posed by the same joint placements Pinocchio uses, and a pair is
 out of reach when the two boxes' world-aligned bounds, the moving one's grown by the pair's
 threshold, do not overlap, or, failing that, when the two boxes, the moving one grown by the
-threshold, are apart along one of their fifteen separating axes. A configuration every checked pair of which is out of reach is
-free under any exact test of those pairs with those thresholds; one with a pair in reach is
-handed to the exact check, so the answers are the exact check's to the last configuration.
+threshold, are apart along one of their fifteen separating axes. A configuration every checked
+pair of which is out of reach is free under any exact test of those pairs with those
+thresholds; one with a pair in reach is handed to the exact check, so the answers are the exact
+check's to the last configuration.
 """
 
 from __future__ import annotations

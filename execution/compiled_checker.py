@@ -4,9 +4,9 @@
 Each checker switches on the pairs its rules name, each with its own threshold (the arm's
 margin, an object's σ margin, the held object's margin), once, when it is made; a query is then
 the box bound of `broad_phase` (one numba call, which proves most configurations free) and, for
-a configuration it does not prove, one call into C++. The rules are PyBullet's checker's, pair by pair: the fingers may touch the
-object being grasped, passable bodies are skipped, the held object rides in the hand and may
-touch the hand but not the arm.
+a configuration it does not prove, one call into C++. The rules are PyBullet's checker's, pair
+by pair: the fingers may touch the object being grasped, passable bodies are skipped, the held
+object rides in the hand and may touch the hand but not the arm.
 """
 
 from __future__ import annotations

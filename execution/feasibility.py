@@ -32,10 +32,17 @@ AWAY = (0.0, 0.0, -5.0)  # where hypothetically removed objects are parked: belo
 
 
 def _spread(bins: list[int], count: int) -> list[int]:
-    # tries spread over a free sector rather than taken from neighbouring bins
+    """`count` of `bins` (in angle order) evenly spaced along the list, its two ends included
+    (one alone: the middle): neighbouring bins a degree apart put the arm in nearly the same
+    pose, so a budget taken from one end of a wide sector can fail for one reason along all
+    of it."""
     if count <= 0:
         return []
-    return bins[:: max(1, len(bins) // count)][:count]
+    if count >= len(bins):
+        return list(bins)
+    if count == 1:
+        return [bins[len(bins) // 2]]
+    return [bins[round(i * (len(bins) - 1) / (count - 1))] for i in range(count)]
 
 
 _ROOMY: WeakKeyDictionary[GraspModel, tuple[Config, GraspModel]] = WeakKeyDictionary()
@@ -57,16 +64,20 @@ def roomy_model(model: GraspModel, config: Config) -> GraspModel:
 
 def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -> list[float]:
     """The approach angles to try for q, at most `max_directions`, among its free bins within
-    the arm-reach map: first those whose corridor stays free with every footprint grown by a
-    margin, then the rest; within each, first those along which the pads' closing does not
-    turn q into a neighbour.
+    the arm-reach map. They are tried in this order: first those whose corridor stays free with
+    every footprint grown by a margin; within each, first those along which the pads' closing
+    does not turn q into a neighbour; then the most frontal. Where there are more than the
+    budget, the first by that order is kept and the rest of the budget is spread in angle over
+    the others that do not turn q into a neighbour (those that do, only where these are too few).
 
     A line at the edge of a free sector only just misses a neighbour; a pose a few millimetres
     off (perception noise, or an object nudged by an earlier removal) turns it into a collision.
     The margin is `direction_margin`, or `grasp_sigma_k` times an object's pose_sigma where that
-    is larger, so uncertain neighbours are given room in proportion to their uncertainty. A box
-    grasped off its face normal is turned square by the pads (`squaring`), and its corners sweep
-    through that turn."""
+    is larger, so uncertain neighbours are given room in proportion to their uncertainty. The
+    margin orders the tries but does not choose them: where the arm cannot take q along the
+    roomy part of a sector (its reach, or the held object against its links), a line a degree
+    beyond it may be the one it can. A box grasped off its face normal is turned square by the
+    pads (`squaring`), and its corners sweep through that turn."""
     free = free_bins(model, q, remaining)
     reach = arm_reach(model, config)
     if reach is not None:  # directions the arm never reaches are not worth a motion plan
@@ -74,10 +85,18 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     roomy = set(free_bins(roomy_model(model, config), q, remaining))
     sweeps = {k for k in free if bin_swept_mask(model, q, k, config) & remaining}
     budget = config.sim.motion.max_directions
-    picks: list[int] = []
+    ranked: list[int] = []
     for in_room, clear in ((True, True), (True, False), (False, True), (False, False)):
-        tier = [k for k in free if (k in roomy) == in_room and (k not in sweeps) == clear]
-        picks += _spread(tier, budget - len(picks))
+        ranked += [k for k in free if (k in roomy) == in_room and (k not in sweeps) == clear]
+    if len(ranked) <= budget:
+        return [float(model.phi[q, k]) for k in ranked]
+    # the best line by that order, then the rest of the budget spread in angle over the others
+    # (`free` is in frontal order, both sides of the front interleaved)
+    first = ranked[0]
+    by_angle = sorted((k for k in free if k != first), key=lambda k: model.phi[q, k])
+    spread = _spread([k for k in by_angle if k not in sweeps], budget - 1)
+    chosen = {first, *spread, *_spread([k for k in by_angle if k in sweeps], budget - 1 - len(spread))}
+    picks = [k for k in ranked if k in chosen]
     return [float(model.phi[q, k]) for k in picks]
 
 

@@ -379,6 +379,29 @@ def test_direction_tries_keep_a_margin_first(tmp_path, sigma, margin):
     assert 0 < _line_clearance(t, first, a, 0.07) < want
 
 
+def test_direction_tries_span_a_sector_wider_than_the_budget(config):
+    """A target alone before the shelf's front: its free sector is tens of bins wide, and the
+    ten tries reach from one end of it to the other at (almost) even steps in angle, rather than
+    ten neighbouring bins a degree apart that put the arm in nearly one pose."""
+    from shelfpick.execution.feasibility import direction_tries, free_bins
+    from shelfpick.planning.model import GraspModel
+
+    scene = make_scene([cyl("t", 0.0, 0.10, r=0.03)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    model = GraspModel(scene, config)
+    q = scene.index("t")
+    free = sorted(float(model.phi[q, k]) for k in free_bins(model, q, model.all))
+    budget = config.sim.motion.max_directions
+    assert len(free) > 2 * budget and free[0] < -math.pi / 2 < free[-1]  # both sides of the front
+    tries = direction_tries(model, q, model.all, config)
+    assert len(tries) == budget and set(tries) <= set(free)
+    # the most frontal first, as with fewer free bins than the budget; the other nine from one
+    # end to the other, at most ceil((len - 2) / 8) bins apart
+    assert abs(tries[0] + math.pi / 2) == min(abs(phi + math.pi / 2) for phi in free)
+    at = sorted(free.index(phi) for phi in tries)
+    assert at[0] == 0 and at[-1] == len(free) - 1
+    assert np.diff(at).max() <= -(-(len(free) - 2) // (budget - 2))
+
+
 @pytest.mark.parametrize(
     "yaw_deg, phi_deg, turn_deg",
     [

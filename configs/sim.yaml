@@ -128,7 +128,8 @@ motion:
   simplifier: rope                  # how an RRTConnect path is shortened: rope (vertex reduction around one rope
                                     # shortcut), ompl (OMPL's whole simplify, a third more checks per grasp), none
   simplify_rounds: 200              # simplifier ompl: cap on its rounds per path (it converges in 25-90); 0: none
-  max_directions: 10                # free approach directions tried per grasp before giving up
+  max_directions: 10                # free approach directions tried per grasp before giving up (where more are free:
+                                    # the best and the rest spread in angle over the sector, execution/feasibility.py)
   why_directions: 3                 # of those, how many are planned again with the shelf otherwise empty when all
                                     # fail, to name the objects the arm would hit (the feasibility hook's "why")
 reach_map:                          # where the arm can hold a horizontal grasp at all (execution/reach_map.py):

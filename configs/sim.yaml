@@ -30,6 +30,11 @@ objects:
   lateral_friction: 0.9
   spinning_friction: 0.002
   rolling_friction: 0.0001
+  sleep_threshold: 1.0e-4           # an object whose squared speeds (m/s, rad/s) sum below this for Bullet's 2 s
+                                    # sleeps until something touches it: a box resting on the board jitters at a few
+                                    # mm/s in the solver and creeps ~0.1 deg per 10 s with nothing touching it, which
+                                    # over an episode turns a neighbour past a knife-edge grasp (1266979667, N = 16,
+                                    # docs/design.md "Resting objects"); null: objects never sleep
   # Paint for objects whose scene gives no colour: the target in the colour perception looks
   # for (configs/perception.yaml target.color), the others in turn from a palette of distinct
   # hues, as on a real shelf, so neighbours differ in colour as well as in depth.

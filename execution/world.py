@@ -185,6 +185,14 @@ class SimWorld:
             rollingFriction=phys.rolling_friction,
             physicsClientId=c,
         )
+        if phys.sleep_threshold is not None:
+            pb.changeDynamics(
+                body,
+                -1,
+                activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
+                sleepThreshold=phys.sleep_threshold,
+                physicsClientId=c,
+            )
         return body
 
     def _flat_visual(self, obj: SceneObject) -> int:

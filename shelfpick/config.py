@@ -401,6 +401,7 @@ class ObjectPhysics(_Strict):
     lateral_friction: float = Field(ge=0)
     spinning_friction: float = Field(ge=0)
     rolling_friction: float = Field(ge=0)
+    sleep_threshold: float | None = Field(default=None, gt=0)
     target_color: tuple[float, float, float]
     palette: list[tuple[float, float, float]] = Field(min_length=1)
 

@@ -793,3 +793,41 @@ def test_a_brushing_pull_out_lets_the_fingers_brush_only_once_the_held_object_al
         seen.clear()
         assert brushing_way_out(lambda c: pull_out(c, 3), w, held, set(), config) is None
         assert len(seen) == 2
+
+
+def _yaw_deg(world, oid):
+    return math.degrees(pb.getEulerFromQuaternion(world.pose(oid)[1])[2])
+
+
+def test_objects_nothing_touches_stay_put_and_still_react_when_hit(config):
+    # Bullet's solver left a resting box jittering at a few mm/s: with nothing touching them
+    # these three turned 0.3-0.44 deg and slid 0.2-0.5 mm in 30 s. Sleeping objects do not
+    # creep, but one thrown against them must still knock them over.
+    scene = make_scene(
+        [
+            box("t", -0.1, 0.30, 0.06, 0.036, yaw=0.5, h=0.194),
+            box("a", 0.1, 0.2, 0.05, 0.05, yaw=-1.0, h=0.15),
+            cyl("c", 0.0, 0.12, r=0.03, h=0.14),
+        ],
+        x=(-0.3, 0.3),
+        y=(0.0, 0.4),
+    )
+    steps_per_s = round(1.0 / config.sim.physics.time_step)
+    with SimWorld(scene, config, seen=False) as world:
+        before = {oid: (world.pose(oid)[0], _yaw_deg(world, oid)) for oid in world.bodies}
+        world.settle(30 * steps_per_s)
+        for oid, (pos, yaw) in before.items():
+            assert np.linalg.norm(world.pose(oid)[0][:2] - pos[:2]) < 5e-5, oid
+            assert abs(_yaw_deg(world, oid) - yaw) < 0.05, oid
+        c = world.client
+        a_pos = world.pose("a")[0]
+        thrown = pb.createMultiBody(
+            0.5,
+            pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.02, 0.02, 0.02], physicsClientId=c),
+            -1,
+            [float(a_pos[0]) + 0.07, float(a_pos[1]), 0.08],
+            physicsClientId=c,
+        )
+        pb.resetBaseVelocity(thrown, [-1.0, 0.0, 0.0], physicsClientId=c)
+        world.settle(steps_per_s)
+        assert np.linalg.norm(world.pose("a")[0][:2] - a_pos[:2]) > 0.01, "the box hit did not move"

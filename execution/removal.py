@@ -197,28 +197,35 @@ def _dropped(world: SimWorld) -> set[int]:
 
 
 def go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
-    # what lies in the tub may be brushed on the way out: it has been removed already
+    """Plan the arm home, keeping clear of the tub's contents where a path does: they have been
+    removed already and may be brushed where none does, but an arm swinging home through a
+    tall box standing in the tub flung it out over the rim (1266979667, N = 16)."""
     m, dropped = config.sim.motion, _dropped(world)
-    checker = make_checker(world, m.collision_margin, passable=dropped)
     # the arm swings home fast and lags its path; a path grazing the shelf by a millimetre
     # jammed the upper arm under the shelf top, so room is asked for first where there is room
-    roomy = make_checker(world, m.collision_margin, passable=dropped, clearance=m.home_clearance)
+    rules = [
+        (passable, room) for passable in ((set(), dropped) if dropped else (set(),)) for room in (m.home_clearance, 0.0)
+    ]
     home = np.array(config.sim.robot.home)
     q_now = world.arm_q()
     with preserved(world):
-        try:
+        path, last = None, None
+        for passable, room in rules:
+            checker = make_checker(world, m.collision_margin, passable=passable, clearance=room)
             try:
-                path = rrt_connect(world, roomy, q_now, home, m, stats)
-            except MotionError:
                 path = rrt_connect(world, checker, q_now, home, m, stats)
-        except MotionError as exc:
+                break
+            except MotionError as exc:
+                last = exc
+        if path is None:
             # Let go above the tub, the arm can rest a hair inside its own links' contact
             # distance; a straight joint move home that is free once under way is safe then.
-            start_stuck = str(exc).startswith("the start configuration")
+            assert last is not None  # every rule was tried and failed
+            start_stuck = str(last).startswith("the start configuration")
             step = m.home_escape_step
             away = q_now + (home - q_now) * min(1.0, step / max(float(np.max(np.abs(home - q_now))), step))
             if not (start_stuck and checker.free_segment(away, home, m.segment_check_step)):
-                raise EpisodeFailure(f"returning home: {exc}") from None
+                raise EpisodeFailure(f"returning home: {last}") from None
             path = JointPath([q_now, home], "line")
     drive_checked(world, path, config, "home")
 

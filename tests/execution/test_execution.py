@@ -11,10 +11,11 @@ import pytest
 from click.testing import CliRunner
 
 from shelfpick.cli.main import cli
-from shelfpick.execution.collision import CollisionChecker, preserved
+from shelfpick.execution.collision import CollisionChecker, make_checker, preserved
 from shelfpick.execution.episode import run_episode
 from shelfpick.execution.ik import rotation_vector, solve_ik
 from shelfpick.execution.motion import PlanStats, cartesian_line, horizontal_grasp, seed_ompl
+from shelfpick.execution.removal import go_home
 from shelfpick.execution.world import SimWorld
 from shelfpick.scene_io import save_scene
 from tests.helpers import box, cfg_with, cyl, make_scene
@@ -831,3 +832,30 @@ def test_objects_nothing_touches_stay_put_and_still_react_when_hit(config):
         pb.resetBaseVelocity(thrown, [-1.0, 0.0, 0.0], physicsClientId=c)
         world.settle(steps_per_s)
         assert np.linalg.norm(world.pose("a")[0][:2] - a_pos[:2]) > 0.01, "the box hit did not move"
+
+
+def test_the_way_home_keeps_clear_of_what_stands_in_the_tub(config):
+    # a tall cylinder stands in the tub beside the hand, across the straight swing home: the
+    # arm brushing it knocked such an object over the rim (1266979667, N = 16)
+    scene = make_scene(
+        [box("t", 0.0, 0.30, 0.05, 0.05, h=0.15), cyl("x", 0.2, 0.3, r=0.025, h=0.18)], x=(-0.3, 0.3), y=(0.0, 0.4)
+    )
+    m = config.sim.motion
+    seed_ompl(0)  # the path the old rule planned through it is one draw of the motion planner's
+    with SimWorld(scene, config, seen=False) as world:
+        c = world.client
+        over_tub = np.array([*world.tub_centre, world.tub_rim_z + 0.05])
+        q = solve_ik(world, over_tub, horizontal_grasp(math.pi), m, np.random.default_rng(0))
+        assert q is not None
+        spot = [float(world.tub_centre[0]) + 0.04, float(world.tub_centre[1]) - 0.02, world.tub_floor_z + 0.091]
+        pb.resetBasePositionAndOrientation(world.bodies["x"], spot, [0, 0, 0, 1], physicsClientId=c)
+        world.set_arm(q)
+        world.settle(config.sim.physics.settle_steps)
+        assert world.in_tub("x")
+        home = np.array(config.sim.robot.home)
+        solid = make_checker(world, m.collision_margin)
+        assert solid.free(world.arm_q()) and not solid.free_segment(world.arm_q(), home, m.segment_check_step)
+        before = world.pose("x")[0]
+        go_home(world, config, PlanStats())
+        assert np.linalg.norm(world.arm_q() - home) < 0.05
+        assert np.linalg.norm(world.pose("x")[0] - before) < 0.002

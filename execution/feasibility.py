@@ -27,6 +27,7 @@ from shelfpick.execution.world import SimWorld
 from shelfpick.planning.feasibility import Refusal, never_removable
 from shelfpick.planning.inflate import inflated_scene
 from shelfpick.planning.model import GraspModel, free_bins
+from shelfpick.planning.reachability import angle_diff
 
 AWAY = (0.0, 0.0, -5.0)  # where hypothetically removed objects are parked: below the floor
 
@@ -100,12 +101,20 @@ def direction_tries(model: GraspModel, q: int, remaining: int, config: Config) -
     return [float(model.phi[q, k]) for k in picks]
 
 
-def query_rng(seed: int, oid: str, gone, phi: float | None = None) -> np.random.Generator:
-    """One generator per (episode seed, object, state), and per approach angle when `phi` is
-    given: the hook and the execution that follows it then draw the same IK restarts and find
-    the same grasp, and a direction's answer does not depend on which directions were tried
-    before it (so it can be cached per direction)."""
-    key = oid + "|" + ",".join(sorted(gone)) + ("" if phi is None else f"|{phi:.12g}")
+def direction_bin(model: GraspModel, q: int, phi: float) -> int:
+    """The histogram bin of q's whose approach angle is nearest `phi`: the direction's identity,
+    where its angle moves with q's pose (a millionth of a radian when physics nudges q)."""
+    return int(np.argmin(angle_diff(model.phi[q], phi)))
+
+
+def query_rng(seed: int, oid: str, gone, direction: int | None = None) -> np.random.Generator:
+    """One generator per (episode seed, object, state), and per direction (`direction_bin`)
+    when `direction` is given: the hook and the execution that follows it then draw the same
+    IK restarts and find the same grasp, and a direction's answer does not depend on which
+    directions were tried before it (so it can be cached per direction). A direction is its
+    bin, not its angle: keyed by the angle, a target turned 1e-6 rad since the hook found its
+    grasp drew other restarts, none collision-free (1266979667, N = 16)."""
+    key = oid + "|" + ",".join(sorted(gone)) + ("" if direction is None else f"|bin{direction}")
     return np.random.default_rng([seed, *key.encode()])
 
 
@@ -123,7 +132,7 @@ def plan_any_direction(
     known: dict[float, str | None] | None = None,
 ) -> GraspMotion:
     """The first of `directions` (default: `direction_tries`) whose grasp motion can be planned,
-    each planned with its own generator (`query_rng` of seed, the object, `gone`, the angle).
+    each planned with its own generator (`query_rng` of seed, the object, `gone`, the direction).
     `known`: answers already found for some angles (None: a motion exists, else why not),
     which are not planned again; the answers found here are added to it."""
     obj = world.scene.get(model.ids[q]) if model.ids[q] in world.bodies else None
@@ -143,7 +152,14 @@ def plan_any_direction(
             continue
         try:
             grasp = plan_grasp(
-                world, obj, phi, q_start, config, query_rng(seed, obj.id, gone, phi), stats, must_exit=q == model.target
+                world,
+                obj,
+                phi,
+                q_start,
+                config,
+                query_rng(seed, obj.id, gone, direction_bin(model, q, phi)),
+                stats,
+                must_exit=q == model.target,
             )
         except MotionError as exc:
             known[phi] = str(exc)
@@ -173,7 +189,7 @@ def plan_any_direction(
                     phi,
                     q_start,
                     config,
-                    query_rng(seed, obj.id, gone, phi),
+                    query_rng(seed, obj.id, gone, direction_bin(model, q, phi)),
                     stats,
                     must_exit=q == model.target,
                     shorten=shorten,

@@ -3,8 +3,12 @@ hold for the scene they were found in, and a grasp is planned with the hook's ow
 
 from __future__ import annotations
 
-from shelfpick.execution.collision import park
-from shelfpick.execution.feasibility import AWAY, query_rng
+from dataclasses import replace
+
+import numpy as np
+
+from shelfpick.execution.collision import park, planning
+from shelfpick.execution.feasibility import AWAY, direction_bin, direction_tries, plan_any_direction, query_rng
 from shelfpick.execution.motion import PlanStats, seed_ompl
 from shelfpick.execution.world import SimWorld
 from shelfpick.execution.worlds import SharedWorld
@@ -59,3 +63,29 @@ def test_an_online_decision_is_planned_with_the_generators_its_hook_drew_from(co
         # the hook's model is the scene as it stands: nothing gone from it, "a" included
         assert grasp.phi == phi
         assert rng.random() == query_rng(0, "t", []).random() != query_rng(0, "t", ["a"]).random()
+
+
+def test_a_grasp_planned_again_on_a_target_nudged_a_millionth_is_the_hooks(config):
+    # the same direction draws the same IK restarts however little its angle moved with the
+    # object: a target turned 1e-6 rad since its hook's answer found the grasp the hook found
+    # (keyed by the angle it drew others, and in 1266979667 at N = 16 none was collision-free)
+    scene = make_scene([box("t", 0.05, 0.3, 0.05, 0.05, yaw=0.3)], x=(-0.3, 0.3), y=(0.0, 0.4))
+    with SimWorld(scene, config, seen=False) as w:
+        m = GraspModel(scene, config)
+        q = scene.index("t")
+        (phi, *_) = direction_tries(m, q, m.all, config)
+        turned = tuple(o.moved(x=o.x + 1e-6) if o.id == "t" else o for o in scene.objects)
+        nudged = GraspModel(replace(scene, objects=turned), config)
+        (phi_nudged, *_) = direction_tries(nudged, q, nudged.all, config)
+        assert phi_nudged != phi and direction_bin(nudged, q, phi_nudged) == direction_bin(m, q, phi)
+        grasps = []
+        for model in (m, nudged):
+            seed_ompl(0)
+            with planning(w):
+                grasps.append(
+                    plan_any_direction(
+                        w, model, q, model.all, np.array(config.sim.robot.home), config, 0, [], PlanStats()
+                    )
+                )
+        a, b = (g.approach.waypoints[-1] for g in grasps)
+        assert np.max(np.abs(np.asarray(a) - np.asarray(b))) < 1e-3

@@ -24,11 +24,13 @@ from tests.helpers import box, cfg_with, cyl, make_scene
 def neighbour_scene():
     # The target, 7.4 cm across, fits the 7.5 cm grip only within about 1° of straight on: its
     # two graspable bins run straight down to the robot, corridor half-width 0.037 + 0.04.
-    # n, a 20 cm tall cylinder 12 cm to its left at the shelf front, is clear of them
-    # (12 - 3 > 7.7 cm), but every arm configuration that holds the grasp pose has its elbow
-    # or forearm there. n itself can be taken from many directions.
+    # n, a 25 cm tall cylinder 11 cm to its left at the shelf front, is clear of them
+    # (11 - 3 > 7.7 cm). With seed 0 the hook's IK restarts find no configuration holding the
+    # grasp pose without its elbow or forearm there; n itself can be taken from many
+    # directions. (Other seeds find one now and then: this is one search's answer, not a
+    # proof that none exists.)
     return make_scene(
-        [box("t", 0.0, 0.30, 0.05, 0.074, yaw=-math.pi / 2, h=0.15), cyl("n", -0.12, 0.04, r=0.03, h=0.2)],
+        [box("t", 0.0, 0.30, 0.05, 0.074, yaw=-math.pi / 2, h=0.15), cyl("n", -0.11, 0.04, r=0.03, h=0.25)],
         x=(-0.3, 0.3),
         y=(0.0, 0.4),
     )

@@ -107,6 +107,7 @@ def execute_removal(
             retreat = cartesian_line(world, checker, lift.waypoints[-1], lifted, short, grasp.orn, sim.motion, stats)
         return lift, retreat
 
+    retreat: JointPath | None
     with preserved(world):
         try:
             lift, retreat = pull_out(checker)
@@ -115,10 +116,21 @@ def execute_removal(
             if planned is None and sim.grasp.pullout_brush:
                 planned = brushing_way_out(pull_out, world, held, others, config)
             if planned is None:
-                raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
+                # no straight way out: lifted, the object is carried out through the shelf's
+                # free space instead (`_carry_out_of_shelf`)
+                try:
+                    planned = (
+                        cartesian_line(world, checker, world.arm_q(), pinch, lifted, grasp.orn, sim.motion, stats),
+                        None,
+                    )
+                except MotionError:
+                    raise EpisodeFailure(f"{oid}: cannot pull it out: {exc}") from None
             lift, retreat = planned
     drive_checked(world, lift, config, f"lifting {oid}")
-    drive_checked(world, retreat, config, f"pulling {oid} out")
+    if retreat is not None:
+        drive_checked(world, retreat, config, f"pulling {oid} out")
+    elif world.on_shelf(oid):
+        _carry_out_of_shelf(world, held, grasp.orn, config, rng, stats)
     if ctl.pads_touching(world, held.body) < sim.gripper.min_contact_pads and not _near_pinch(world, held, config):
         raise EpisodeFailure(f"{oid}: grasp slipped while pulling it out")
     if is_target:

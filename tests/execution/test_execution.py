@@ -859,3 +859,14 @@ def test_the_way_home_keeps_clear_of_what_stands_in_the_tub(config):
         go_home(world, config, PlanStats())
         assert np.linalg.norm(world.arm_q() - home) < 0.05
         assert np.linalg.norm(world.pose("x")[0] - before) < 0.002
+
+
+def test_an_object_with_no_straight_way_out_is_carried_out_through_free_space(config):
+    # N = 10 scene 1904635897: the pads closing on o5, a cylinder, left it where every straight
+    # pull-out (from the arm as it stands, or as planned with the grasp) has it against
+    # panda_link4, and the episode failed there ("cannot pull it out"); lifted and carried out
+    # in free space, it reaches the tub
+    from shelfpick.datasets.generator import generate_scene
+
+    r = run_episode(generate_scene(10, 1904635897, config), "optimal", config, seed=1904635897)
+    assert r.success and r.removed[0] == "o5", r.cause

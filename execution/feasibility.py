@@ -146,21 +146,17 @@ def plan_any_direction(
     known = {} if known is None else known
     last: MotionError | None = None
     shortenable, blocked = [], []
+
+    def attempt(phi: float, **fallback) -> GraspMotion:
+        rng = query_rng(seed, obj.id, gone, direction_bin(model, q, phi))
+        return plan_grasp(world, obj, phi, q_start, config, rng, stats, must_exit=q == model.target, **fallback)
+
     for phi in directions:
         if phi in known and known[phi] is not None:
             last = MotionError(known[phi])
             continue
         try:
-            grasp = plan_grasp(
-                world,
-                obj,
-                phi,
-                q_start,
-                config,
-                query_rng(seed, obj.id, gone, direction_bin(model, q, phi)),
-                stats,
-                must_exit=q == model.target,
-            )
+            grasp = attempt(phi)
         except MotionError as exc:
             known[phi] = str(exc)
             last = exc
@@ -183,18 +179,7 @@ def plan_any_direction(
     for phis, shorten, shallow, label in fallbacks:
         for phi in phis:
             try:
-                grasp = plan_grasp(
-                    world,
-                    obj,
-                    phi,
-                    q_start,
-                    config,
-                    query_rng(seed, obj.id, gone, direction_bin(model, q, phi)),
-                    stats,
-                    must_exit=q == model.target,
-                    shorten=shorten,
-                    shallow=shallow,
-                )
+                grasp = attempt(phi, shorten=shorten, shallow=shallow)
             except MotionError as exc:
                 known[phi] = f"{known[phi]}; {label}{exc}"
                 last = MotionError(known[phi])

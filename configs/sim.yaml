@@ -34,7 +34,7 @@ objects:
                                     # sleeps until something touches it: a box resting on the board jitters at a few
                                     # mm/s in the solver and creeps ~0.1 deg per 10 s with nothing touching it, which
                                     # over an episode turns a neighbour past a knife-edge grasp (1266979667, N = 16,
-                                    # docs/design.md "Resting objects"); null: objects never sleep
+                                    # docs/design.md "Resting objects sleep"); null: none sleeps
   # Paint for objects whose scene gives no colour: the target in the colour perception looks
   # for (configs/perception.yaml target.color), the others in turn from a palette of distinct
   # hues, as on a real shelf, so neighbours differ in colour as well as in depth.

@@ -211,7 +211,7 @@ def _dropped(world: SimWorld) -> set[int]:
 def go_home(world: SimWorld, config: Config, stats: PlanStats) -> None:
     """Plan the arm home, keeping clear of the tub's contents where a path does: they have been
     removed already and may be brushed where none does, but an arm swinging home through a
-    tall box standing in the tub flung it out over the rim (1266979667, N = 16)."""
+    tall cylinder standing in the tub knocked it over the rim (1266979667, 4199216649; N = 16)."""
     m, dropped = config.sim.motion, _dropped(world)
     # the arm swings home fast and lags its path; a path grazing the shelf by a millimetre
     # jammed the upper arm under the shelf top, so room is asked for first where there is room

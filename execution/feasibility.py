@@ -118,6 +118,12 @@ def query_rng(seed: int, oid: str, gone, direction: int | None = None) -> np.ran
     return np.random.default_rng([seed, *key.encode()])
 
 
+def direction_rng(seed: int, model: GraspModel, q: int, gone, phi: float) -> np.random.Generator:
+    """`query_rng` for q's grasp along `phi` with `gone` out, keyed by `phi`'s bin: the one
+    generator a direction's grasp is planned with, by the hook, execution and `bench motion`."""
+    return query_rng(seed, model.ids[q], gone, direction_bin(model, q, phi))
+
+
 def plan_any_direction(
     world: SimWorld,
     model: GraspModel,
@@ -148,7 +154,7 @@ def plan_any_direction(
     shortenable, blocked = [], []
 
     def attempt(phi: float, **fallback) -> GraspMotion:
-        rng = query_rng(seed, obj.id, gone, direction_bin(model, q, phi))
+        rng = direction_rng(seed, model, q, gone, phi)
         return plan_grasp(world, obj, phi, q_start, config, rng, stats, must_exit=q == model.target, **fallback)
 
     for phi in directions:

@@ -43,7 +43,7 @@ def _in_world(config: Config, world: str) -> Config:
 
 def _grasp_rows(scene, config: Config, world: str, seed: int, instance: int, scene_s: int) -> list[dict]:
     from shelfpick.execution.collision import compiled, planning, pose_arm
-    from shelfpick.execution.feasibility import direction_bin, direction_tries, query_rng
+    from shelfpick.execution.feasibility import direction_rng, direction_tries
     from shelfpick.execution.grasping import plan_grasp
     from shelfpick.execution.motion import MotionError, PlanStats, seed_ompl
     from shelfpick.execution.planning_world import planning_world
@@ -68,15 +68,7 @@ def _grasp_rows(scene, config: Config, world: str, seed: int, instance: int, sce
             with planning(w):
                 pose_arm(w, home)
                 try:
-                    plan_grasp(
-                        w,
-                        obj,
-                        tries[0],
-                        home,
-                        config,
-                        query_rng(seed, obj.id, (), direction_bin(model, q, tries[0])),
-                        PlanStats(),
-                    )
+                    plan_grasp(w, obj, tries[0], home, config, direction_rng(seed, model, q, (), tries[0]), PlanStats())
                     found, why = True, None
                 except MotionError as exc:
                     found, why = False, str(exc)
